@@ -1,0 +1,1 @@
+"""The ``fuzzyrled`` command-line application."""

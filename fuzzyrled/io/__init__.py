@@ -1,0 +1,1 @@
+"""Reading and writing rulesets in YAML and foreign formats."""
