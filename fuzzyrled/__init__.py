@@ -1,5 +1,65 @@
-"""fuzzyrled: a fuzzy-logic toolkit (YAML rulesets, compiled vectorised inference)."""
+"""fuzzyrled: a fuzzy-logic toolkit (YAML rulesets, compiled vectorised inference).
+
+The everyday calls:
+
+>>> import fuzzyrled
+>>> ruleset = fuzzyrled.load_builtin("rled_avoidance")     # or fuzzyrled.load("my.yaml")
+>>> ctl = fuzzyrled.compile(ruleset)
+>>> ctl({"d": [-2.8, 0.2], "e": [-2.0, 0.1]})["F"].round(3).tolist()
+[0.5, 0.667]
+
+Names are imported on first use, so ``import fuzzyrled`` costs nothing until one is needed.
+"""
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "Controller": "fuzzyrled.engine",
+    "Evaluation": "fuzzyrled.engine",
+    "compile": "fuzzyrled.engine",
+    "FuzzyError": "fuzzyrled.errors",
+    "InputError": "fuzzyrled.errors",
+    "Issue": "fuzzyrled.errors",
+    "NoRuleFiredError": "fuzzyrled.errors",
+    "RuleSyntaxError": "fuzzyrled.errors",
+    "RulesetError": "fuzzyrled.errors",
+    "builtin_names": "fuzzyrled.io.yaml",
+    "dump": "fuzzyrled.io.yaml",
+    "dumps": "fuzzyrled.io.yaml",
+    "load": "fuzzyrled.io.yaml",
+    "load_builtin": "fuzzyrled.io.yaml",
+    "loads": "fuzzyrled.io.yaml",
+    "InputVariable": "fuzzyrled.model",
+    "Operators": "fuzzyrled.model",
+    "OutputVariable": "fuzzyrled.model",
+    "Ruleset": "fuzzyrled.model",
+}
+
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:
+    from fuzzyrled.engine import Controller, Evaluation, compile
+    from fuzzyrled.errors import (
+        FuzzyError,
+        InputError,
+        Issue,
+        NoRuleFiredError,
+        RulesetError,
+        RuleSyntaxError,
+    )
+    from fuzzyrled.io.yaml import builtin_names, dump, dumps, load, load_builtin, loads
+    from fuzzyrled.model import InputVariable, Operators, OutputVariable, Ruleset
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'fuzzyrled' has no attribute '{name}'")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

@@ -124,11 +124,22 @@ class Issue:
         return f"{where}{field_path + ': ' if field_path else ''}{self.message}"
 
 
+@dataclass(frozen=True)
+class TextOffset:
+    """An :attr:`Issue.value` meaning "character ``offset`` inside the string at the issue's path".
+
+    Rule sentences are strings inside a YAML file; a parse error deep inside one is located by
+    adding this offset to the string's own position.
+    """
+
+    offset: int
+
+
 class FuzzyError(Exception):
     """Base class of every error this package raises on purpose."""
 
 
-class RulesetError(FuzzyError, ValueError):
+class RulesetError(FuzzyError):
     """A ruleset (or scenario) is invalid; carries every :class:`Issue` found.
 
     Examples

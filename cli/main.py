@@ -1,0 +1,37 @@
+"""The ``fuzzyrled`` application: registers the command groups.
+
+Heavy imports (numpy, pydantic, matplotlib, scipy, the plant) happen inside the commands, so
+``fuzzyrled --help`` starts fast.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from cli import ruleset_cmds
+from cli._common import set_debug
+
+app = typer.Typer(
+    name="fuzzyrled",
+    help="Fuzzy rulesets in YAML: validate, inspect, evaluate; simulate the RLED arm.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@app.callback()
+def _main(
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show a traceback for input errors too.")
+    ] = False,
+) -> None:
+    set_debug(debug)
+
+
+ruleset_cmds.register(app)
+
+if __name__ == "__main__":  # pragma: no cover
+    app()
