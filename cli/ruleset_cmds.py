@@ -104,8 +104,10 @@ def render(rs: Ruleset) -> str:
     table = rs.rules.table
     if table is not None:
         columns = list(table.column_terms or rs.inputs[table.columns].term_names)
-        rows = [[row, *(c if c not in (None, "", "-") else "~" for c in cells)]
-                for row, cells in table.cells.items()]
+        rows = [
+            [row, *(c if c not in (None, "", "-") else "~" for c in cells)]
+            for row, cells in table.cells.items()
+        ]
         out.write(
             f"\nrule table: {table.output} by {table.rows} (rows) x {table.columns} (columns)\n"
         )
@@ -164,7 +166,10 @@ def read_csv(path: Path) -> dict[str, list[float]]:
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) != len(names):
-            fail(f"{path}:{lineno}: expected {len(names)} values ({', '.join(names)}), got {len(row)}")
+            fail(
+                f"{path}:{lineno}: expected {len(names)} values ({', '.join(names)}), "
+                f"got {len(row)}"
+            )
         for name, cell in zip(names, row, strict=True):
             try:
                 columns[name].append(float(cell))
@@ -238,7 +243,10 @@ def eval_(
     if explain and evaluation is not None:
         for i in range(n):
             fired = _explain_rows(ctl, evaluation.strengths, i)
-            typer.echo(f"row {i}: " + "; ".join(f"rule {f['rule']}={f['strength']:.4g}" for f in fired), err=True)
+            typer.echo(
+                f"row {i}: " + "; ".join(f"rule {f['rule']}={f['strength']:.4g}" for f in fired),
+                err=True,
+            )
 
 
 def _print_point(

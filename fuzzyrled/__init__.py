@@ -40,7 +40,27 @@ _EXPORTS = {
     "Ruleset": "fuzzyrled.model",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "Controller",
+    "Evaluation",
+    "FuzzyError",
+    "InputError",
+    "InputVariable",
+    "Issue",
+    "NoRuleFiredError",
+    "Operators",
+    "OutputVariable",
+    "RuleSyntaxError",
+    "Ruleset",
+    "RulesetError",
+    "builtin_names",
+    "compile",
+    "dump",
+    "dumps",
+    "load",
+    "load_builtin",
+    "loads",
+]
 
 if TYPE_CHECKING:
     from fuzzyrled.engine import Controller, Evaluation, compile

@@ -145,7 +145,7 @@ class TermRef(Condition):
         return self.hedged("somewhat")
 
     def hedged(self, hedge: str) -> TermRef:
-        """This reference with one more hedge in front (``not``, ``very``, ``somewhat``, ...)."""
+        """Return this reference with one more hedge in front (``not``, ``very``, ...)."""
         hedges = (hedge, *self.hedges)
         prop = Proposition(self.variable.name, self.term, hedges)
         return TermRef(prop, self.variables, self.term, hedges)
@@ -174,7 +174,9 @@ class _Variable:
 
     def __setitem__(self, term: str, value: TermBase) -> None:
         if not isinstance(value, TermBase):
-            raise TypeError(f"{self.name}[{term!r}]: expected a term (e.g. dsl.triangle(...)), got {value!r}")
+            raise TypeError(
+                f"{self.name}[{term!r}]: expected a term (e.g. dsl.triangle(...)), got {value!r}"
+            )
         self.terms[term] = value
 
     def __getitem__(self, term: str) -> TermRef:
@@ -227,9 +229,7 @@ class Rule:
 
     def sentence(self) -> str:
         """The rule as the sentence the YAML form holds."""
-        assignments = tuple(
-            Assignment(r.variable.name, r.term, r.hedges) for r in self.consequents
-        )
+        assignments = tuple(Assignment(r.variable.name, r.term, r.hedges) for r in self.consequents)
         return format_rule(_ParsedRule(self.antecedent.expr, assignments, weight=self.weight))
 
 
@@ -301,4 +301,3 @@ class ControlSystem:
     def compile(self) -> Controller:
         """Compile the ruleset."""
         return compile(self.ruleset)
-

@@ -207,12 +207,16 @@ class Controller:
             raise InputError(f"input shapes do not broadcast ({shapes})") from exc
         shape = broadcast[0].shape or (1,)
         x = np.empty((int(np.prod(shape)), len(self.inputs)))
-        for i, (name, var, arr) in enumerate(zip(self.inputs, self._in_vars, broadcast, strict=True)):
+        for i, (name, var, arr) in enumerate(
+            zip(self.inputs, self._in_vars, broadcast, strict=True)
+        ):
             col = arr.reshape(-1)
             bad = ~np.isfinite(col)
             if bad.any():
                 row = int(np.flatnonzero(bad)[0])
-                raise InputError(f"input '{name}' row {row}: expected a finite number, got {col[row]}")
+                raise InputError(
+                    f"input '{name}' row {row}: expected a finite number, got {col[row]}"
+                )
             lo, hi = var.range
             if var.out_of_range == "clamp":
                 x[:, i] = np.clip(col, lo, hi)
@@ -392,7 +396,7 @@ def _defuzzify(
     ctl: Controller, out: _Output, x: FloatArray, strengths: FloatArray
 ) -> tuple[FloatArray, BoolArray]:
     deg = _degrees(out, strengths)
-    alive = (deg > 0.0).any(axis=1)
+    alive: BoolArray = np.asarray((deg > 0.0).any(axis=1))
     defuzzifier = ctl.ruleset.defuzzifier
     if defuzzifier.is_weighted:
         z = out.z_intercept[out.term] + x @ out.z_coef[out.term].T  # (N, A)
@@ -408,7 +412,7 @@ def _defuzzify(
 def _group_by_term(
     out: _Output, deg: FloatArray, z: FloatArray, aggregation: str
 ) -> tuple[FloatArray, FloatArray]:
-    """fuzzylite's Sugeno aggregation: one degree per distinct consequent term."""
+    """Fuzzylite's Sugeno aggregation: one degree per distinct consequent term."""
     terms = np.unique(out.term)
     w = np.stack(
         [reduce_snorm(aggregation, deg[:, out.term == t], axis=-1) for t in terms], axis=-1
@@ -488,14 +492,15 @@ def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mir
         else:
             others.append((r, prog))
     groups = tuple(
-        (np.array([r for r, _ in members], dtype=np.intp), np.array([i for _, i in members], dtype=np.intp))
+        (
+            np.array([r for r, _ in members], dtype=np.intp),
+            np.array([i for _, i in members], dtype=np.intp),
+        )
         for members in flat.values()
     )
     weights = np.array([rule.weight for rule in rules], dtype=float)
     pair = _bilinear_pair(ruleset, rules)
-    outs = tuple(
-        _compile_output(ruleset, name, rules, inputs, pair) for name in ruleset.outputs
-    )
+    outs = tuple(_compile_output(ruleset, name, rules, inputs, pair) for name in ruleset.outputs)
     return Controller(
         ruleset=ruleset,
         inputs=inputs,

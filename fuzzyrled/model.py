@@ -54,15 +54,30 @@ _FROZEN = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
 
 def _check_name(name: str) -> str | None:
     if NAME_PATTERN.match(name) is None:
-        return f"expected a name of letters, digits, '_' or '.', not starting with a digit, got {name!r}"
+        return (
+            "expected a name of letters, digits, '_' or '.', not starting with a digit, "
+            f"got {name!r}"
+        )
     if name.lower() in RESERVED:
         return f"{name!r} is a keyword of the rule language and cannot be a name"
     return None
 
 
 RESERVED = frozenset(
-    {"if", "then", "and", "or", "is", "with", "not", "very", "somewhat", "extremely", "seldom",
-     "any"}
+    {
+        "if",
+        "then",
+        "and",
+        "or",
+        "is",
+        "with",
+        "not",
+        "very",
+        "somewhat",
+        "extremely",
+        "seldom",
+        "any",
+    }
 )
 
 
@@ -191,7 +206,9 @@ class Defuzzifier(BaseModel):
 
 
 class RuleTable(BaseModel):
-    """Rules as a table over two inputs: ``cells[row_term][j]`` is the output term of the rule
+    """Rules as a table over two inputs.
+
+    ``cells[row_term][j]`` is the output term of the rule
     ``if <rows> is row_term and <columns> is column_terms[j] then <output> is cell``.
 
     Attributes
@@ -509,4 +526,3 @@ def _sentence_issues(rs: Ruleset) -> Iterator[Issue]:
             continue
         for offset, message in check_names(rule, inputs, outputs):
             yield Issue(message, path, value=TextOffset(offset))
-

@@ -19,7 +19,7 @@ BROKEN = sorted((Path(__file__).parent / "data" / "broken").glob("*.yaml"))
 def expectation(path: Path) -> tuple[str, str]:
     first = path.read_text(encoding="utf-8").splitlines()[0]
     assert first.startswith("# expect: "), path
-    where, _, text = first[len("# expect: "):].partition(": ")
+    where, _, text = first[len("# expect: ") :].partition(": ")
     return where, text
 
 

@@ -75,8 +75,9 @@ def test_eval_one_point() -> None:
 
 
 def test_eval_explain_json_lists_fired_rules() -> None:
-    result = RUNNER.invoke(app, ["eval", "rled_avoidance", "--at", "d=-0.7,e=-0.15",
-                                 "--explain", "--json"])
+    result = RUNNER.invoke(
+        app, ["eval", "rled_avoidance", "--at", "d=-0.7,e=-0.15", "--explain", "--json"]
+    )
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
     assert data["outputs"]["F"] == pytest.approx(-0.625)
@@ -88,7 +89,9 @@ def test_eval_csv_batch_keeps_rows_and_appends_outputs(tmp_path: Path) -> None:
     src = tmp_path / "in.csv"
     rng = np.random.default_rng(0)
     d, e = rng.uniform(-2.8, 2.8, 25), rng.uniform(-3, 3, 25)
-    src.write_text("e,d\n" + "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(e, d, strict=True)))
+    src.write_text(
+        "e,d\n" + "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(e, d, strict=True))
+    )
     out = tmp_path / "out.csv"
     result = RUNNER.invoke(app, ["eval", "rled_avoidance", "--csv", str(src), "--out", str(out)])
     assert result.exit_code == 0, result.output

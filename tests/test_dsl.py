@@ -14,8 +14,12 @@ from fuzzyrled.errors import RulesetError
 
 def paper_via_dsl() -> fuzzyrled.Ruleset:
     inf = math.inf
-    d = dsl.Antecedent("d", (-2.8, 2.8), units="m",
-                       description="signed clearance to the nearest sensed obstacle (negative = on the left)")
+    d = dsl.Antecedent(
+        "d",
+        (-2.8, 2.8),
+        units="m",
+        description="signed clearance to the nearest sensed obstacle (negative = on the left)",
+    )
     d["FL"] = dsl.trapezoid(-inf, -inf, -1.8, -1.0)
     d["L"] = dsl.triangle(-1.8, -1.0, -0.4)
     d["CL"] = dsl.trapezoid(-1.0, -0.4, 0.0, 0.0)
@@ -29,8 +33,17 @@ def paper_via_dsl() -> fuzzyrled.Ruleset:
     e["SP"] = dsl.triangle(0.0, 0.3, 1.0)
     e["BP"] = dsl.trapezoid(0.3, 1.0, inf, inf)
     f = dsl.Consequent("F", (-1.0, 1.0))
-    levels = {"LVB": 1.0, "LB": 0.75, "LS": 0.5, "LVS": 0.25, "Z": 0.0,
-              "RVS": -0.25, "RS": -0.5, "RB": -0.75, "RVB": -1.0}
+    levels = {
+        "LVB": 1.0,
+        "LB": 0.75,
+        "LS": 0.5,
+        "LVS": 0.25,
+        "Z": 0.0,
+        "RVS": -0.25,
+        "RS": -0.5,
+        "RB": -0.75,
+        "RVB": -1.0,
+    }
     for name, value in levels.items():
         f[name] = dsl.constant(value)
     table = fuzzyrled.load_builtin("rled_avoidance").rules.table
@@ -40,8 +53,7 @@ def paper_via_dsl() -> fuzzyrled.Ruleset:
         for row, cells in table.cells.items()
         for col, cell in zip(d.terms, cells, strict=True)
     ]
-    return dsl.ControlSystem("rled", rules, and_="product",
-                             defuzzifier="weighted_average").ruleset
+    return dsl.ControlSystem("rled", rules, and_="product", defuzzifier="weighted_average").ruleset
 
 
 def test_dsl_paper_ruleset_evaluates_like_the_yaml_one() -> None:
@@ -85,8 +97,9 @@ def test_dsl_errors_are_ruleset_errors_with_paths() -> None:
     y = dsl.Consequent("y", (0, 1))
     y["a"] = dsl.constant(0.2)
     with pytest.raises(RulesetError, match=r"rules.list\[0\]: unknown term of input 'x' 'low'"):
-        dsl.ControlSystem("bad", [dsl.Rule(x["low"], y["a"])],
-                          defuzzifier="weighted_average").ruleset
+        _ = dsl.ControlSystem(
+            "bad", [dsl.Rule(x["low"], y["a"])], defuzzifier="weighted_average"
+        ).ruleset
 
 
 def test_assigning_a_non_term_is_a_type_error() -> None:

@@ -16,8 +16,17 @@ from fuzzyrled.model import Ruleset
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
 CTL = fuzzyrled.compile(PAPER)
-LEVELS = {"LVB": 1.0, "LB": 0.75, "LS": 0.5, "LVS": 0.25, "Z": 0.0,
-          "RVS": -0.25, "RS": -0.5, "RB": -0.75, "RVB": -1.0}
+LEVELS = {
+    "LVB": 1.0,
+    "LB": 0.75,
+    "LS": 0.5,
+    "LVS": 0.25,
+    "Z": 0.0,
+    "RVS": -0.25,
+    "RS": -0.5,
+    "RB": -0.75,
+    "RVB": -1.0,
+}
 
 
 def general(ctl: Controller) -> Controller:
@@ -28,11 +37,24 @@ def general(ctl: Controller) -> Controller:
 def minimal(**overrides: object) -> Ruleset:
     data: dict = {
         "name": "t",
-        "inputs": {"x": {"range": [0, 1], "terms": {
-            "lo": {"type": "triangle", "a": 0, "b": 0, "c": 1},
-            "hi": {"type": "triangle", "a": 0, "b": 1, "c": 1}}}},
-        "outputs": {"y": {"range": [-1, 1], "terms": {
-            "neg": {"type": "constant", "value": -1}, "pos": {"type": "constant", "value": 1}}}},
+        "inputs": {
+            "x": {
+                "range": [0, 1],
+                "terms": {
+                    "lo": {"type": "triangle", "a": 0, "b": 0, "c": 1},
+                    "hi": {"type": "triangle", "a": 0, "b": 1, "c": 1},
+                },
+            }
+        },
+        "outputs": {
+            "y": {
+                "range": [-1, 1],
+                "terms": {
+                    "neg": {"type": "constant", "value": -1},
+                    "pos": {"type": "constant", "value": 1},
+                },
+            }
+        },
         "defuzzifier": "weighted_average",
         "rules": {"list": ["if x is lo then y is neg", "if x is hi then y is pos"]},
     }
@@ -83,8 +105,9 @@ def test_paper_table_is_antisymmetric() -> None:
     rng = np.random.default_rng(0)
     d = rng.uniform(-2.8, 2.8, 500)
     e = rng.uniform(-1.5, 1.5, 500)
-    np.testing.assert_allclose(CTL({"d": d, "e": e})["F"], -CTL({"d": -d, "e": -e})["F"],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        CTL({"d": d, "e": e})["F"], -CTL({"d": -d, "e": -e})["F"], atol=1e-12
+    )
 
 
 def test_factorised_path_equals_general_path() -> None:
@@ -112,10 +135,12 @@ def test_weighted_average_lies_in_the_hull_of_fired_consequents(ds: list[float],
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.lists(st.tuples(st.floats(-3, 3), st.floats(-3.2, 3.2)), min_size=1, max_size=30),
-       st.data())
-def test_scalar_call_equals_the_same_row_of_a_batch(points: list[tuple[float, float]],
-                                                     data: st.DataObject) -> None:
+@given(
+    st.lists(st.tuples(st.floats(-3, 3), st.floats(-3.2, 3.2)), min_size=1, max_size=30), st.data()
+)
+def test_scalar_call_equals_the_same_row_of_a_batch(
+    points: list[tuple[float, float]], data: st.DataObject
+) -> None:
     d, e = (np.array(v) for v in zip(*points, strict=True))
     batch = CTL({"d": d, "e": e})["F"]
     i = data.draw(st.integers(0, len(d) - 1))
@@ -153,9 +178,18 @@ def test_out_of_range_inputs_are_clamped_by_default() -> None:
 
 
 def test_out_of_range_policy_error_names_input_and_row() -> None:
-    rs = minimal(inputs={"x": {"range": [0, 1], "out_of_range": "error", "terms": {
-        "lo": {"type": "triangle", "a": 0, "b": 0, "c": 1},
-        "hi": {"type": "triangle", "a": 0, "b": 1, "c": 1}}}})
+    rs = minimal(
+        inputs={
+            "x": {
+                "range": [0, 1],
+                "out_of_range": "error",
+                "terms": {
+                    "lo": {"type": "triangle", "a": 0, "b": 0, "c": 1},
+                    "hi": {"type": "triangle", "a": 0, "b": 1, "c": 1},
+                },
+            }
+        }
+    )
     ctl = fuzzyrled.compile(rs)
     with pytest.raises(InputError, match=r"input 'x' row 2: 1.5 is outside its range \[0, 1\]"):
         ctl({"x": [0.1, 0.2, 1.5]})
@@ -185,11 +219,26 @@ def test_non_numeric_input_is_an_error() -> None:
 def _gap_ruleset(policy: str, default: float = 0.0) -> Ruleset:
     # x in (0.4, 0.6) fires no rule.
     return minimal(
-        inputs={"x": {"range": [0, 1], "terms": {
-            "lo": {"type": "trapezoid", "a": 0, "b": 0, "c": 0.2, "d": 0.4},
-            "hi": {"type": "trapezoid", "a": 0.6, "b": 0.8, "c": 1, "d": 1}}}},
-        outputs={"y": {"range": [-1, 1], "no_fire": policy, "default": default, "terms": {
-            "neg": {"type": "constant", "value": -1}, "pos": {"type": "constant", "value": 1}}}},
+        inputs={
+            "x": {
+                "range": [0, 1],
+                "terms": {
+                    "lo": {"type": "trapezoid", "a": 0, "b": 0, "c": 0.2, "d": 0.4},
+                    "hi": {"type": "trapezoid", "a": 0.6, "b": 0.8, "c": 1, "d": 1},
+                },
+            }
+        },
+        outputs={
+            "y": {
+                "range": [-1, 1],
+                "no_fire": policy,
+                "default": default,
+                "terms": {
+                    "neg": {"type": "constant", "value": -1},
+                    "pos": {"type": "constant", "value": 1},
+                },
+            }
+        },
     )
 
 
@@ -221,10 +270,12 @@ def test_no_fire_error_raises() -> None:
 def test_or_not_hedges_and_weights_by_hand() -> None:
     rs = minimal(
         operators={"and": "min", "or": "max"},
-        rules={"list": [
-            "if x is very lo or x is hi then y is pos with 0.5",
-            "if not (x is hi) then y is neg",
-        ]},
+        rules={
+            "list": [
+                "if x is very lo or x is hi then y is pos with 0.5",
+                "if not (x is hi) then y is neg",
+            ]
+        },
     )
     ctl = fuzzyrled.compile(rs)
     assert not ctl.factorised
@@ -275,22 +326,45 @@ def test_output_clip_limits_first_order_outputs() -> None:
 
 
 def _fll_paper() -> str:
-    lines = ["Engine: rled", "InputVariable: d", "  enabled: true", "  range: -2.8 2.8",
-             "  lock-range: true"]
+    lines = [
+        "Engine: rled",
+        "InputVariable: d",
+        "  enabled: true",
+        "  range: -2.8 2.8",
+        "  lock-range: true",
+    ]
     lines += [
-        "  term: FL Trapezoid -2.8 -2.8 -1.8 -1.0", "  term: L Triangle -1.8 -1.0 -0.4",
-        "  term: CL Trapezoid -1.0 -0.4 0.0 0.0", "  term: CR Trapezoid 0.0 0.0 0.4 1.0",
-        "  term: R Triangle 0.4 1.0 1.8", "  term: FR Trapezoid 1.0 1.8 2.8 2.8",
-        "InputVariable: e", "  enabled: true", "  range: -3.1416 3.1416", "  lock-range: true",
-        "  term: BN Trapezoid -3.1416 -3.1416 -1.0 -0.3", "  term: SN Triangle -1.0 -0.3 0.0",
-        "  term: Z Triangle -0.3 0.0 0.3", "  term: SP Triangle 0.0 0.3 1.0",
+        "  term: FL Trapezoid -2.8 -2.8 -1.8 -1.0",
+        "  term: L Triangle -1.8 -1.0 -0.4",
+        "  term: CL Trapezoid -1.0 -0.4 0.0 0.0",
+        "  term: CR Trapezoid 0.0 0.0 0.4 1.0",
+        "  term: R Triangle 0.4 1.0 1.8",
+        "  term: FR Trapezoid 1.0 1.8 2.8 2.8",
+        "InputVariable: e",
+        "  enabled: true",
+        "  range: -3.1416 3.1416",
+        "  lock-range: true",
+        "  term: BN Trapezoid -3.1416 -3.1416 -1.0 -0.3",
+        "  term: SN Triangle -1.0 -0.3 0.0",
+        "  term: Z Triangle -0.3 0.0 0.3",
+        "  term: SP Triangle 0.0 0.3 1.0",
         "  term: BP Trapezoid 0.3 1.0 3.1416 3.1416",
-        "OutputVariable: F", "  enabled: true", "  range: -1 1", "  lock-range: false",
-        "  aggregation: none", "  defuzzifier: WeightedAverage Automatic", "  default: nan",
+        "OutputVariable: F",
+        "  enabled: true",
+        "  range: -1 1",
+        "  lock-range: false",
+        "  aggregation: none",
+        "  defuzzifier: WeightedAverage Automatic",
+        "  default: nan",
     ]
     lines += [f"  term: {k} Constant {v}" for k, v in LEVELS.items()]
-    lines += ["RuleBlock: r", "  conjunction: AlgebraicProduct", "  disjunction: none",
-              "  implication: none", "  activation: General"]
+    lines += [
+        "RuleBlock: r",
+        "  conjunction: AlgebraicProduct",
+        "  disjunction: none",
+        "  implication: none",
+        "  activation: General",
+    ]
     lines += [f"  rule: {t}" for t in CTL.rule_texts]
     return "\n".join(lines) + "\n"
 
@@ -345,8 +419,13 @@ RuleBlock: r
 
 @pytest.mark.parametrize(
     ("ours", "theirs"),
-    [("centroid", "Centroid"), ("bisector", "Bisector"), ("mom", "MeanOfMaximum"),
-     ("som", "SmallestOfMaximum"), ("lom", "LargestOfMaximum")],
+    [
+        ("centroid", "Centroid"),
+        ("bisector", "Bisector"),
+        ("mom", "MeanOfMaximum"),
+        ("som", "SmallestOfMaximum"),
+        ("lom", "LargestOfMaximum"),
+    ],
 )
 def test_mamdani_tipper_agrees_with_pyfuzzylite(ours: str, theirs: str) -> None:
     fl = pytest.importorskip("fuzzylite")
@@ -361,8 +440,9 @@ def test_mamdani_tipper_agrees_with_pyfuzzylite(ours: str, theirs: str) -> None:
     engine.input_variable("food").value = food
     engine.process()
     expected = np.asarray(engine.output_variable("tip").value)
-    np.testing.assert_allclose(ctl({"service": service, "food": food})["tip"], expected,
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        ctl({"service": service, "food": food})["tip"], expected, rtol=0, atol=1e-9
+    )
 
 
 def test_mamdani_tipper_agrees_with_scikit_fuzzy_centroid() -> None:
@@ -375,8 +455,15 @@ def test_mamdani_tipper_agrees_with_scikit_fuzzy_centroid() -> None:
         svc = {k: float(t.membership(service)[0]) for k, t in rs.inputs["service"].terms.items()}
         fd = {k: float(t.membership(food)[0]) for k, t in rs.inputs["food"].terms.items()}
         w = [max(svc["poor"], fd["rancid"]), svc["good"], max(svc["excellent"], fd["delicious"])]
-        agg = np.max([np.fmin(wi, tip[n].membership(x)) for wi, n in
-                      zip(w, ["cheap", "average", "generous"], strict=True)], axis=0)
+        agg = np.max(
+            [
+                np.fmin(wi, tip[n].membership(x))
+                for wi, n in zip(w, ["cheap", "average", "generous"], strict=True)
+            ],
+            axis=0,
+        )
         reference = skfuzzy.defuzz(x, agg, "centroid")
         # ours samples 200 midpoints, skfuzzy integrates piecewise-linearly on 3001 points
-        assert ctl({"service": service, "food": food})["tip"][0] == pytest.approx(reference, abs=0.05)
+        assert ctl({"service": service, "food": food})["tip"][0] == pytest.approx(
+            reference, abs=0.05
+        )

@@ -55,8 +55,9 @@ def test_unknown_row_term_and_wrong_row_length() -> None:
     cells["SNN"] = cells.pop("SN")
     cells["Z"] = cells["Z"][:5]
     found = issues_of(data)
-    assert any("rules.table.cells.SNN: unknown term of input 'e' 'SNN'" in m and "'SN'" in m
-               for m in found)
+    assert any(
+        "rules.table.cells.SNN: unknown term of input 'e' 'SNN'" in m and "'SN'" in m for m in found
+    )
     assert any(m.startswith("rules.table.cells.Z: expected 6 cells") for m in found)
 
 
@@ -97,8 +98,10 @@ def test_linear_term_needs_a_weighted_defuzzifier() -> None:
     data = fuzzyrled.load_builtin("sugeno_linear").to_data()
     data["defuzzifier"] = "centroid"
     found = issues_of(data)
-    assert any("outputs.y.terms.left.type: a 'linear' term needs a weighted defuzzifier" in m
-               for m in found)
+    assert any(
+        "outputs.y.terms.left.type: a 'linear' term needs a weighted defuzzifier" in m
+        for m in found
+    )
 
 
 def test_model_is_frozen() -> None:
@@ -128,12 +131,19 @@ _names = st.sampled_from(["a", "b", "c", "lo", "hi", "mid"])
 @st.composite
 def rulesets(draw: st.DrawFn) -> Ruleset:
     n_terms = draw(st.integers(2, 4))
-    peaks = sorted(draw(st.lists(st.floats(-5, 5, allow_nan=False), min_size=n_terms,
-                                 max_size=n_terms, unique=True)))
+    peaks = sorted(
+        draw(
+            st.lists(
+                st.floats(-5, 5, allow_nan=False), min_size=n_terms, max_size=n_terms, unique=True
+            )
+        )
+    )
     names = [f"t{i}" for i in range(n_terms)]
     width = draw(st.floats(0.1, 3.0))
-    terms = {n: {"type": "triangle", "a": p - width, "b": p, "c": p + width}
-             for n, p in zip(names, peaks, strict=True)}
+    terms = {
+        n: {"type": "triangle", "a": p - width, "b": p, "c": p + width}
+        for n, p in zip(names, peaks, strict=True)
+    }
     values = draw(st.lists(st.floats(-10, 10, allow_nan=False, width=32), min_size=2, max_size=2))
     n_rules = draw(st.integers(1, 6))
     sentences = []
@@ -146,12 +156,23 @@ def rulesets(draw: st.DrawFn) -> Ruleset:
         sentences.append(f"if x is {hedge}{a} {op} y is {b} then z is {out}{weight}")
     data = {
         "name": "gen",
-        "inputs": {"x": {"range": [-6, 6], "terms": terms}, "y": {"range": [-6, 6], "terms": terms}},
-        "outputs": {"z": {"range": [-10, 10], "terms": {
-            "o0": {"type": "constant", "value": values[0]},
-            "o1": {"type": "constant", "value": values[1]}}}},
-        "operators": {"and": draw(st.sampled_from(["min", "product"])),
-                      "or": draw(st.sampled_from(["max", "probabilistic_sum"]))},
+        "inputs": {
+            "x": {"range": [-6, 6], "terms": terms},
+            "y": {"range": [-6, 6], "terms": terms},
+        },
+        "outputs": {
+            "z": {
+                "range": [-10, 10],
+                "terms": {
+                    "o0": {"type": "constant", "value": values[0]},
+                    "o1": {"type": "constant", "value": values[1]},
+                },
+            }
+        },
+        "operators": {
+            "and": draw(st.sampled_from(["min", "product"])),
+            "or": draw(st.sampled_from(["max", "probabilistic_sum"])),
+        },
         "defuzzifier": draw(st.sampled_from(["weighted_average", "weighted_sum"])),
         "rules": {"list": sentences},
     }

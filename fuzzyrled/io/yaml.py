@@ -92,7 +92,7 @@ class _Dumper(yaml.SafeDumper):
     """Block mappings, flow-style lists of scalars (ranges, table rows stay on one line)."""
 
 
-def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
+def _represent_list(dumper: yaml.SafeDumper, data: list[Any] | tuple[Any, ...]) -> yaml.Node:
     scalars = all(not isinstance(v, (dict, list, tuple)) for v in data)
     return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=scalars)
 
