@@ -1,0 +1,457 @@
+"""T-norms, s-norms and hedges: elementwise numpy functions with fuzzylite 8's semantics.
+
+T-norms (:data:`TNORMS`) combine degrees with ``and`` and implement implication; s-norms
+(:data:`SNORMS`) combine with ``or`` and aggregate. Each takes two arrays that broadcast together
+and returns their broadcast shape. :func:`reduce_tnorm` / :func:`reduce_snorm` fold a norm along an
+axis. Hedges (:data:`HEDGES`) modify one degree array.
+
+The formulas are fuzzylite's (``fuzzylite.norm``, ``fuzzylite.hedge``), evaluated without
+floating-point warnings (e.g. the Hamacher product of 0 and 0 is 0). Deliberate differences: a
+NaN in either argument always gives NaN, where fuzzylite's case-based norms (drastic, nilpotent,
+Hamacher sum) and the ``any`` hedge may turn it into 0 or 1; and the Hamacher sum is clipped to its
+bounds ``[max(a, b), 1]``, which fuzzylite's formula leaves by cancellation near ``a b = 1``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Final, Literal
+
+import numpy as np
+
+from fuzzyrled._types import FloatArray
+from fuzzyrled.errors import expected_one_of
+
+__all__ = [
+    "HEDGES",
+    "SNORMS",
+    "TNORMS",
+    "HedgeName",
+    "SNormName",
+    "TNormName",
+    "reduce_snorm",
+    "reduce_tnorm",
+]
+
+Norm = Callable[[FloatArray, FloatArray], FloatArray]
+Hedge = Callable[[FloatArray], FloatArray]
+
+TNormName = Literal[
+    "min",
+    "product",
+    "bounded_difference",
+    "drastic_product",
+    "einstein_product",
+    "hamacher_product",
+    "nilpotent_min",
+]
+SNormName = Literal[
+    "max",
+    "probabilistic_sum",
+    "bounded_sum",
+    "drastic_sum",
+    "einstein_sum",
+    "hamacher_sum",
+    "nilpotent_max",
+    "normalized_sum",
+    "unbounded_sum",
+]
+HedgeName = Literal["not", "very", "somewhat", "extremely", "seldom", "any"]
+
+
+def _nan_either(a: FloatArray, b: FloatArray, y: FloatArray) -> FloatArray:
+    """Return ``y`` with NaN wherever ``a`` or ``b`` is NaN."""
+    out: FloatArray = np.where(np.isnan(a) | np.isnan(b), np.nan, y)
+    return out
+
+
+# ------------------------------------------------------------------------------ t-norms
+
+
+def minimum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``min(a, b)`` (Zadeh's and).
+
+    Examples
+    --------
+    >>> minimum(np.array([0.2, 0.9]), np.array([0.5, 0.4]))
+    array([0.2, 0.4])
+    """
+    return np.minimum(a, b)
+
+
+def algebraic_product(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``a * b``.
+
+    Examples
+    --------
+    >>> algebraic_product(np.array([0.5]), np.array([0.4]))
+    array([0.2])
+    """
+    return np.multiply(a, b)
+
+
+def bounded_difference(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``max(0, a + b - 1)`` (Łukasiewicz t-norm).
+
+    Examples
+    --------
+    >>> bounded_difference(np.array([0.5, 0.75]), np.array([0.25, 0.5]))
+    array([0.  , 0.25])
+    """
+    return np.maximum(0.0, np.add(a, b) - 1.0)
+
+
+def drastic_product(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``min(a, b)`` where ``max(a, b) == 1``, else 0.
+
+    Examples
+    --------
+    >>> drastic_product(np.array([1.0, 0.9]), np.array([0.3, 0.3]))
+    array([0.3, 0. ])
+    """
+    return _nan_either(a, b, np.where(np.maximum(a, b) == 1.0, np.minimum(a, b), 0.0))
+
+
+def einstein_product(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``a b / (2 - (a + b - a b))``.
+
+    Examples
+    --------
+    >>> einstein_product(np.array([0.5]), np.array([0.5]))
+    array([0.2])
+    """
+    ab = np.multiply(a, b)
+    return ab / (2.0 - (np.add(a, b) - ab))
+
+
+def hamacher_product(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``a b / (a + b - a b)``, and 0 where ``a + b == 0``.
+
+    Examples
+    --------
+    >>> hamacher_product(np.array([0.0, 0.5]), np.array([0.0, 0.5]))
+    array([0.        , 0.33333333])
+    """
+    ab = np.multiply(a, b)
+    total = np.add(a, b)
+    nonzero = total != 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = ab / np.where(nonzero, total - ab, 1.0)
+    return _nan_either(a, b, np.where(nonzero, ratio, 0.0))
+
+
+def nilpotent_minimum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``min(a, b)`` where ``a + b > 1``, else 0.
+
+    Examples
+    --------
+    >>> nilpotent_minimum(np.array([0.7, 0.3]), np.array([0.6, 0.6]))
+    array([0.6, 0. ])
+    """
+    return _nan_either(a, b, np.where(np.add(a, b) > 1.0, np.minimum(a, b), 0.0))
+
+
+# ------------------------------------------------------------------------------ s-norms
+
+
+def maximum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``max(a, b)`` (Zadeh's or).
+
+    Examples
+    --------
+    >>> maximum(np.array([0.2, 0.9]), np.array([0.5, 0.4]))
+    array([0.5, 0.9])
+    """
+    return np.maximum(a, b)
+
+
+def algebraic_sum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``a + b - a b`` (probabilistic sum).
+
+    Examples
+    --------
+    >>> algebraic_sum(np.array([0.5]), np.array([0.5]))
+    array([0.75])
+    """
+    return np.add(a, b) - np.multiply(a, b)
+
+
+def bounded_sum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``min(1, a + b)``.
+
+    Examples
+    --------
+    >>> bounded_sum(np.array([0.5, 0.75]), np.array([0.25, 0.5]))
+    array([0.75, 1.  ])
+    """
+    return np.minimum(1.0, np.add(a, b))
+
+
+def drastic_sum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``max(a, b)`` where ``min(a, b) == 0``, else 1.
+
+    Examples
+    --------
+    >>> drastic_sum(np.array([0.0, 0.1]), np.array([0.3, 0.3]))
+    array([0.3, 1. ])
+    """
+    return _nan_either(a, b, np.where(np.minimum(a, b) == 0.0, np.maximum(a, b), 1.0))
+
+
+def einstein_sum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``(a + b) / (1 + a b)``.
+
+    Examples
+    --------
+    >>> einstein_sum(np.array([0.5]), np.array([0.5]))
+    array([0.8])
+    """
+    return np.add(a, b) / (1.0 + np.multiply(a, b))
+
+
+def hamacher_sum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``(a + b - 2 a b) / (1 - a b)``, and 1 where ``a b == 1``.
+
+    fuzzylite's formula, clipped to ``[max(a, b), 1]`` where its true value lies: the formula
+    cancels near ``a b = 1`` (it gives 2 for ``a = 1 - 2**-53, b = 1``, and 1 + 2**-52 for
+    ``a = 1, b = 0.45``); the clip keeps the result a degree, within ``1 - max(a, b)`` of exact.
+
+    Examples
+    --------
+    >>> hamacher_sum(np.array([1.0, 0.5]), np.array([1.0, 0.5]))
+    array([1.        , 0.66666667])
+    """
+    ab = np.multiply(a, b)
+    regular = ab != 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = (np.add(a, b) - 2.0 * ab) / np.where(regular, 1.0 - ab, 1.0)
+    bounded = np.clip(ratio, np.maximum(a, b), 1.0)
+    return _nan_either(a, b, np.where(regular, bounded, 1.0))
+
+
+def nilpotent_maximum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``max(a, b)`` where ``a + b < 1``, else 1.
+
+    Examples
+    --------
+    >>> nilpotent_maximum(np.array([0.2, 0.5]), np.array([0.3, 0.6]))
+    array([0.3, 1. ])
+    """
+    return _nan_either(a, b, np.where(np.add(a, b) < 1.0, np.maximum(a, b), 1.0))
+
+
+def normalized_sum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``(a + b) / max(1, a + b)``.
+
+    Examples
+    --------
+    >>> normalized_sum(np.array([0.25, 0.75]), np.array([0.5, 0.75]))
+    array([0.75, 1.  ])
+    """
+    total = np.add(a, b)
+    return total / np.maximum(1.0, total)
+
+
+def unbounded_sum(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return ``a + b`` (not clipped).
+
+    Examples
+    --------
+    >>> unbounded_sum(np.array([0.75]), np.array([0.75]))
+    array([1.5])
+    """
+    return np.add(a, b)
+
+
+TNORMS: Final[dict[str, Norm]] = {
+    "min": minimum,
+    "product": algebraic_product,
+    "bounded_difference": bounded_difference,
+    "drastic_product": drastic_product,
+    "einstein_product": einstein_product,
+    "hamacher_product": hamacher_product,
+    "nilpotent_min": nilpotent_minimum,
+}
+"""T-norms by name (``and``, implication)."""
+
+SNORMS: Final[dict[str, Norm]] = {
+    "max": maximum,
+    "probabilistic_sum": algebraic_sum,
+    "bounded_sum": bounded_sum,
+    "drastic_sum": drastic_sum,
+    "einstein_sum": einstein_sum,
+    "hamacher_sum": hamacher_sum,
+    "nilpotent_max": nilpotent_maximum,
+    "normalized_sum": normalized_sum,
+    "unbounded_sum": unbounded_sum,
+}
+"""S-norms by name (``or``, aggregation)."""
+
+
+def _lookup(registry: dict[str, Norm], kind: str, name: str) -> Norm:
+    try:
+        return registry[name]
+    except KeyError:
+        raise ValueError(expected_one_of(kind, name, list(registry))) from None
+
+
+def _fold(norm: Norm, values: FloatArray, axis: int, identity: float) -> FloatArray:
+    """Fold ``norm`` left to right along ``axis``: ``norm(norm(v0, v1), v2)...``."""
+    moved = np.moveaxis(values, axis, 0)
+    if moved.shape[0] == 0:
+        return np.full(moved.shape[1:], identity)
+    acc: FloatArray = moved[0].copy()
+    for k in range(1, moved.shape[0]):
+        acc = norm(acc, moved[k])
+    return acc
+
+
+def reduce_tnorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
+    """Combine degrees with a t-norm along ``axis``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`TNORMS`.
+    values : ndarray, shape (..., K, ...)
+        Degrees; ``K`` (along ``axis``) operands are combined.
+    axis : int
+        The axis to reduce.
+
+    Returns
+    -------
+    ndarray, shape of ``values`` without ``axis``
+        The combined degrees; 1 (the t-norm identity) where ``K == 0``.
+
+    Examples
+    --------
+    >>> reduce_tnorm("product", np.array([[0.5, 0.5, 0.4], [1.0, 0.3, 1.0]]))
+    array([0.1, 0.3])
+    """
+    norm = _lookup(TNORMS, "t-norm", name)
+    values = np.asarray(values, dtype=float)
+    if values.shape[axis] == 0:
+        return _fold(norm, values, axis, 1.0)
+    if name == "min":
+        return np.minimum.reduce(values, axis=axis)
+    if name == "product":
+        return np.prod(values, axis=axis)
+    return _fold(norm, values, axis, 1.0)
+
+
+def reduce_snorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
+    """Combine degrees with an s-norm along ``axis`` (pairwise, left to right, as fuzzylite).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SNORMS`.
+    values : ndarray, shape (..., K, ...)
+        Degrees; ``K`` (along ``axis``) operands are combined.
+    axis : int
+        The axis to reduce.
+
+    Returns
+    -------
+    ndarray, shape of ``values`` without ``axis``
+        The combined degrees; 0 (the s-norm identity) where ``K == 0``. ``normalized_sum`` is
+        folded pairwise, ``(a + b) / max(1, a + b)`` at each step, like fuzzylite.
+
+    Examples
+    --------
+    >>> reduce_snorm("probabilistic_sum", np.array([[0.5, 0.5], [0.0, 0.3]]))
+    array([0.75, 0.3 ])
+    """
+    norm = _lookup(SNORMS, "s-norm", name)
+    values = np.asarray(values, dtype=float)
+    if values.shape[axis] == 0:
+        return _fold(norm, values, axis, 0.0)
+    if name == "max":
+        return np.maximum.reduce(values, axis=axis)
+    if name == "unbounded_sum":
+        return np.sum(values, axis=axis)
+    return _fold(norm, values, axis, 0.0)
+
+
+# ------------------------------------------------------------------------------- hedges
+
+
+def hedge_not(x: FloatArray) -> FloatArray:
+    """Return ``1 - x``.
+
+    Examples
+    --------
+    >>> hedge_not(np.array([0.25]))
+    array([0.75])
+    """
+    return 1.0 - np.asarray(x, dtype=float)
+
+
+def hedge_very(x: FloatArray) -> FloatArray:
+    """Return ``x**2``.
+
+    Examples
+    --------
+    >>> hedge_very(np.array([0.5]))
+    array([0.25])
+    """
+    return np.square(np.asarray(x, dtype=float))
+
+
+def hedge_somewhat(x: FloatArray) -> FloatArray:
+    """Return ``sqrt(x)``.
+
+    Examples
+    --------
+    >>> hedge_somewhat(np.array([0.25]))
+    array([0.5])
+    """
+    return np.sqrt(np.asarray(x, dtype=float))
+
+
+def hedge_extremely(x: FloatArray) -> FloatArray:
+    """Return ``2 x**2`` for ``x <= 0.5``, else ``1 - 2 (1 - x)**2``.
+
+    Examples
+    --------
+    >>> hedge_extremely(np.array([0.25, 0.75]))
+    array([0.125, 0.875])
+    """
+    x = np.asarray(x, dtype=float)
+    return np.where(x <= 0.5, 2.0 * x**2, 1.0 - 2.0 * (1.0 - x) ** 2)
+
+
+def hedge_seldom(x: FloatArray) -> FloatArray:
+    """Return ``sqrt(x / 2)`` for ``x <= 0.5``, else ``1 - sqrt((1 - x) / 2)``.
+
+    Examples
+    --------
+    >>> hedge_seldom(np.array([0.125, 0.875]))
+    array([0.25, 0.75])
+    """
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.where(x <= 0.5, np.sqrt(0.5 * x), 1.0 - np.sqrt(0.5 * (1.0 - x)))
+
+
+def hedge_any(x: FloatArray) -> FloatArray:
+    """Return 1 everywhere (NaN where ``x`` is NaN).
+
+    Examples
+    --------
+    >>> hedge_any(np.array([0.0, 0.3]))
+    array([1., 1.])
+    """
+    x = np.asarray(x, dtype=float)
+    return np.where(np.isnan(x), np.nan, 1.0)
+
+
+HEDGES: Final[dict[str, Hedge]] = {
+    "not": hedge_not,
+    "very": hedge_very,
+    "somewhat": hedge_somewhat,
+    "extremely": hedge_extremely,
+    "seldom": hedge_seldom,
+    "any": hedge_any,
+}
+"""Hedges by name, as written in rule sentences."""

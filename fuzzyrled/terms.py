@@ -1,0 +1,598 @@
+"""Membership-function families: frozen, validated pydantic models, vectorised over ``x``.
+
+Every family is a :class:`TermBase` subclass whose ``type`` field names it in a ruleset file
+(``type: triangle``); :data:`Term` is the discriminated union of all of them and
+:data:`TERM_TYPES` maps each name to its class. Two groups exist:
+
+- *membership* families (:class:`MembershipTerm`: triangle, trapezoid, gaussian, bell, sigmoid,
+  points) map a crisp value to a degree in ``[0, height]`` with ``0 <= height <= 1``;
+- *Sugeno* output levels (:class:`Constant`, :class:`Linear`) are evaluated from the inputs by
+  :meth:`Constant.evaluate` / :meth:`Linear.evaluate` (see :func:`is_sugeno_term`).
+
+Semantics follow fuzzylite 8 (``fuzzylite.term``) so that results agree with pyfuzzylite, with two
+deliberate differences: parameters are validated (ordered vertices, positive widths, finite
+numbers), and a NaN input always gives a NaN membership, also for :class:`Constant`.
+
+Numbers are read strictly: ``True`` or ``"1.5"`` are refused, but the strings ``"inf"``,
+``"-inf"`` (and ``"+inf"``, ``".inf"``, ``"-.inf"``, ``"infinity"``) are accepted where an
+infinity is allowed, i.e. for open trapezoid shoulders.
+
+To add a family: subclass :class:`MembershipTerm` (implement ``_shape`` and ``support``, plus
+``piecewise_linear`` if it is piecewise linear), then list the class in ``_FAMILIES`` and in
+:data:`Term`.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from abc import abstractmethod
+from collections.abc import Mapping
+from typing import Annotated, Any, Final, Literal, TypeGuard
+
+import numpy as np
+from numpy.typing import ArrayLike
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    field_validator,
+    model_validator,
+)
+
+from fuzzyrled._types import FloatArray
+from fuzzyrled.errors import InputError
+
+__all__ = [
+    "SUPPORT_TOLERANCE",
+    "TERM_TYPES",
+    "Bell",
+    "Constant",
+    "Gaussian",
+    "Linear",
+    "MembershipTerm",
+    "Points",
+    "Sigmoid",
+    "SugenoTerm",
+    "Term",
+    "TermBase",
+    "Trapezoid",
+    "Triangle",
+    "is_sugeno_term",
+]
+
+SUPPORT_TOLERANCE: Final[float] = 1e-6
+"""Membership level below which a curved family (gaussian, bell, sigmoid) counts as outside its
+support (relative to its height)."""
+
+_INFINITY_WORDS: Final[dict[str, float]] = {
+    word: sign * math.inf
+    for sign, prefix in ((1.0, ""), (1.0, "+"), (-1.0, "-"))
+    for word in (f"{prefix}inf", f"{prefix}.inf", f"{prefix}infinity")
+}
+
+
+def _number(value: object) -> object:
+    """Accept real numbers (not bools) and the spelled-out infinities; refuse anything else."""
+    if isinstance(value, str) and value.strip().lower() in _INFINITY_WORDS:
+        return _INFINITY_WORDS[value.strip().lower()]
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"expected a number, got {value!r}")
+    return float(value)
+
+
+def _finite(value: float) -> float:
+    if not math.isfinite(value):
+        raise ValueError(f"expected a finite number, got {value}")
+    return value
+
+
+def _not_nan(value: float) -> float:
+    if math.isnan(value):
+        raise ValueError(f"expected a number or an infinity, got {value}")
+    return value
+
+
+Real = Annotated[float, BeforeValidator(_number), AfterValidator(_finite)]
+"""A finite float (bools and strings refused)."""
+ExtendedReal = Annotated[float, BeforeValidator(_number), AfterValidator(_not_nan)]
+"""A float that may be infinite but not NaN."""
+
+
+def _as_points(x: ArrayLike) -> FloatArray:
+    """Convert ``x`` to a float array of at least one dimension (a scalar is a batch of one)."""
+    return np.atleast_1d(np.asarray(x, dtype=float))
+
+
+def _plain(value: Any) -> Any:
+    """Turn tuples into lists recursively, for YAML-friendly output."""
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+class TermBase(BaseModel):
+    """Base of every term family: frozen, no extra fields, discriminated by ``type``."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    type: str
+
+    @abstractmethod
+    def membership(self, x: ArrayLike) -> FloatArray:
+        """Return the membership of every element of ``x``, shaped like ``np.atleast_1d(x)``."""
+
+    @abstractmethod
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return the closed interval ``(lo, hi)`` outside which the membership is (nearly) 0."""
+
+    def piecewise_linear(self) -> tuple[FloatArray, FloatArray] | None:
+        """Return breakpoints ``(xs, ys)`` with ``np.interp(x, xs, ys) == membership(x)``, or None.
+
+        Returns
+        -------
+        tuple of ndarray, shape (P,) each, or None
+            Non-decreasing ``xs`` and the membership ``ys`` there, with the end values holding
+            outside ``[xs[0], xs[-1]]``; ``None`` for curved and Sugeno families.
+        """
+        return None
+
+    def to_params(self) -> dict[str, Any]:
+        """Return the YAML-friendly dict of this term: ``type`` first, no default values.
+
+        Examples
+        --------
+        >>> Triangle(a=0, b=1, c=2).to_params()
+        {'type': 'triangle', 'a': 0.0, 'b': 1.0, 'c': 2.0}
+        """
+        fields = self.model_dump(exclude_defaults=True, exclude={"type"})
+        if "height" in fields:  # after the family's own parameters
+            fields["height"] = fields.pop("height")
+        return {"type": self.type, **_plain(fields)}
+
+
+class MembershipTerm(TermBase):
+    """A fuzzy set: ``membership(x) = height * shape(x)`` with values in ``[0, 1]``.
+
+    Attributes
+    ----------
+    height : float
+        Scale of the membership function, in ``[0, 1]`` (fuzzylite's term height); default 1.
+    """
+
+    height: Real = 1.0
+
+    @field_validator("height")
+    @classmethod
+    def _check_height(cls, value: float) -> float:
+        if not 0.0 <= value <= 1.0:
+            raise ValueError(f"expected height in [0, 1], got {value}")
+        return value
+
+    @abstractmethod
+    def _shape(self, x: FloatArray) -> FloatArray:
+        """Return the unscaled membership of ``x`` (any value at NaN entries: they are masked)."""
+
+    def membership(self, x: ArrayLike) -> FloatArray:
+        """Return the membership degree of every element of ``x``.
+
+        Parameters
+        ----------
+        x : array_like
+            Crisp values, any shape, in the variable's unit.
+
+        Returns
+        -------
+        ndarray, shape of ``np.atleast_1d(x)``
+            Degrees in ``[0, height]``; NaN where ``x`` is NaN.
+        """
+        points = _as_points(x)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            shape = self._shape(points)
+        y: FloatArray = self.height * np.where(np.isnan(points), np.nan, shape)
+        return y
+
+
+class Triangle(MembershipTerm):
+    r"""Triangle with feet ``a``, ``c`` and peak ``b`` (``a <= b <= c``, ``a < c``).
+
+    .. math:: \mu(x) = \max\left(0, \min\left(\frac{x-a}{b-a}, \frac{c-x}{c-b}\right)\right)
+
+    A vertical side is allowed (``a == b`` or ``b == c``); the membership at the peak is then 1.
+
+    Examples
+    --------
+    >>> Triangle(a=0, b=1, c=3).membership([-1.0, 0.5, 1.0, 2.0, 3.0])
+    array([0. , 0.5, 1. , 0.5, 0. ])
+    """
+
+    type: Literal["triangle"] = "triangle"
+    a: Real
+    b: Real
+    c: Real
+
+    @model_validator(mode="after")
+    def _check_order(self) -> Triangle:
+        if not (self.a <= self.b <= self.c and self.a < self.c):
+            raise ValueError(
+                f"expected a <= b <= c with a < c, got a={self.a}, b={self.b}, c={self.c}"
+            )
+        return self
+
+    def _shape(self, x: FloatArray) -> FloatArray:
+        a, b, c = self.a, self.b, self.c
+        rising = (x - a) / (b - a)
+        falling = (c - x) / (c - b)
+        inner = np.where(x == b, 1.0, np.where(x < b, rising, falling))
+        return np.where((x < a) | (x > c), 0.0, inner)
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return ``(a, c)``."""
+        return (self.a, self.c)
+
+    def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
+        """Return ``([a, b, c], [0, h, 0])``; a vertical right side ends just above ``c``."""
+        right = np.nextafter(self.c, np.inf) if self.b == self.c else self.c
+        xs = np.array([self.a, self.b, right])
+        return xs, self.height * np.array([0.0, 1.0, 0.0])
+
+
+class Trapezoid(MembershipTerm):
+    r"""Trapezoid with feet ``a``, ``d`` and plateau ``[b, c]`` (``a <= b <= c <= d``, ``a < d``).
+
+    Open shoulders: ``a = b = -inf`` gives membership 1 for all ``x <= c``; ``c = d = +inf``
+    gives 1 for all ``x >= b`` (``a = -inf`` alone, or ``d = +inf`` alone, means the same).
+    No other infinities are allowed.
+
+    Examples
+    --------
+    >>> Trapezoid(a=0, b=1, c=2, d=4).membership([0.5, 1.5, 3.0, 5.0])
+    array([0.5, 1. , 0.5, 0. ])
+    >>> Trapezoid(a="-inf", b="-inf", c=0, d=1).membership([-1e9, 0.25])
+    array([1.  , 0.75])
+    """
+
+    type: Literal["trapezoid"] = "trapezoid"
+    a: ExtendedReal
+    b: ExtendedReal
+    c: ExtendedReal
+    d: ExtendedReal
+
+    @model_validator(mode="after")
+    def _check_order(self) -> Trapezoid:
+        bad = [f"{k}={v}" for k, v in (("a", self.a), ("b", self.b)) if v == math.inf]
+        bad += [f"{k}={v}" for k, v in (("c", self.c), ("d", self.d)) if v == -math.inf]
+        if bad:
+            raise ValueError(
+                "expected a, b finite or -inf and c, d finite or +inf (open shoulders), "
+                f"got {', '.join(bad)}"
+            )
+        if not (self.a <= self.b <= self.c <= self.d and self.a < self.d):
+            raise ValueError(
+                "expected a <= b <= c <= d with a < d, "
+                f"got a={self.a}, b={self.b}, c={self.c}, d={self.d}"
+            )
+        return self
+
+    def _shape(self, x: FloatArray) -> FloatArray:
+        a, b, c, d = self.a, self.b, self.c, self.d
+        rising = (x - a) / (b - a)
+        falling = (d - x) / (d - c)
+        top = ((b <= x) & (x <= c)) | ((a == -math.inf) & (x < b)) | ((d == math.inf) & (x > c))
+        inner = np.where(top, 1.0, np.where(x < b, rising, falling))
+        return np.where((x < a) | (x > d), 0.0, inner)
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return ``(a, d)`` (infinite for an open shoulder)."""
+        return (self.a, self.d)
+
+    def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
+        """Return the finite vertices with their memberships; shoulders become flat ends."""
+        pts: list[tuple[float, float]] = []
+        if self.a != -math.inf:
+            pts += [(self.a, 0.0), (self.b, 1.0)]
+        if self.d != math.inf:
+            right = float(np.nextafter(self.d, np.inf)) if self.c == self.d else self.d
+            pts += [(self.c, 1.0), (right, 0.0)]
+        if not pts:  # both shoulders open: membership 1 everywhere
+            pts = [(0.0, 1.0), (1.0, 1.0)]
+        xs, ys = (np.array(v) for v in zip(*pts, strict=True))
+        return xs, self.height * ys
+
+
+class Gaussian(MembershipTerm):
+    r"""Gaussian bell ``exp(-(x - mean)^2 / (2 sigma^2))``, ``sigma > 0``.
+
+    Examples
+    --------
+    >>> Gaussian(mean=1, sigma=2).membership([1.0, 3.0]).round(6)
+    array([1.      , 0.606531])
+    """
+
+    type: Literal["gaussian"] = "gaussian"
+    mean: Real
+    sigma: Real
+
+    @field_validator("sigma")
+    @classmethod
+    def _check_sigma(cls, value: float) -> float:
+        if value <= 0.0:
+            raise ValueError(f"expected sigma > 0, got {value}")
+        return value
+
+    def _shape(self, x: FloatArray) -> FloatArray:
+        return np.exp(-np.square(x - self.mean) / (2.0 * self.sigma**2))
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return where the shape is at least ``tolerance``: ``mean ± sigma sqrt(2 ln(1/tol))``."""
+        half = self.sigma * math.sqrt(2.0 * math.log(1.0 / tolerance))
+        return (self.mean - half, self.mean + half)
+
+
+class Bell(MembershipTerm):
+    r"""Generalised bell ``1 / (1 + |(x - center) / width|^(2 slope))``, width, slope > 0.
+
+    Examples
+    --------
+    >>> Bell(center=0, width=2, slope=1).membership([0.0, 2.0, 4.0])
+    array([1. , 0.5, 0.2])
+    """
+
+    type: Literal["bell"] = "bell"
+    center: Real
+    width: Real
+    slope: Real
+
+    @field_validator("width", "slope")
+    @classmethod
+    def _check_positive(cls, value: float) -> float:
+        if value <= 0.0:
+            raise ValueError(f"expected a number > 0, got {value}")
+        return value
+
+    def _shape(self, x: FloatArray) -> FloatArray:
+        return 1.0 / (1.0 + np.power(np.abs((x - self.center) / self.width), 2.0 * self.slope))
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return where the shape is at least ``tolerance`` (infinite for very flat bells)."""
+        exponent = math.log(1.0 / tolerance - 1.0) / (2.0 * self.slope)
+        half = self.width * math.exp(exponent) if exponent < 700.0 else math.inf
+        return (self.center - half, self.center + half)
+
+
+class Sigmoid(MembershipTerm):
+    r"""Sigmoid ``1 / (1 + exp(-slope (x - center)))``; ``slope != 0`` (negative: falling).
+
+    Computed without overflow for any ``x``.
+
+    Examples
+    --------
+    >>> Sigmoid(center=0, slope=2).membership([-1e6, 0.0, 1e6])
+    array([0. , 0.5, 1. ])
+    """
+
+    type: Literal["sigmoid"] = "sigmoid"
+    center: Real
+    slope: Real
+
+    @field_validator("slope")
+    @classmethod
+    def _check_slope(cls, value: float) -> float:
+        if value == 0.0:
+            raise ValueError(f"expected a non-zero slope, got {value}")
+        return value
+
+    def _shape(self, x: FloatArray) -> FloatArray:
+        z = self.slope * (x - self.center)
+        e = np.exp(-np.abs(z))
+        return np.where(z >= 0.0, 1.0 / (1.0 + e), e / (1.0 + e))
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return the half-line where the shape is at least ``tolerance``."""
+        edge = self.center - math.log(1.0 / tolerance - 1.0) / self.slope
+        return (edge, math.inf) if self.slope > 0 else (-math.inf, edge)
+
+
+_PointList = tuple[tuple[float, float], ...]
+
+
+class Points(MembershipTerm):
+    """Piecewise-linear set through ``points`` ``(x, y)``; end values hold outside.
+
+    ``x`` is non-decreasing (a repeated ``x`` makes a vertical step), ``y`` in ``[0, 1]``; at
+    least two points. Equal to fuzzylite's ``Discrete`` term.
+
+    Examples
+    --------
+    >>> Points(points=[(0, 0), (1, 1), (3, 0.5)]).membership([-5.0, 0.5, 2.0, 9.0])
+    array([0.  , 0.5 , 0.75, 0.5 ])
+    """
+
+    type: Literal["points"] = "points"
+    points: tuple[tuple[Real, Real], ...]
+
+    @field_validator("points")
+    @classmethod
+    def _check_points(cls, value: _PointList) -> _PointList:
+        if len(value) < 2:
+            raise ValueError(f"expected at least 2 points, got {len(value)}")
+        for i in range(1, len(value)):
+            if value[i][0] < value[i - 1][0]:
+                raise ValueError(
+                    f"expected non-decreasing x, got x={value[i][0]} at points[{i}] "
+                    f"after x={value[i - 1][0]}"
+                )
+        for i, (_, y) in enumerate(value):
+            if not 0.0 <= y <= 1.0:
+                raise ValueError(f"expected y in [0, 1], got y={y} at points[{i}]")
+        return value
+
+    def _xy(self) -> tuple[FloatArray, FloatArray]:
+        arr = np.array(self.points, dtype=float)
+        return arr[:, 0], arr[:, 1]
+
+    def _shape(self, x: FloatArray) -> FloatArray:
+        xs, ys = self._xy()
+        return np.interp(x, xs, ys)
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return the closure of where the membership is positive; ``(nan, nan)`` if nowhere."""
+        xs, ys = self._xy()
+        positive = np.flatnonzero(ys > 0.0)
+        if positive.size == 0:
+            return (math.nan, math.nan)
+        first, last = int(positive[0]), int(positive[-1])
+        lo = -math.inf if first == 0 else float(xs[first - 1])
+        hi = math.inf if last == xs.size - 1 else float(xs[last + 1])
+        return (lo, hi)
+
+    def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
+        """Return the points themselves (heights scaled)."""
+        xs, ys = self._xy()
+        return xs, self.height * ys
+
+
+class Constant(TermBase):
+    """Zero-order Sugeno output level ``value``.
+
+    ``membership(x)`` is ``value`` everywhere (fuzzylite's semantics, not clipped to [0, 1]),
+    except NaN where ``x`` is NaN.
+
+    Examples
+    --------
+    >>> Constant(value=-2.5).evaluate({}, 3)
+    array([-2.5, -2.5, -2.5])
+    """
+
+    type: Literal["constant"] = "constant"
+    value: Real
+
+    def membership(self, x: ArrayLike) -> FloatArray:
+        """Return ``value`` with the shape of ``np.atleast_1d(x)`` (NaN where ``x`` is NaN)."""
+        points = _as_points(x)
+        y: FloatArray = np.where(np.isnan(points), np.nan, self.value)
+        return y
+
+    def evaluate(self, inputs: Mapping[str, ArrayLike], n: int) -> FloatArray:
+        """Return the output level for a batch of ``n`` points.
+
+        Parameters
+        ----------
+        inputs : mapping of str to array_like
+            Input values by variable name (unused).
+        n : int
+            Batch size.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``value`` everywhere.
+        """
+        return np.full(n, self.value)
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return ``(-inf, inf)``."""
+        return (-math.inf, math.inf)
+
+
+class Linear(TermBase):
+    r"""First-order Sugeno output ``z = sum_i coefficients[i] * inputs[i] + constant``.
+
+    A linear term has no membership function (:meth:`membership` raises ``TypeError``).
+
+    Examples
+    --------
+    >>> term = Linear(coefficients={"d": 2.0, "e": -1.0}, constant=0.5)
+    >>> term.evaluate({"d": [1.0, 2.0], "e": [0.0, 3.0]}, 2)
+    array([2.5, 1.5])
+    """
+
+    type: Literal["linear"] = "linear"
+    coefficients: dict[str, Real] = Field(default_factory=dict)
+    constant: Real = 0.0
+
+    def __hash__(self) -> int:
+        return hash((self.type, tuple(sorted(self.coefficients.items())), self.constant))
+
+    def membership(self, x: ArrayLike) -> FloatArray:
+        """Raise ``TypeError``: a linear term is evaluated from the inputs, see :meth:`evaluate`."""
+        raise TypeError(
+            "a linear term has no membership function; evaluate it with Linear.evaluate(inputs, n)"
+        )
+
+    def evaluate(self, inputs: Mapping[str, ArrayLike], n: int) -> FloatArray:
+        """Return the output level for a batch of ``n`` points.
+
+        Parameters
+        ----------
+        inputs : mapping of str to array_like
+            Input values by variable name, each broadcastable to shape (n,).
+        n : int
+            Batch size.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``sum(coefficients[name] * inputs[name]) + constant``.
+
+        Raises
+        ------
+        InputError
+            When an input named in ``coefficients`` is missing from ``inputs``.
+        """
+        missing = [name for name in self.coefficients if name not in inputs]
+        if missing:
+            raise InputError(
+                f"expected values for inputs {missing} of a linear term, "
+                f"got inputs {sorted(inputs)}"
+            )
+        total = np.zeros(n)
+        for name, coefficient in self.coefficients.items():
+            total = total + coefficient * np.broadcast_to(np.asarray(inputs[name], float), (n,))
+        return total + self.constant
+
+    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
+        """Return ``(-inf, inf)``."""
+        return (-math.inf, math.inf)
+
+
+SugenoTerm = Constant | Linear
+"""The Takagi–Sugeno output levels."""
+
+
+def is_sugeno_term(term: TermBase) -> TypeGuard[Constant | Linear]:
+    """Return whether ``term`` is a Sugeno output level (constant or linear).
+
+    Examples
+    --------
+    >>> is_sugeno_term(Constant(value=1.0)), is_sugeno_term(Triangle(a=0, b=1, c=2))
+    (True, False)
+    """
+    return isinstance(term, Constant | Linear)
+
+
+Term = Annotated[
+    Triangle | Trapezoid | Gaussian | Bell | Sigmoid | Constant | Linear | Points,
+    Field(discriminator="type"),
+]
+"""Any term, discriminated by its ``type`` field (for pydantic models and ``TypeAdapter``)."""
+
+_FAMILIES: Final[tuple[type[TermBase], ...]] = (
+    Triangle,
+    Trapezoid,
+    Gaussian,
+    Bell,
+    Sigmoid,
+    Constant,
+    Linear,
+    Points,
+)
+
+TERM_TYPES: Final[dict[str, type[TermBase]]] = {
+    family.model_fields["type"].default: family for family in _FAMILIES
+}
+"""The registry of term families: ``type`` name -> class, in declaration order."""
