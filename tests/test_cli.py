@@ -130,3 +130,31 @@ def test_eval_needs_exactly_one_source() -> None:
 def test_no_arguments_prints_help() -> None:
     result = RUNNER.invoke(app, [])
     assert "validate" in result.output
+
+
+def test_validate_alias_bomb_fails_fast_with_a_message(tmp_path: Path) -> None:
+    lines = ['a0: &a0 ["x", "x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    for i in range(1, 10):
+        lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]")
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("\n".join(lines) + "\n")
+    result = RUNNER.invoke(app, ["validate", str(bomb)])
+    assert result.exit_code == 1
+    assert f"{bomb}:" in result.stderr and "alias" in result.stderr
+
+
+def test_validate_huge_file_is_refused_before_reading(tmp_path: Path) -> None:
+    big = tmp_path / "big.yaml"
+    with big.open("wb") as fh:
+        fh.truncate(100 * 1024 * 1024)  # sparse: 100 MB without writing them
+    result = RUNNER.invoke(app, ["validate", str(big)])
+    assert result.exit_code == 1
+    assert f"{big}" in result.stderr and "Traceback" not in result.output
+
+
+def test_validate_deep_nesting_is_a_clear_error(tmp_path: Path) -> None:
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("name: x\ninputs: " + "[" * 5000 + "]" * 5000 + "\n")
+    result = RUNNER.invoke(app, ["validate", str(deep)])
+    assert result.exit_code == 1
+    assert f"{deep}:" in result.stderr and "Traceback" not in result.output

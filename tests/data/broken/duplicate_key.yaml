@@ -1,4 +1,4 @@
-# expect: 9:3: duplicate key 'd'
+# expect: 10:3: duplicate key 'd'
 name: broken
 inputs:
   d:

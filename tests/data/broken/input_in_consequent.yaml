@@ -1,4 +1,4 @@
-# expect: 25:28: rules.list[0]
+# expect: 26:23: rules.list[0]: input variable 'e' assigned in the consequent
 name: broken
 inputs:
   d:

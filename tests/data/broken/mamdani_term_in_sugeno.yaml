@@ -1,4 +1,4 @@
-# expect: 20:11: outputs.F.terms.Z.type
+# expect: 20:17: outputs.F.terms.Z.type: defuzzifier 'weighted_average' needs output terms
 name: broken
 inputs:
   d:

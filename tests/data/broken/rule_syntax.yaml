@@ -1,4 +1,4 @@
-# expect: 25:14: rules.list[0]: expected 'is'
+# expect: 26:12: rules.list[0]: expected 'is' after variable 'd', got 'iss'
 name: broken
 inputs:
   d:

@@ -1,4 +1,4 @@
-# expect: 26:18: rules.list[1]: unknown term of input 'd' 'CLL'
+# expect: 27:15: rules.list[1]: unknown term of input 'd' 'CLL'
 name: broken
 inputs:
   d:

@@ -1,4 +1,4 @@
-# expect: 29:10: rules.table.cells.P: expected 3 cells
+# expect: 31:10: rules.table.cells.P: expected 3 cells
 name: broken
 inputs:
   d:

@@ -1,4 +1,4 @@
-# expect: 28:17: rules.table.cells.N[1]: unknown term of output 'F' 'LBB'
+# expect: 30:15: rules.table.cells.N[1]: unknown term of output 'F' 'LBB'
 name: broken
 inputs:
   d:

@@ -1,4 +1,4 @@
-# expect: 14:10: inputs.e.terms.P
+# expect: 14:17: inputs.e.terms.P.type
 name: broken
 inputs:
   d:

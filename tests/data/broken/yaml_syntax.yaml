@@ -1,4 +1,4 @@
-# expect: 5:5: 
+# expect: 8:7: did not find expected
 name: broken
 inputs:
   d:
