@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from cli import ruleset_cmds
+from cli import ruleset_cmds, simulate_cmds
 from cli._common import set_debug
 
 app = typer.Typer(
@@ -32,6 +32,7 @@ def _main(
 
 
 ruleset_cmds.register(app)
+simulate_cmds.register(app)
 
 if __name__ == "__main__":  # pragma: no cover
     app()
