@@ -13,6 +13,7 @@ import typer
 from cli._common import EXIT_USAGE, fail, stdout_is_terminal, user_errors
 
 if TYPE_CHECKING:
+    from plant.scenario import Scenario
     from plant.simulate import SimResult
 
 
@@ -47,12 +48,10 @@ def _format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(f"  {k:<{width}}  {fmt(v)}" for k, v in metrics.items())
 
 
-def _write_figures(result: SimResult, out: Path, animate: bool) -> list[Path]:
-    try:
-        from plant import figures
-    except ImportError:  # figures arrive with the views work; data and metrics do not need them
-        return []
-    return list(figures.write_all(result, out, animate=animate))
+def _write_figures(result: SimResult, scenario: Scenario, out: Path, animate: bool) -> list[Path]:
+    from plant import figures
+
+    return figures.write_all(result, scenario, out, animate=animate)
 
 
 def simulate(
@@ -111,7 +110,7 @@ def simulate(
         result.save_csv(folder / "result.csv")
         metrics = result.metrics.to_dict()
         (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-        written = _write_figures(result, folder, animation) if figures else []
+        written = _write_figures(result, spec, folder, animation) if figures else []
     if as_json:
         typer.echo(json.dumps(metrics, indent=2))
         return

@@ -1,0 +1,355 @@
+"""Figures of a simulation run: workspace snapshots, time series, energy, and an animation.
+
+Compute and draw apart: every function takes a finished :class:`~plant.simulate.SimResult` and the
+:class:`~plant.scenario.Scenario` it came from (for the arm's lengths and the obstacles' shapes),
+draws on an ``ax``/``fig`` it is given or creates a :class:`matplotlib.figure.Figure` of its own
+(no pyplot state, so everything renders headless), and returns what it drew.
+
+- :func:`plot_workspace` — like the paper's Fig. 3: the arm at regular instants, obstacles where
+  they were at those instants and their trails, the start and goal poses.
+- :func:`plot_time_series` — like Fig. 4: joint angles, velocities, position errors and the
+  signed obstacle distances.
+- :func:`plot_energy` — V(t), currents and voltages.
+- :func:`write_animation` — an animated GIF of the run.
+- :func:`write_all` — all of them into a folder.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from fuzzyrled._types import FloatArray
+from plant.sensing import Box, Disc, Obstacle, Segment
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from plant.scenario import Scenario
+    from plant.simulate import SimResult
+
+JOINT_COLOURS = ("tab:blue", "tab:orange")
+OBSTACLE_COLOUR = "tab:red"
+
+
+def _figure(width: float, height: float) -> Figure:
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), layout="constrained")
+
+
+def _arm_points(lengths: Sequence[float], q: FloatArray) -> FloatArray:
+    """Base, elbow and tip: shape (..., 3, 2) for q of shape (..., 2)."""
+    q = np.asarray(q, dtype=float)
+    elbow = lengths[0] * np.stack([np.cos(q[..., 0]), np.sin(q[..., 0])], axis=-1)
+    tip = elbow + lengths[1] * np.stack(
+        [np.cos(q[..., 0] + q[..., 1]), np.sin(q[..., 0] + q[..., 1])], axis=-1
+    )
+    return np.stack([np.zeros_like(elbow), elbow, tip], axis=-2)
+
+
+def _obstacle_patch(obstacle: Obstacle, reference: FloatArray, **style: Any) -> Any:
+    """A matplotlib patch of ``obstacle`` with its reference point at ``reference``."""
+    from matplotlib.patches import Circle, Polygon, Rectangle
+
+    if isinstance(obstacle, Disc):
+        return Circle(tuple(reference), obstacle.radius, **style)
+    if isinstance(obstacle, Segment):
+        offset = np.subtract(obstacle.end, obstacle.start)
+        points = np.array([reference, reference + offset])
+        width = max(obstacle.thickness, 0.04)
+        direction = offset / np.linalg.norm(offset)
+        normal = np.array([-direction[1], direction[0]]) * width / 2
+        corners = [points[0] + normal, points[1] + normal, points[1] - normal, points[0] - normal]
+        return Polygon(corners, closed=True, **style)
+    assert isinstance(obstacle, Box)
+    w, h = obstacle.size
+    angle = obstacle.angle
+    c, s = math.cos(angle), math.sin(angle)
+    corner = np.asarray(reference) - np.array([c * w / 2 - s * h / 2, s * w / 2 + c * h / 2])
+    return Rectangle(tuple(corner), w, h, angle=math.degrees(angle), **style)
+
+
+def _visible(result: SimResult, k: int, j: int) -> bool:
+    """Whether obstacle j exists (has appeared) at sample k."""
+    oc = result.obstacle_clearance
+    if oc.size == 0:
+        return True
+    return bool(np.isfinite(oc[k, j]))
+
+
+def plot_workspace(
+    result: SimResult,
+    scenario: Scenario,
+    *,
+    ax: Axes | None = None,
+    snapshots: int = 12,
+) -> Axes:
+    """Draw the arm at regular instants among the obstacles (the paper's Fig. 3).
+
+    Parameters
+    ----------
+    result : SimResult
+    scenario : Scenario
+        The run's scenario (arm lengths, obstacle shapes, start and goal).
+    ax : Axes, optional
+        Where to draw; a new figure when omitted.
+    snapshots : int
+        Number of arm poses drawn, evenly spaced in time, light (early) to dark (late).
+
+    Returns
+    -------
+    Axes
+    """
+    from matplotlib import colormaps
+
+    if ax is None:
+        ax = _figure(6.4, 6.0).add_subplot()
+    lengths = scenario.arm.lengths
+    obstacles = scenario.build_obstacles()
+    n = len(result.time)
+    picks = np.unique(np.linspace(0, n - 1, max(2, snapshots)).round().astype(int))
+    cmap = colormaps["Blues"]
+    for rank, k in enumerate(picks):
+        shade = 0.3 + 0.7 * rank / max(1, len(picks) - 1)
+        pts = _arm_points(lengths, result.q[k])
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color=cmap(shade), lw=2.2, ms=3.5, zorder=3)
+        ax.annotate(
+            f"{result.time[k]:.0f} s",
+            pts[2],
+            fontsize=7,
+            color=cmap(shade),
+            xytext=(3, 3),
+            textcoords="offset points",
+        )
+        for j, obstacle in enumerate(obstacles):
+            if _visible(result, k, j):
+                ax.add_patch(
+                    _obstacle_patch(
+                        obstacle,
+                        result.obstacles[k, j],
+                        facecolor=OBSTACLE_COLOUR,
+                        alpha=0.08 + 0.25 * shade,
+                        edgecolor="none",
+                        zorder=2,
+                    )
+                )
+    for j, obstacle in enumerate(obstacles):
+        trail = result.obstacles[:, j]
+        ax.plot(
+            trail[:, 0],
+            trail[:, 1],
+            ":",
+            color=OBSTACLE_COLOUR,
+            lw=1.2,
+            label="obstacle trail" if j == 0 else None,
+        )
+        name = obstacle.name or f"obstacle {j + 1}"
+        ax.annotate(
+            name,
+            trail[-1],
+            fontsize=8,
+            color=OBSTACLE_COLOUR,
+            xytext=(4, -10),
+            textcoords="offset points",
+        )
+    start = _arm_points(lengths, np.radians(scenario.start.q_deg))
+    goal = _arm_points(lengths, np.radians(scenario.goal.q_deg))
+    ax.plot(start[:, 0], start[:, 1], "--", color="0.4", lw=1.5, label="start")
+    ax.plot(goal[:, 0], goal[:, 1], "--", color="tab:green", lw=2, label="goal")
+    reach = sum(lengths)
+    ax.add_patch(_circle_outline(reach))
+    ax.plot([0], [0], "ks", ms=7, zorder=4)
+    _frame(ax, reach, result.obstacles)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{result.scenario_name}: {result.status} at {result.time[-1]:.1f} s")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left", fontsize=8)
+    return ax
+
+
+def _frame(ax: Axes, reach: float, obstacles: FloatArray) -> None:
+    """Equal-aspect limits holding the reach circle and the obstacles' paths (within 2 reaches)."""
+    lo = np.array([-reach, -reach])
+    hi = np.array([reach, reach])
+    if obstacles.size:
+        pts = obstacles.reshape(-1, 2)
+        pts = pts[np.all(np.abs(pts) < 2 * reach, axis=1)]
+        if len(pts):
+            lo = np.minimum(lo, pts.min(axis=0))
+            hi = np.maximum(hi, pts.max(axis=0))
+    margin = 0.3
+    ax.set_aspect("equal")
+    ax.set_xlim(lo[0] - margin, hi[0] + margin)
+    ax.set_ylim(lo[1] - margin, hi[1] + margin)
+
+
+def _circle_outline(radius: float) -> Any:
+    from matplotlib.patches import Circle
+
+    return Circle((0, 0), radius, fill=False, ls="-", lw=0.6, color="0.75", label="reach")
+
+
+def plot_time_series(result: SimResult, *, fig: Figure | None = None) -> Figure:
+    """Joint angles, velocities, position errors and obstacle distances (the paper's Fig. 4).
+
+    Returns
+    -------
+    Figure
+        Four stacked panels sharing the time axis.
+    """
+    fig = fig if fig is not None else _figure(7.0, 8.0)
+    axes = fig.subplots(4, 1, sharex=True)
+    t = result.time
+    for i in range(2):
+        style = {"color": JOINT_COLOURS[i], "label": f"joint {i + 1}"}
+        axes[0].plot(t, np.degrees(result.q[:, i]), **style)
+        axes[0].axhline(
+            np.degrees(result.q[-1, i] - result.e[-1, i]), color=JOINT_COLOURS[i], ls="--", lw=0.8
+        )
+        axes[1].plot(t, result.qd[:, i], **style)
+        axes[2].plot(t, np.degrees(result.e[:, i]), **style)
+        axes[3].plot(t, result.d[:, i], **style)
+    clearance = np.where(np.isfinite(result.clearance), result.clearance, np.nan)
+    axes[3].plot(t, clearance, color="k", lw=1, ls=":", label="min clearance")
+    axes[3].axhline(0, color=OBSTACLE_COLOUR, lw=0.8)
+    labels = ["q [deg]\n(dashed: goal)", "q̇ [rad/s]", "e = q − q_d [deg]", "d [m]"]
+    for ax, label in zip(axes, labels, strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[3].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{result.scenario_name}: joint motion and obstacle distances")
+    return fig
+
+
+def plot_energy(result: SimResult, *, fig: Figure | None = None) -> Figure:
+    """The Lyapunov function V(t), armature currents and voltages.
+
+    Returns
+    -------
+    Figure
+        Three stacked panels sharing the time axis.
+    """
+    fig = fig if fig is not None else _figure(7.0, 6.5)
+    axes = fig.subplots(3, 1, sharex=True)
+    t = result.time
+    axes[0].semilogy(t, np.maximum(result.lyapunov, 1e-12), color="tab:purple")
+    axes[0].set_ylabel("V [J]")
+    for i in range(2):
+        axes[1].plot(t, result.current[:, i], color=JOINT_COLOURS[i], label=f"I{i + 1}")
+        axes[1].plot(
+            t, result.i_d[:, i], color=JOINT_COLOURS[i], ls="--", lw=0.9, label=f"I_d{i + 1}"
+        )
+        axes[2].plot(t, result.voltage[:, i], color=JOINT_COLOURS[i], label=f"u{i + 1}")
+    axes[1].set_ylabel("current [A]")
+    axes[2].set_ylabel("voltage u_e [V]")
+    axes[1].legend(fontsize=8, ncol=4, loc="upper right")
+    axes[2].legend(fontsize=8, ncol=2, loc="upper right")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle("V = ½ aᵀMa + ½ ηᵀLη, currents and voltages")
+    return fig
+
+
+def write_animation(
+    result: SimResult,
+    scenario: Scenario,
+    path: str | Path,
+    *,
+    fps: int = 10,
+    max_frames: int = 150,
+) -> Path:
+    """Write an animated GIF of the arm and the obstacles moving.
+
+    Parameters
+    ----------
+    result, scenario
+        The run and its scenario.
+    path : str or Path
+        Output ``.gif`` file.
+    fps : int
+        Frames per second of the GIF.
+    max_frames : int
+        Frames are sampled evenly from the run, at most this many.
+
+    Returns
+    -------
+    Path
+    """
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig = _figure(4.8, 4.6)
+    ax = fig.add_subplot()
+    lengths = scenario.arm.lengths
+    obstacles = scenario.build_obstacles()
+    reach = sum(lengths)
+    goal = _arm_points(lengths, np.radians(scenario.goal.q_deg))
+    ax.plot(goal[:, 0], goal[:, 1], "--", color="tab:green", lw=1.5, label="goal")
+    ax.add_patch(_circle_outline(reach))
+    _frame(ax, reach, result.obstacles)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    (arm_line,) = ax.plot([], [], "-o", color="tab:blue", lw=3, ms=5)
+    patches = [
+        ax.add_patch(
+            _obstacle_patch(
+                o, result.obstacles[0, j], facecolor=OBSTACLE_COLOUR, alpha=0.6, edgecolor="none"
+            )
+        )
+        for j, o in enumerate(obstacles)
+    ]
+    title = ax.set_title("")
+    frames = np.unique(np.linspace(0, len(result.time) - 1, max_frames).round().astype(int))
+
+    def draw(k: int) -> list[Any]:
+        pts = _arm_points(lengths, result.q[k])
+        arm_line.set_data(pts[:, 0], pts[:, 1])
+        for j, (patch, obstacle) in enumerate(zip(patches, obstacles, strict=True)):
+            patch.remove()
+            patches[j] = ax.add_patch(
+                _obstacle_patch(
+                    obstacle,
+                    result.obstacles[k, j],
+                    facecolor=OBSTACLE_COLOUR,
+                    alpha=0.6 if _visible(result, k, j) else 0.0,
+                    edgecolor="none",
+                )
+            )
+        title.set_text(f"{result.scenario_name}  t = {result.time[k]:5.1f} s")
+        return [arm_line, title, *patches]
+
+    animation = FuncAnimation(fig, draw, frames=frames, blit=False)
+    out = Path(path)
+    animation.save(str(out), writer=PillowWriter(fps=fps), dpi=80)
+    return out
+
+
+def write_all(
+    result: SimResult, scenario: Scenario, folder: str | Path, *, animate: bool = True
+) -> list[Path]:
+    """Write workspace.png, time_series.png, energy.png (and run.gif) into ``folder``."""
+    out = Path(folder)
+    written = []
+    ax = plot_workspace(result, scenario)
+    path = out / "workspace.png"
+    ax.get_figure(root=True).savefig(path, dpi=110)  # type: ignore[union-attr]
+    written.append(path)
+    for name, fig in (
+        ("time_series.png", plot_time_series(result)),
+        ("energy.png", plot_energy(result)),
+    ):
+        fig.savefig(out / name, dpi=110)
+        written.append(out / name)
+    if animate:
+        written.append(write_animation(result, scenario, out / "run.gif"))
+    return written
