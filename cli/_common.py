@@ -49,15 +49,17 @@ def user_errors() -> Iterator[None]:
 
 
 def load_ruleset(source: str) -> Ruleset:
-    """Load a ruleset from a path (any supported format) or a built-in name."""
-    from fuzzyrled.io.yaml import builtin_names, load, load_builtin
+    """Load a ruleset from a path (any supported format, by extension) or a built-in name."""
+    from fuzzyrled.io.formats import load
+    from fuzzyrled.io.yaml import builtin_names, load_builtin
+    from fuzzyrled.io.yaml import load as load_yaml
 
     path = Path(source)
     if path.exists() or os.sep in source or path.suffix:
         return load(path)
     if source in builtin_names():
         return load_builtin(source)
-    return load(path)  # raises the file-not-found error with the name the user gave
+    return load_yaml(path)  # raises the file-not-found error with the name the user gave
 
 
 def stdout_is_terminal() -> bool:

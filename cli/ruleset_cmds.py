@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from cli._common import EXIT_INVALID, EXIT_USAGE, fail, load_ruleset, user_errors
+from cli.view_cmds import DEFAULT_DPI, Dpi
 
 if TYPE_CHECKING:
     from fuzzyrled.engine import Controller
@@ -122,30 +123,47 @@ def render(rs: Ruleset) -> str:
 
 def show(
     file: Annotated[str, typer.Argument(help="Ruleset file (or built-in name).")],
+    plot: Annotated[
+        bool, typer.Option("--plot", help="Draw the rule table as a coloured grid (PNG) instead.")
+    ] = False,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="PNG file for --plot (default <name>_table.png).")
+    ] = None,
+    dpi: Dpi = DEFAULT_DPI,
 ) -> None:
-    """Print variables, terms and the rule table as a grid."""
+    """Print variables, terms and the rule table as a grid (or draw the table: --plot)."""
     with user_errors():
         rs = load_ruleset(file)
+    if plot:
+        from cli.view_cmds import save_rule_table
+
+        typer.echo(str(save_rule_table(rs, out, dpi)))
+        return
+    if out is not None:
+        fail("show: --out needs --plot", EXIT_USAGE)
     typer.echo(render(rs), nl=False)
 
 
 # ------------------------------------------------------------------------------ eval
 
 
-def parse_point(text: str) -> dict[str, float]:
+def parse_point(text: str, option: str = "--at") -> dict[str, float]:
     """``"d=0.5,e=-1"`` -> ``{"d": 0.5, "e": -1.0}``; a malformed text is a usage error."""
     point: dict[str, float] = {}
     for item in text.split(","):
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            fail(f"--at: expected name=value pairs separated by commas, got '{item}'", EXIT_USAGE)
+            fail(
+                f"{option}: expected name=value pairs separated by commas, got '{item}'",
+                EXIT_USAGE,
+            )
         try:
             number = float(value)
         except ValueError:
-            fail(f"--at: {name}: expected a number, got '{value.strip()}'", EXIT_USAGE)
+            fail(f"{option}: {name}: expected a number, got '{value.strip()}'", EXIT_USAGE)
         if not math.isfinite(number):
-            fail(f"--at: {name}: expected a finite number, got '{value.strip()}'", EXIT_USAGE)
+            fail(f"{option}: {name}: expected a finite number, got '{value.strip()}'", EXIT_USAGE)
         point[name] = number
     return point
 
@@ -195,16 +213,28 @@ def eval_(
         Path | None, typer.Option("--csv", help="Batch: a CSV file whose header names the inputs.")
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", help="Write the batch result here (default: stdout).")
+        Path | None,
+        typer.Option(
+            "--out",
+            help="Write the batch result here (default: stdout); with --plot, the PNG file "
+            "(default <name>_rules.png).",
+        ),
     ] = None,
     explain: Annotated[
         bool, typer.Option("--explain", help="Print the firing strength of each rule that fired.")
     ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    plot: Annotated[
+        bool,
+        typer.Option("--plot", help="With --at: draw the rule viewer (fired rules, aggregate)."),
+    ] = False,
+    dpi: Dpi = DEFAULT_DPI,
 ) -> None:
     """Evaluate a ruleset at one point (--at) or on a CSV batch (--csv)."""
     if (at is None) == (csv_in is None):
         fail("eval: give exactly one of --at or --csv", EXIT_USAGE)
+    if plot and at is None:
+        fail("eval: --plot draws one point: use it with --at, not --csv", EXIT_USAGE)
     columns: dict[str, list[float]] = (
         {k: [v] for k, v in parse_point(at).items()} if at is not None else read_csv(csv_in)  # type: ignore[arg-type]
     )
@@ -221,6 +251,11 @@ def eval_(
     n = len(next(iter(outputs.values())))
     if at is not None:
         _print_point(ctl, columns, outputs, evaluation, as_json)
+        if plot:
+            from cli.view_cmds import save_rule_viewer
+
+            point = {k: v[0] for k, v in columns.items()}
+            typer.echo(f"wrote {save_rule_viewer(ctl, point, out, dpi)}", err=True)
         return
     records = [
         {**{k: columns[k][i] for k in ctl.inputs}, **{k: float(outputs[k][i]) for k in ctl.outputs}}

@@ -4,13 +4,16 @@
 rule antecedents become index arrays over a table of propositions, consequents become arrays of
 rule and term indices, Mamdani output terms are sampled once on their universe. Evaluation touches
 only those arrays and is vectorised over the batch: the Python loops run over terms, rule groups
-and output assignments, never over samples.
+and output assignments, never over samples (the kernels are in :mod:`fuzzyrled.inference`).
 
 A zero-order Takagi–Sugeno rule base whose rules are all un-hedged product conjunctions of one
 term of each of two inputs (the paper's 6 × 5 table) is evaluated in factorised form: with
 membership vectors ``μ_r`` and ``μ_c`` of the two inputs, per-cell weight sums ``W`` and weighted
 consequents ``F``, the weighted average is ``(μ_rᵀ F μ_c) / (μ_rᵀ W μ_c)``: no rule-strength
 matrix at all. The general path computes the same numbers and is used for explanations.
+
+Outputs are finished one after the other, in declaration order: a formula term of a weighted
+output may read the final value of an output declared before it (fuzzylite's semantics).
 
 Examples
 --------
@@ -31,36 +34,30 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
-from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS, universe
-from fuzzyrled.errors import InputError, NoRuleFiredError, suggest
-from fuzzyrled.model import InputVariable, OutputVariable, Ruleset
-from fuzzyrled.norms import HEDGES, SNORMS, TNORMS, reduce_snorm, reduce_tnorm
+from fuzzyrled.defuzzify import universe
+from fuzzyrled.errors import InputError, suggest
+from fuzzyrled.inference import (
+    CompiledOutput,
+    OutputKind,
+    Program,
+    Tables,
+    aggregate,
+    bilinear_form,
+    consequent_degrees,
+    defuzzify,
+    finish_output,
+    levels,
+    memberships,
+    strengths,
+)
+from fuzzyrled.model import InputVariable, Ruleset
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, simple_conjunction
-from fuzzyrled.terms import Constant, Linear
+from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm
+
+__all__ = ["CHUNK", "Aggregate", "Controller", "Evaluation", "compile"]
 
 CHUNK = 32_768
 """Rows evaluated at a time: bounds memory (N × rules temporaries) and stays in cache."""
-
-# An antecedent program: ("p", k) | ("not", prog) | ("and", progs) | ("or", progs)
-Program = tuple[Any, ...]
-
-
-@dataclass(frozen=True, eq=False)
-class _Output:
-    """One output's compiled consequents."""
-
-    name: str
-    variable: OutputVariable
-    rule: IntArray  # (A,) rule index of each assignment
-    term: IntArray  # (A,) term index of each assignment
-    weight: FloatArray  # (A,) per-assignment weight
-    hedges: tuple[tuple[str, ...], ...]  # (A,) consequent hedges, applied to the degree
-    z_const: FloatArray  # (T,) constant term values (NaN for linear terms)
-    z_coef: FloatArray  # (T, n_in) linear coefficients (0 for constants)
-    z_intercept: FloatArray  # (T,) linear intercepts, constants' values
-    x: FloatArray  # (res,) Mamdani universe (empty for weighted outputs)
-    term_mu: FloatArray  # (T, res) Mamdani term memberships on x
-    bilinear: tuple[FloatArray, FloatArray] | None  # (W, F), shapes (T_rows, T_cols)
 
 
 @dataclass(frozen=True)
@@ -72,7 +69,8 @@ class Evaluation:
     outputs : dict of str to ndarray
         Crisp output per name, shape of the broadcast inputs (at least 1-D).
     strengths : ndarray, shape (N, n_rules)
-        Activation degree of each rule (antecedent value times rule weight), N = rows.
+        Activation degree of each rule (antecedent value times rule weight, after the
+        activation method), N = rows.
     fired : dict of str to ndarray of bool
         Per output, shape (N,): whether any rule assigning it fired.
     """
@@ -80,6 +78,43 @@ class Evaluation:
     outputs: dict[str, FloatArray]
     strengths: FloatArray
     fired: dict[str, BoolArray]
+
+
+@dataclass(frozen=True)
+class Aggregate:
+    """What the rules of one output contribute at each point, before defuzzification.
+
+    Built by :meth:`Controller.aggregate` with the same code as the crisp value, for plots
+    (the rule viewer) and explanations. ``A`` is the number of rule consequents assigning this
+    output, ``R`` the resolution of a Mamdani output universe.
+
+    Attributes
+    ----------
+    rule, term : ndarray of int, shape (A,)
+        Rule index and output-term index of each consequent.
+    degree : ndarray, shape (N, A)
+        Activation degree of each consequent: rule strength times the weights, hedged.
+    level : ndarray, shape (N, A)
+        Takagi–Sugeno (or Tsukamoto) output level ``z`` of each consequent, in the output's unit
+        (NaN for a Mamdani output).
+    x : ndarray, shape (R,)
+        Sample points of a Mamdani output universe (empty for a Sugeno output).
+    implied : ndarray, shape (N, A, R)
+        Each consequent's term shaped by its degree through the implication t-norm.
+    mu : ndarray, shape (N, R)
+        The implied sets aggregated by the aggregation s-norm (what is defuzzified).
+    value : ndarray, shape (N,)
+        The crisp output, as the controller returns it.
+    """
+
+    rule: IntArray
+    term: IntArray
+    degree: FloatArray
+    level: FloatArray
+    x: FloatArray
+    implied: FloatArray
+    mu: FloatArray
+    value: FloatArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,12 +142,7 @@ class Controller:
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
     rule_texts: tuple[str, ...]
-    _in_vars: tuple[InputVariable, ...] = field(repr=False)
-    _props: tuple[tuple[int, int, tuple[str, ...]], ...] = field(repr=False)
-    _groups: tuple[tuple[IntArray, IntArray], ...] = field(repr=False)
-    _others: tuple[tuple[int, Program], ...] = field(repr=False)
-    _weights: FloatArray = field(repr=False)
-    _outs: tuple[_Output, ...] = field(repr=False)
+    _tables: Tables = field(repr=False)
     _bilinear_inputs: tuple[int, int] | None = field(repr=False)
 
     @property
@@ -125,11 +155,17 @@ class Controller:
         """Whether calls use the factorised two-input fast path."""
         return self._bilinear_inputs is not None
 
+    @property
+    def _outs(self) -> tuple[CompiledOutput, ...]:
+        return self._tables.outs
+
     def __call__(
         self,
         inputs: Mapping[str, ArrayLike],
         *,
         previous: Mapping[str, ArrayLike] | None = None,
+        sequence: bool = False,
+        allow_nan: bool = False,
     ) -> dict[str, FloatArray]:
         """Evaluate the controller.
 
@@ -138,7 +174,15 @@ class Controller:
         inputs : mapping of str to array_like
             One value or array per input name; arrays broadcast against each other.
         previous : mapping of str to array_like, optional
-            Last outputs, used by outputs whose ``no_fire`` policy is ``hold``.
+            Last outputs, used by outputs whose ``no_fire`` policy is ``hold``: one value per
+            batch row, or (with ``sequence``) the value before the first row.
+        sequence : bool
+            Treat the (flattened) rows as successive time steps, as fuzzylite does with a batch:
+            a ``hold`` output takes the value of the last row before it that had one.
+        allow_nan : bool
+            Let NaN inputs through, as fuzzylite does: a NaN membership activates nothing, so
+            the outputs of such a row follow their ``no_fire`` policy. Otherwise a NaN input is an
+            :class:`~fuzzyrled.errors.InputError`.
 
         Returns
         -------
@@ -153,35 +197,90 @@ class Controller:
         fuzzyrled.errors.NoRuleFiredError
             No rule fired for an output whose policy is ``error``.
         """
-        x, shape = self._prepare(inputs)
-        if self._bilinear_inputs is not None:
-            raw, fired = self._bilinear(x)
-        else:
-            raw, fired = self._general(x)[1:]
-        return self._finish(raw, fired, shape, previous)
+        x, shape = self._prepare(inputs, allow_nan)
+        if self._bilinear_inputs is None:
+            return self._general(x, shape, previous, sequence)[0]
+        raw, fired = self._bilinear(x)
+        result = {}
+        for out in self._outs:
+            value = finish_output(out, raw[out.name], fired[out.name], shape, previous, sequence)
+            result[out.name] = value.reshape(shape)
+        return result
 
     def evaluate(
         self,
         inputs: Mapping[str, ArrayLike],
         *,
         previous: Mapping[str, ArrayLike] | None = None,
+        sequence: bool = False,
+        allow_nan: bool = False,
     ) -> Evaluation:
         """Evaluate by the general path and keep the rules' firing strengths.
 
         Parameters and errors as :meth:`__call__`.
         """
-        x, shape = self._prepare(inputs)
-        strengths, raw, fired = self._general(x)
-        return Evaluation(self._finish(raw, fired, shape, previous), strengths, fired)
+        x, shape = self._prepare(inputs, allow_nan)
+        outputs, s, fired = self._general(x, shape, previous, sequence)
+        return Evaluation(outputs, s, fired)
 
     def firing_strengths(self, inputs: Mapping[str, ArrayLike]) -> FloatArray:
         """Activation degree of every rule, shape (N, n_rules), N = broadcast input size."""
         x, _ = self._prepare(inputs)
-        return _chunked_strengths(self, x)
+        return self._strengths(x)
+
+    def aggregate(self, inputs: Mapping[str, ArrayLike]) -> dict[str, Aggregate]:
+        """Per output, each rule's consequent and their aggregate at every point.
+
+        Meant for a few points (plots, explanations): ``implied`` holds N × A × R numbers.
+
+        Parameters
+        ----------
+        inputs : mapping of str to array_like
+            As for :meth:`__call__`; the broadcast inputs are flattened to N rows.
+
+        Returns
+        -------
+        dict of str to Aggregate
+            One entry per output, in order.
+
+        Examples
+        --------
+        >>> import fuzzyrled
+        >>> ctl = fuzzyrled.compile(fuzzyrled.load_builtin("tipper"))
+        >>> agg = ctl.aggregate({"service": 3.0, "food": 8.0})["tip"]
+        >>> agg.mu.shape, agg.implied.shape
+        ((1, 200), (1, 3, 200))
+        """
+        x, shape = self._prepare(inputs)
+        values, s, _ = self._general(x, shape, None, False)
+        env = self._env(x)
+        result = {}
+        for out in self._outs:
+            deg = consequent_degrees(out, s)
+            n, a, r = len(x), len(out.term), out.x.size
+            implied: list[FloatArray] = []
+            if out.kind == "mamdani":
+                level, mu = np.full((n, a), np.nan), aggregate(out, deg, implied)
+            else:
+                level, mu = levels(out, x, out.term, deg, env), np.empty((n, 0))
+            env[out.name] = values[out.name].reshape(-1)
+            result[out.name] = Aggregate(
+                rule=out.rule,
+                term=out.term,
+                degree=deg,
+                level=level,
+                x=out.x,
+                implied=np.stack(implied, axis=1) if implied else np.empty((n, a, r)),
+                mu=mu,
+                value=values[out.name].reshape(-1),
+            )
+        return result
 
     # ---------------------------------------------------------------- input and output policy
 
-    def _prepare(self, inputs: Mapping[str, ArrayLike]) -> tuple[FloatArray, tuple[int, ...]]:
+    def _prepare(
+        self, inputs: Mapping[str, ArrayLike], allow_nan: bool = False
+    ) -> tuple[FloatArray, tuple[int, ...]]:
         unknown = [name for name in inputs if name not in self.inputs]
         if unknown:
             raise InputError(
@@ -208,235 +307,87 @@ class Controller:
         shape = broadcast[0].shape or (1,)
         x = np.empty((int(np.prod(shape)), len(self.inputs)))
         for i, (name, var, arr) in enumerate(
-            zip(self.inputs, self._in_vars, broadcast, strict=True)
+            zip(self.inputs, self._tables.in_vars, broadcast, strict=True)
         ):
-            col = arr.reshape(-1)
-            bad = ~np.isfinite(col)
-            if bad.any():
-                row = int(np.flatnonzero(bad)[0])
-                raise InputError(
-                    f"input '{name}' row {row}: expected a finite number, got {col[row]}"
-                )
-            lo, hi = var.range
-            if var.out_of_range == "clamp":
-                x[:, i] = np.clip(col, lo, hi)
-            else:
-                if var.out_of_range == "error":
-                    out = (col < lo) | (col > hi)
-                    if out.any():
-                        row = int(np.flatnonzero(out)[0])
-                        raise InputError(
-                            f"input '{name}' row {row}: {col[row]:g} is outside its range "
-                            f"[{lo:g}, {hi:g}]"
-                        )
-                x[:, i] = col
+            x[:, i] = _checked_column(name, var, arr.reshape(-1), allow_nan)
         return x, shape
-
-    def _finish(
-        self,
-        raw: dict[str, FloatArray],
-        fired: dict[str, BoolArray],
-        shape: tuple[int, ...],
-        previous: Mapping[str, ArrayLike] | None,
-    ) -> dict[str, FloatArray]:
-        result = {}
-        for out in self._outs:
-            var = out.variable
-            name = out.name
-            value = raw[name]
-            dead = ~fired[name]
-            if dead.any():
-                value = _no_fire(name, var, value, dead, shape, previous)
-            if var.clip:
-                value = np.clip(value, *var.range)
-            result[name] = value.reshape(shape)
-        return result
 
     # ---------------------------------------------------------------- evaluation paths
 
+    def _strengths(self, x: FloatArray) -> FloatArray:
+        out = np.empty((len(x), self.n_rules))
+        for start in range(0, len(x), CHUNK):
+            rows = slice(start, start + CHUNK)
+            out[rows] = strengths(self._tables, x[rows])
+        return out
+
+    def _env(self, x: FloatArray) -> dict[str, FloatArray]:
+        return {name: x[:, i] for i, name in enumerate(self.inputs)}
+
     def _general(
-        self, x: FloatArray
-    ) -> tuple[FloatArray, dict[str, FloatArray], dict[str, BoolArray]]:
-        strengths = _chunked_strengths(self, x)
-        raw: dict[str, FloatArray] = {}
+        self,
+        x: FloatArray,
+        shape: tuple[int, ...],
+        previous: Mapping[str, ArrayLike] | None,
+        sequence: bool,
+    ) -> tuple[dict[str, FloatArray], FloatArray, dict[str, BoolArray]]:
+        s = self._strengths(x)
+        env = self._env(x)
+        result: dict[str, FloatArray] = {}
         fired: dict[str, BoolArray] = {}
         for out in self._outs:
-            name = out.name
             value = np.empty(len(x))
             alive = np.empty(len(x), dtype=bool)
             for start in range(0, len(x), CHUNK):
                 rows = slice(start, start + CHUNK)
-                value[rows], alive[rows] = _defuzzify(self, out, x[rows], strengths[rows])
-            raw[name], fired[name] = value, alive
-        return strengths, raw, fired
+                chunk_env = {k: v[rows] for k, v in env.items()}
+                value[rows], alive[rows] = defuzzify(out, x[rows], s[rows], chunk_env)
+            final = finish_output(out, value, alive, shape, previous, sequence)
+            env[out.name] = final
+            result[out.name], fired[out.name] = final.reshape(shape), alive
+        return result, s, fired
 
     def _bilinear(self, x: FloatArray) -> tuple[dict[str, FloatArray], dict[str, BoolArray]]:
         assert self._bilinear_inputs is not None  # guarded by the caller
         r, c = self._bilinear_inputs
-        mu_r = _memberships(self._in_vars[r], x[:, r])
-        mu_c = _memberships(self._in_vars[c], x[:, c])
+        in_vars = self._tables.in_vars
+        mu_r = memberships(in_vars[r], x[:, r])
+        mu_c = memberships(in_vars[c], x[:, c])
         raw: dict[str, FloatArray] = {}
         fired: dict[str, BoolArray] = {}
-        weighted_sum = self.ruleset.defuzzifier.type == "weighted_sum"
         for out in self._outs:
             assert out.bilinear is not None
             w, f = out.bilinear
-            num = _bilinear_form(mu_r, f, mu_c)
-            den = _bilinear_form(mu_r, w, mu_c)
+            num = bilinear_form(mu_r, f, mu_c)
+            den = bilinear_form(mu_r, w, mu_c)
             alive = den > 0.0
-            name = out.name
-            if weighted_sum:
-                raw[name] = np.where(alive, num, np.nan)
+            if out.defuzzifier == "weighted_sum":
+                raw[out.name] = np.where(alive, num, np.nan)
             else:
                 with np.errstate(invalid="ignore", divide="ignore"):
-                    raw[name] = np.where(alive, num / den, np.nan)
-            fired[name] = alive
+                    raw[out.name] = np.where(alive, num / den, np.nan)
+            fired[out.name] = alive
         return raw, fired
 
 
-def _bilinear_form(left: FloatArray, table: FloatArray, right: FloatArray) -> FloatArray:
-    """Row-wise ``left[n] @ table @ right[n]``, shapes (N, I), (I, J), (N, J) -> (N,).
-
-    Elementwise products summed in a fixed order (not BLAS, whose blocking depends on N), so a
-    row gives the same bits alone as inside any batch.
-    """
-    acc = left[:, :1] * table[0]
-    for i in range(1, table.shape[0]):
-        acc += left[:, i : i + 1] * table[i]
-    acc *= right
-    out = acc[:, 0].copy()
-    for j in range(1, table.shape[1]):
-        out += acc[:, j]
-    return out
-
-
-def _no_fire(
-    name: str,
-    var: OutputVariable,
-    value: FloatArray,
-    dead: BoolArray,
-    shape: tuple[int, ...],
-    previous: Mapping[str, ArrayLike] | None,
+def _checked_column(
+    name: str, var: InputVariable, col: FloatArray, allow_nan: bool
 ) -> FloatArray:
-    policy = var.no_fire
-    if policy == "error":
-        row = int(np.flatnonzero(dead)[0])
-        raise NoRuleFiredError(f"no rule fired for output '{name}' at row {row}")
-    value = value.copy()
-    if policy == "nan":
-        value[dead] = np.nan
-        return value
-    fill = np.full(value.shape, var.default)
-    if policy == "hold" and previous is not None and name in previous:
-        held = np.broadcast_to(np.asarray(previous[name], dtype=float), shape).reshape(-1)
-        fill = np.where(np.isfinite(held), held, var.default)
-    value[dead] = fill[dead]
-    return value
-
-
-# -------------------------------------------------------------------- strengths
-
-
-def _memberships(var: InputVariable | OutputVariable, column: FloatArray) -> FloatArray:
-    """Membership of every term of ``var``: shape (N, n_terms)."""
-    return np.stack([term.membership(column) for term in var.terms.values()], axis=-1)
-
-
-def _chunked_strengths(ctl: Controller, x: FloatArray) -> FloatArray:
-    out = np.empty((len(x), ctl.n_rules))
-    for start in range(0, len(x), CHUNK):
-        rows = slice(start, start + CHUNK)
-        out[rows] = _strengths(ctl, x[rows])
-    return out
-
-
-def _strengths(ctl: Controller, x: FloatArray) -> FloatArray:
-    ops = ctl.ruleset.operators
-    mus = [_memberships(var, x[:, i]) for i, var in enumerate(ctl._in_vars)]
-    props = np.empty((len(x), len(ctl._props)))
-    for k, (i, t, hedges) in enumerate(ctl._props):
-        col = mus[i][:, t] if t >= 0 else np.ones(len(x))
-        for hedge in reversed(hedges):
-            col = HEDGES[hedge](col)
-        props[:, k] = col
-    strengths = np.empty((len(x), ctl.n_rules))
-    for rules, index in ctl._groups:
-        strengths[:, rules] = reduce_tnorm(ops.and_, props[:, index], axis=-1)
-    for rule, program in ctl._others:
-        strengths[:, rule] = _run(program, props, ops.and_, ops.or_)
-    strengths *= ctl._weights
-    return strengths
-
-
-def _run(program: Program, props: FloatArray, and_: str, or_: str) -> FloatArray:
-    kind = program[0]
-    if kind == "p":
-        return props[:, program[1]]
-    if kind == "not":
-        return 1.0 - _run(program[1], props, and_, or_)
-    values = np.stack([_run(p, props, and_, or_) for p in program[1]], axis=-1)
-    if kind == "and":
-        return reduce_tnorm(and_, values, axis=-1)
-    return reduce_snorm(or_, values, axis=-1)
-
-
-# -------------------------------------------------------------------- defuzzification
-
-
-def _degrees(out: _Output, strengths: FloatArray) -> FloatArray:
-    """Activation degree of each assignment: (N, A)."""
-    deg = strengths[:, out.rule] * out.weight
-    for a, hedges in enumerate(out.hedges):
-        for hedge in reversed(hedges):
-            deg[:, a] = HEDGES[hedge](deg[:, a])
-    return deg
-
-
-def _defuzzify(
-    ctl: Controller, out: _Output, x: FloatArray, strengths: FloatArray
-) -> tuple[FloatArray, BoolArray]:
-    deg = _degrees(out, strengths)
-    alive: BoolArray = np.asarray((deg > 0.0).any(axis=1))
-    defuzzifier = ctl.ruleset.defuzzifier
-    if defuzzifier.is_weighted:
-        z = out.z_intercept[out.term] + x @ out.z_coef[out.term].T  # (N, A)
-        aggregation = ctl.ruleset.operators.aggregation
-        if aggregation is not None:
-            deg, z = _group_by_term(out, deg, z, aggregation)
-        value = WEIGHTED_DEFUZZIFIERS[defuzzifier.type](deg, z)
-    else:
-        value = _mamdani(ctl, out, deg, alive)
-    return np.where(alive, value, np.nan), alive
-
-
-def _group_by_term(
-    out: _Output, deg: FloatArray, z: FloatArray, aggregation: str
-) -> tuple[FloatArray, FloatArray]:
-    """Fuzzylite's Sugeno aggregation: one degree per distinct consequent term."""
-    terms = np.unique(out.term)
-    w = np.stack(
-        [reduce_snorm(aggregation, deg[:, out.term == t], axis=-1) for t in terms], axis=-1
-    )
-    first = np.array([int(np.flatnonzero(out.term == t)[0]) for t in terms], dtype=np.intp)
-    return w, z[:, first]
-
-
-def _mamdani(ctl: Controller, out: _Output, deg: FloatArray, alive: BoolArray) -> FloatArray:
-    ops = ctl.ruleset.operators
-    implication = TNORMS[ops.implication]
-    aggregation = ops.aggregation or "max"
-    aggregate = np.zeros((len(deg), out.x.size))
-    for a, t in enumerate(out.term):
-        implied = implication(deg[:, a : a + 1], out.term_mu[t][None, :])
-        if aggregation == "max":
-            np.maximum(aggregate, implied, out=aggregate)
-        else:
-            aggregate = SNORMS[aggregation](aggregate, implied)
-    value = np.full(len(deg), np.nan)
-    if alive.any():
-        method = INTEGRAL_DEFUZZIFIERS[ctl.ruleset.defuzzifier.type]
-        value[alive] = method(out.x, aggregate[alive])
-    return value
+    bad = ~np.isfinite(col) & ~(allow_nan & np.isnan(col))
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(f"input '{name}' row {row}: expected a finite number, got {col[row]}")
+    lo, hi = var.range
+    if var.out_of_range == "clamp":
+        return np.clip(col, lo, hi)
+    if var.out_of_range == "error":
+        out = (col < lo) | (col > hi)
+        if out.any():
+            row = int(np.flatnonzero(out)[0])
+            raise InputError(
+                f"input '{name}' row {row}: {col[row]:g} is outside its range [{lo:g}, {hi:g}]"
+            )
+    return col
 
 
 # -------------------------------------------------------------------- compilation
@@ -462,15 +413,18 @@ def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mir
     (('d', 'e'), ('F',), 30)
     """
     inputs = tuple(ruleset.inputs)
+    outputs = tuple(ruleset.outputs)
     in_vars = tuple(ruleset.inputs.values())
     rules = [s.rule for s in ruleset.parsed_rules]
-    props: dict[tuple[int, int, tuple[str, ...]], int] = {}
+    props: dict[tuple[int, int, int, tuple[str, ...]], int] = {}
 
     def prop(p: Proposition) -> int:
-        i = inputs.index(p.variable)
-        t = -1 if "any" in p.hedges else in_vars[i].term_names.index(p.term)
+        source, names = (0, inputs) if p.variable in ruleset.inputs else (1, outputs)
+        i = names.index(p.variable)
+        var = ruleset.variable(p.variable)
+        t = -1 if "any" in p.hedges else var.term_names.index(p.term)
         hedges = tuple(h for h in p.hedges if h != "any")
-        return props.setdefault((i, t, hedges), len(props))
+        return props.setdefault((source, i, t, hedges), len(props))
 
     def program(e: Expr) -> Program:
         if isinstance(e, Proposition):
@@ -484,10 +438,14 @@ def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mir
 
     flat: dict[int, list[tuple[int, list[int]]]] = {}
     others: list[tuple[int, Program]] = []
+    chained: list[tuple[int, Program, tuple[int, ...]]] = []
     for r, rule in enumerate(rules):
         prog = program(rule.antecedent)
+        reads = tuple(sorted({k for k in _leaves(prog) if _source(props, k) == 1}))
         leaves = [prog] if prog[0] == "p" else list(prog[1]) if prog[0] == "and" else []
-        if leaves and all(leaf[0] == "p" for leaf in leaves):
+        if reads:
+            chained.append((r, prog, reads))
+        elif leaves and all(leaf[0] == "p" for leaf in leaves):
             flat.setdefault(len(leaves), []).append((r, [leaf[1] for leaf in leaves]))
         else:
             others.append((r, prog))
@@ -498,22 +456,41 @@ def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mir
         )
         for members in flat.values()
     )
-    weights = np.array([rule.weight for rule in rules], dtype=float)
     pair = _bilinear_pair(ruleset, rules)
-    outs = tuple(_compile_output(ruleset, name, rules, inputs, pair) for name in ruleset.outputs)
+    outs = tuple(_compile_output(ruleset, name, rules, inputs, pair) for name in outputs)
+    ops = ruleset.operators
+    tables = Tables(
+        in_vars=in_vars,
+        props=tuple(props),
+        groups=groups,
+        others=tuple(others),
+        chained=tuple(chained),
+        weights=np.array([rule.weight for rule in rules], dtype=float),
+        and_=ops.and_,
+        or_=ops.or_,
+        activation=ops.activation,
+        outs=outs,
+    )
     return Controller(
         ruleset=ruleset,
         inputs=inputs,
-        outputs=tuple(ruleset.outputs),
+        outputs=outputs,
         rule_texts=tuple(rule.text for rule in rules),
-        _in_vars=in_vars,
-        _props=tuple(props),
-        _groups=groups,
-        _others=tuple(others),
-        _weights=weights,
-        _outs=outs,
+        _tables=tables,
         _bilinear_inputs=pair,
     )
+
+
+def _source(props: dict[tuple[int, int, int, tuple[str, ...]], int], k: int) -> int:
+    return next(key[0] for key, index in props.items() if index == k)
+
+
+def _leaves(prog: Program) -> list[int]:
+    if prog[0] == "p":
+        return [int(prog[1])]
+    if prog[0] == "not":
+        return _leaves(prog[1])
+    return [k for p in prog[1] for k in _leaves(p)]
 
 
 def _bilinear_pair(ruleset: Ruleset, rules: Sequence[Any]) -> tuple[int, int] | None:
@@ -522,20 +499,30 @@ def _bilinear_pair(ruleset: Ruleset, rules: Sequence[Any]) -> tuple[int, int] | 
         len(ruleset.inputs) != 2
         or not rules
         or ruleset.operators.and_ != "product"
-        or not ruleset.defuzzifier.is_weighted
-        or ruleset.operators.aggregation is not None
+        or ruleset.operators.activation.type != "general"
     ):
         return None
+    for name, var in ruleset.outputs.items():
+        if not ruleset.output_defuzzifier(name).is_weighted or ruleset.output_aggregation(name):
+            return None
+        if not all(isinstance(t, Constant) for t in var.terms.values()):
+            return None
     names = tuple(ruleset.inputs)
     for rule in rules:
         terms = simple_conjunction(rule)
         if terms is None or set(terms) != set(names):
             return None
-        for a in rule.consequents:
-            term = ruleset.outputs[a.variable].terms[a.term]
-            if a.hedges or not isinstance(term, Constant):
-                return None
+        if any(a.hedges for a in rule.consequents):
+            return None
     return (0, 1)
+
+
+def _kind(ruleset: Ruleset, name: str) -> OutputKind:
+    var = ruleset.outputs[name]
+    if not ruleset.output_defuzzifier(name).is_weighted:
+        return "mamdani"
+    levels_ = all(isinstance(t, (Constant, Linear, Function)) for t in var.terms.values())
+    return "sugeno" if levels_ else "tsukamoto"
 
 
 def _compile_output(
@@ -544,7 +531,7 @@ def _compile_output(
     rules: Sequence[Any],
     inputs: tuple[str, ...],
     pair: tuple[int, int] | None,
-) -> _Output:
+) -> CompiledOutput:
     var = ruleset.outputs[name]
     term_names = var.term_names
     rule_idx, term_idx, weights, hedges = [], [], [], []
@@ -559,6 +546,7 @@ def _compile_output(
     z_const = np.full(n_terms, np.nan)
     z_coef = np.zeros((n_terms, n_in))
     z_intercept = np.zeros(n_terms)
+    functions: list[tuple[int, Function]] = []
     for t, term in enumerate(var.terms.values()):
         if isinstance(term, Constant):
             z_const[t] = z_intercept[t] = term.value
@@ -566,21 +554,31 @@ def _compile_output(
             z_intercept[t] = term.constant
             for input_name, coef in term.coefficients.items():
                 z_coef[t, inputs.index(input_name)] = coef
-    if ruleset.defuzzifier.is_weighted:
+        elif isinstance(term, Function):
+            functions.append((t, term))
+    kind = _kind(ruleset, name)
+    defuzzifier = ruleset.output_defuzzifier(name)
+    if kind == "mamdani":
+        x = universe(var.range[0], var.range[1], defuzzifier.resolution)
+        term_mu = np.stack([term.membership(x) for term in var.terms.values()])
+        functions = []
+    else:
         x = np.empty(0)
         term_mu = np.empty((n_terms, 0))
-    else:
-        x = universe(var.range[0], var.range[1], ruleset.defuzzifier.resolution)
-        term_mu = np.stack([term.membership(x) for term in var.terms.values()])
+    monotonic = tuple(t for t in var.terms.values() if isinstance(t, MembershipTerm))
     rule_a = np.array(rule_idx, dtype=np.intp)
     term_a = np.array(term_idx, dtype=np.intp)
     weight_a = np.array(weights, dtype=float)
     bilinear = None
     if pair is not None:
         bilinear = _bilinear_tables(ruleset, rules, rule_a, term_a, weight_a, z_const)
-    return _Output(
+    return CompiledOutput(
         name=name,
         variable=var,
+        kind=kind,
+        defuzzifier=defuzzifier.type,
+        aggregation=ruleset.output_aggregation(name),
+        implication=ruleset.operators.implication,
         rule=rule_a,
         term=term_a,
         weight=weight_a,
@@ -588,6 +586,8 @@ def _compile_output(
         z_const=z_const,
         z_coef=z_coef,
         z_intercept=z_intercept,
+        functions=tuple(functions),
+        terms=monotonic if kind == "tsukamoto" else (),
         x=x,
         term_mu=term_mu,
         bilinear=bilinear,

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, Literal
@@ -37,10 +37,10 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
-from fuzzyrled.errors import Issue, Path, RulesetError, RuleSyntaxError, TextOffset, suggest
+from fuzzyrled.errors import Path, RulesetError
 from fuzzyrled.norms import SNormName, TNormName
-from fuzzyrled.rules import And, Assignment, Proposition, Rule, check_names, parse_rule
-from fuzzyrled.terms import Constant, Linear, Term
+from fuzzyrled.rules import And, Assignment, Proposition, Rule, parse_rule
+from fuzzyrled.terms import Term
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 NO_RULE = ("~", "-", "")
@@ -87,7 +87,8 @@ class Variable(BaseModel):
     Attributes
     ----------
     range : (float, float)
-        ``[low, high]`` of the universe of discourse, in ``units``.
+        ``[low, high]`` of the universe of discourse, in ``units``; ``low < high``, except that a
+        weighted (Sugeno) output may have ``low == high`` (its range is then not used).
     units : str
         Free text, shown on plots (``"m"``, ``"rad"``, ``"N m"``).
     terms : dict of str to Term
@@ -107,7 +108,7 @@ class Variable(BaseModel):
         lo, hi = value
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ValueError(f"expected finite bounds, got [{lo}, {hi}]")
-        if not lo < hi:
+        if lo > hi:
             raise ValueError(f"expected low < high, got [{lo}, {hi}]")
         return value
 
@@ -125,55 +126,12 @@ class InputVariable(Variable):
     out_of_range : {"clamp", "error", "ignore"}
         What the compiled controller does with a value outside ``range``: clamp it to the range
         (default), raise :class:`~fuzzyrled.errors.InputError`, or evaluate the terms there.
+    terms : dict of str to Term
+        May be empty for an input that only first-order (linear) outputs read.
     """
 
     out_of_range: Literal["clamp", "error", "ignore"] = "clamp"
-
-
-class OutputVariable(Variable):
-    """An output variable.
-
-    Attributes
-    ----------
-    no_fire : {"default", "hold", "nan", "error"}
-        What the output is where no rule fires: ``default`` (the value below), ``hold`` (the
-        previous value of that batch row, passed to the controller as ``previous``; ``default``
-        when there is none), ``nan``, or ``error`` (raise
-        :class:`~fuzzyrled.errors.NoRuleFiredError`).
-    default : float
-        Value for ``no_fire: default`` (and ``hold`` without a previous value).
-    clip : bool
-        Clip the crisp value to ``range`` (first-order Sugeno outputs can leave it).
-    """
-
-    no_fire: Literal["default", "hold", "nan", "error"] = "default"
-    default: float = 0.0
-    clip: bool = False
-
-
-class Operators(BaseModel):
-    """The fuzzy operators.
-
-    Attributes
-    ----------
-    and_ : str
-        T-norm of ``and`` (YAML key ``and``).
-    or_ : str
-        S-norm of ``or`` (YAML key ``or``).
-    implication : str
-        T-norm that shapes a Mamdani consequent by its rule's strength.
-    aggregation : str or None
-        S-norm that combines the implied consequents of a Mamdani output (``None`` means
-        ``max``). For weighted (Sugeno) outputs ``None`` is the textbook Takagi–Sugeno average
-        over rules; a name groups the rules of one consequent term first, as fuzzylite does.
-    """
-
-    model_config = _FROZEN
-
-    and_: TNormName = Field("min", alias="and")
-    or_: SNormName = Field("max", alias="or")
-    implication: TNormName = "min"
-    aggregation: SNormName | None = None
+    terms: dict[str, Term] = Field(default_factory=dict)
 
 
 DefuzzifierName = Literal[
@@ -203,6 +161,108 @@ class Defuzzifier(BaseModel):
     def is_weighted(self) -> bool:
         """Whether this is a Takagi–Sugeno (weighted) defuzzifier."""
         return self.type in WEIGHTED
+
+
+class OutputVariable(Variable):
+    """An output variable.
+
+    Attributes
+    ----------
+    no_fire : {"default", "hold", "nan", "error"}
+        What the output is where no rule fires: ``default`` (the value below), ``hold`` (the
+        previous value of that batch row, passed to the controller as ``previous``; ``default``
+        when there is none), ``nan``, or ``error`` (raise
+        :class:`~fuzzyrled.errors.NoRuleFiredError`).
+    default : float
+        Value for ``no_fire: default`` (and ``hold`` without a previous value).
+    clip : bool
+        Clip the crisp value to ``range`` (first-order Sugeno outputs can leave it).
+    defuzzifier : Defuzzifier or None
+        This output's own defuzzifier (a bare string is shorthand for its ``type``); ``None``
+        (default) uses the ruleset's. Lets one ruleset mix Mamdani and Takagi–Sugeno outputs,
+        as fuzzylite's hybrid engines do.
+    aggregation : str or None
+        This output's own aggregation s-norm; ``None`` (default) uses ``operators.aggregation``.
+    """
+
+    no_fire: Literal["default", "hold", "nan", "error"] = "default"
+    default: float = 0.0
+    clip: bool = False
+    defuzzifier: Defuzzifier | None = None
+    aggregation: SNormName | None = None
+
+    @field_validator("defuzzifier", mode="before")
+    @classmethod
+    def _defuzzifier_shorthand(cls, value: Any) -> Any:
+        return {"type": value} if isinstance(value, str) else value
+
+
+ActivationName = Literal[
+    "general", "first", "last", "highest", "lowest", "proportional", "threshold"
+]
+Comparator = Literal["<", "<=", "==", "!=", ">=", ">"]
+
+
+class Activation(BaseModel):
+    """Which rules fire, per batch row (fuzzylite's activation methods).
+
+    Attributes
+    ----------
+    type : str
+        ``general`` (every rule), ``first`` / ``last`` (the first / last ``rules`` rules, in
+        rule order, whose strength is positive and at least ``threshold``), ``highest`` /
+        ``lowest`` (the ``rules`` strongest / weakest rules with positive strength; ties go to
+        the earlier rule), ``proportional`` (every rule, strengths divided by their sum),
+        ``threshold`` (the rules whose strength compares true with ``threshold``).
+    rules : int
+        How many rules ``first``, ``last``, ``highest`` and ``lowest`` keep.
+    threshold : float
+        The strength ``first``, ``last`` and ``threshold`` compare with.
+    comparator : str
+        ``threshold``'s comparison: one of ``< <= == != >= >``.
+    """
+
+    model_config = _FROZEN
+
+    type: ActivationName = "general"
+    rules: int = Field(1, ge=0)
+    threshold: float = 0.0
+    comparator: Comparator = ">"
+
+
+class Operators(BaseModel):
+    """The fuzzy operators.
+
+    Attributes
+    ----------
+    and_ : str
+        T-norm of ``and`` (YAML key ``and``).
+    or_ : str
+        S-norm of ``or`` (YAML key ``or``).
+    implication : str
+        T-norm that shapes a Mamdani consequent by its rule's strength.
+    aggregation : str or None
+        S-norm that combines the implied consequents of a Mamdani output (``None`` means
+        ``max``). For weighted (Sugeno) outputs ``None`` is the textbook Takagi–Sugeno average
+        over rules; a name groups the rules of one consequent term first, as fuzzylite does
+        (``unbounded_sum`` is fuzzylite's ``aggregation: none``, which matters for Tsukamoto).
+    activation : Activation
+        Which rules take part (fuzzylite's activation methods); default ``general``: all of
+        them. A bare string is shorthand for its ``type``.
+    """
+
+    model_config = _FROZEN
+
+    and_: TNormName = Field("min", alias="and")
+    or_: SNormName = Field("max", alias="or")
+    implication: TNormName = "min"
+    aggregation: SNormName | None = None
+    activation: Activation = Field(default_factory=lambda: Activation())
+
+    @field_validator("activation", mode="before")
+    @classmethod
+    def _activation_shorthand(cls, value: Any) -> Any:
+        return {"type": value} if isinstance(value, str) else value
 
 
 class RuleTable(BaseModel):
@@ -307,6 +367,8 @@ class Ruleset(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> Ruleset:
+        from fuzzyrled.model_checks import semantic_issues
+
         issues = list(semantic_issues(self))
         if issues:
             raise RulesetError(issues)
@@ -319,6 +381,14 @@ class Ruleset(BaseModel):
             SourcedRule(parse_rule(text), ("rules", "list", i))
             for i, text in enumerate(self.rules.sentences)
         )
+
+    def output_defuzzifier(self, name: str) -> Defuzzifier:
+        """The defuzzifier of output ``name`` (its own, else the ruleset's)."""
+        return self.outputs[name].defuzzifier or self.defuzzifier
+
+    def output_aggregation(self, name: str) -> str | None:
+        """The aggregation s-norm of output ``name`` (its own, else ``operators.aggregation``)."""
+        return self.outputs[name].aggregation or self.operators.aggregation
 
     def variable(self, name: str) -> InputVariable | OutputVariable:
         """The input or output called ``name``."""
@@ -366,163 +436,3 @@ def _table_rules(rs: Ruleset) -> Iterator[SourcedRule]:
                 Rule(antecedent, (Assignment(table.output, cell),), weight=table.weight, text=text),
                 ("rules", "table", "cells", row_term, j),
             )
-
-
-# --------------------------------------------------------------------------------------------
-# Semantic checks: every problem, each with its path.
-
-
-def semantic_issues(rs: Ruleset) -> Iterator[Issue]:
-    """Every naming and consistency problem of a structurally valid ruleset.
-
-    Parameters
-    ----------
-    rs : Ruleset
-        A ruleset whose fields already passed pydantic validation.
-
-    Yields
-    ------
-    Issue
-        With ``path`` set; rule-sentence problems carry a :class:`~fuzzyrled.errors.TextOffset`
-        as ``value``.
-    """
-    yield from _name_issues(rs)
-    yield from _term_issues(rs)
-    yield from _table_issues(rs)
-    yield from _sentence_issues(rs)
-
-
-def _name_issues(rs: Ruleset) -> Iterator[Issue]:
-    for group in ("inputs", "outputs"):
-        variables: Mapping[str, Variable] = getattr(rs, group)
-        for name, var in variables.items():
-            problem = _check_name(name)
-            if problem:
-                yield Issue(problem, (group, name), value=name)
-            for term in var.terms:
-                problem = _check_name(term)
-                if problem:
-                    yield Issue(problem, (group, name, "terms", term), value=term)
-    for name in set(rs.inputs) & set(rs.outputs):
-        yield Issue(f"'{name}' is both an input and an output", ("outputs", name), value=name)
-
-
-def _term_issues(rs: Ruleset) -> Iterator[Issue]:
-    weighted = rs.defuzzifier.is_weighted
-    for group in ("inputs", "outputs"):
-        variables: Mapping[str, Variable] = getattr(rs, group)
-        for vname, var in variables.items():
-            for tname, term in var.terms.items():
-                path: Path = (group, vname, "terms", tname)
-                yield from _one_term_issues(rs, term, var, path, group == "outputs" and weighted)
-
-
-def _one_term_issues(
-    rs: Ruleset, term: Any, var: Variable, path: Path, weighted_output: bool
-) -> Iterator[Issue]:
-    sugeno = isinstance(term, (Constant, Linear))
-    if path[0] == "inputs" and isinstance(term, Linear):
-        yield Issue("a 'linear' term can only be a term of an output", path)
-        return
-    if weighted_output and not sugeno:
-        yield Issue(
-            f"defuzzifier '{rs.defuzzifier.type}' needs output terms of type 'constant' or "
-            f"'linear', got '{term.type}' (use an integral defuzzifier such as 'centroid' for "
-            "Mamdani terms)",
-            (*path, "type"),
-            value=term.type,
-        )
-    if path[0] == "outputs" and not weighted_output and isinstance(term, Linear):
-        yield Issue(
-            f"a 'linear' term needs a weighted defuzzifier, got '{rs.defuzzifier.type}'",
-            (*path, "type"),
-            value=term.type,
-        )
-    if isinstance(term, Linear):
-        for name in term.coefficients:
-            if name not in rs.inputs:
-                yield Issue(
-                    f"unknown input '{name}' in coefficients (expected one of "
-                    f"{', '.join(rs.inputs)}{suggest(name, rs.inputs)})",
-                    (*path, "coefficients", name),
-                    value=name,
-                )
-    if not sugeno:
-        lo, hi = var.range
-        s_lo, s_hi = term.support()
-        if s_hi < lo or s_lo > hi:
-            yield Issue(
-                f"term lies outside its variable's range [{lo:g}, {hi:g}] "
-                f"(support [{s_lo:g}, {s_hi:g}])",
-                path,
-            )
-
-
-def _table_issues(rs: Ruleset) -> Iterator[Issue]:
-    table = rs.rules.table
-    if table is None:
-        return
-    base: Path = ("rules", "table")
-    ok = True
-    for key, names, kind in (
-        ("rows", rs.inputs, "input"),
-        ("columns", rs.inputs, "input"),
-        ("output", rs.outputs, "output"),
-    ):
-        value = getattr(table, key)
-        if value not in names:
-            ok = False
-            yield Issue(_unknown(kind, value, list(names)), (*base, key), value=value)
-    if not ok:
-        return
-    if table.rows == table.columns:
-        yield Issue(f"rows and columns are the same input '{table.rows}'", (*base, "columns"))
-    row_terms = rs.inputs[table.rows].term_names
-    col_terms = rs.inputs[table.columns].term_names
-    if table.column_terms is not None:
-        for j, name in enumerate(table.column_terms):
-            if name not in col_terms:
-                yield Issue(
-                    _unknown(f"term of input '{table.columns}'", name, col_terms),
-                    (*base, "column_terms", j),
-                    value=name,
-                )
-        col_terms = table.column_terms
-    out_terms = rs.outputs[table.output].term_names
-    for row, cells in table.cells.items():
-        path: Path = (*base, "cells", row)
-        if row not in row_terms:
-            yield Issue(_unknown(f"term of input '{table.rows}'", row, row_terms), path, value=row)
-        if len(cells) != len(col_terms):
-            yield Issue(
-                f"expected {len(col_terms)} cells (one per term of '{table.columns}': "
-                f"{', '.join(col_terms)}), got {len(cells)}",
-                path,
-                value=list(cells),
-            )
-        for j, cell in enumerate(cells):
-            if cell is not None and cell not in NO_RULE and cell not in out_terms:
-                yield Issue(
-                    _unknown(f"term of output '{table.output}'", cell, out_terms),
-                    (*path, j),
-                    value=cell,
-                )
-
-
-def _unknown(kind: str, name: str, choices: Any) -> str:
-    shown = ", ".join(choices)
-    return f"unknown {kind} '{name}' (expected one of {shown}{suggest(name, choices)})"
-
-
-def _sentence_issues(rs: Ruleset) -> Iterator[Issue]:
-    inputs = {name: var.term_names for name, var in rs.inputs.items()}
-    outputs = {name: var.term_names for name, var in rs.outputs.items()}
-    for i, text in enumerate(rs.rules.sentences):
-        path: Path = ("rules", "list", i)
-        try:
-            rule = parse_rule(text)
-        except RuleSyntaxError as exc:
-            yield Issue(exc.reason, path, value=TextOffset(exc.offset))
-            continue
-        for offset, message in check_names(rule, inputs, outputs):
-            yield Issue(message, path, value=TextOffset(offset))

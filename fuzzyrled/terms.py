@@ -25,176 +25,73 @@ To add a family: subclass :class:`MembershipTerm` (implement ``_shape`` and ``su
 from __future__ import annotations
 
 import math
-import numbers
-from abc import abstractmethod
 from collections.abc import Mapping
-from typing import Annotated, Any, Final, Literal, TypeGuard
+from typing import Annotated, Final, Literal, TypeGuard
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
-    Field,
-    field_validator,
-    model_validator,
-)
+from pydantic import Field, field_validator, model_validator
 
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
+from fuzzyrled.terms_base import (
+    SUPPORT_TOLERANCE,
+    ExtendedReal,
+    MembershipTerm,
+    Real,
+    TermBase,
+    _as_points,
+)
+from fuzzyrled.terms_extra import (
+    Arc,
+    Binary,
+    Concave,
+    Cosine,
+    Function,
+    GaussianProduct,
+    PiShape,
+    Ramp,
+    Rectangle,
+    SemiEllipse,
+    SigmoidDifference,
+    SigmoidProduct,
+    Spike,
+    SShape,
+    ZShape,
+)
 
 __all__ = [
     "SUPPORT_TOLERANCE",
     "TERM_TYPES",
+    "Arc",
     "Bell",
+    "Binary",
+    "Concave",
     "Constant",
+    "Cosine",
+    "Function",
     "Gaussian",
+    "GaussianProduct",
     "Linear",
     "MembershipTerm",
+    "PiShape",
     "Points",
+    "Ramp",
+    "Rectangle",
+    "SShape",
+    "SemiEllipse",
     "Sigmoid",
+    "SigmoidDifference",
+    "SigmoidProduct",
+    "Spike",
     "SugenoTerm",
     "Term",
     "TermBase",
     "Trapezoid",
     "Triangle",
+    "ZShape",
     "is_sugeno_term",
 ]
-
-SUPPORT_TOLERANCE: Final[float] = 1e-6
-"""Membership level below which a curved family (gaussian, bell, sigmoid) counts as outside its
-support (relative to its height)."""
-
-_INFINITY_WORDS: Final[dict[str, float]] = {
-    word: sign * math.inf
-    for sign, prefix in ((1.0, ""), (1.0, "+"), (-1.0, "-"))
-    for word in (f"{prefix}inf", f"{prefix}.inf", f"{prefix}infinity")
-}
-
-
-def _number(value: object) -> object:
-    """Accept real numbers (not bools) and the spelled-out infinities; refuse anything else."""
-    if isinstance(value, str) and value.strip().lower() in _INFINITY_WORDS:
-        return _INFINITY_WORDS[value.strip().lower()]
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"expected a number, got {value!r}")
-    return float(value)
-
-
-def _finite(value: float) -> float:
-    if not math.isfinite(value):
-        raise ValueError(f"expected a finite number, got {value}")
-    return value
-
-
-def _not_nan(value: float) -> float:
-    if math.isnan(value):
-        raise ValueError(f"expected a number or an infinity, got {value}")
-    return value
-
-
-Real = Annotated[float, BeforeValidator(_number), AfterValidator(_finite)]
-"""A finite float (bools and strings refused)."""
-ExtendedReal = Annotated[float, BeforeValidator(_number), AfterValidator(_not_nan)]
-"""A float that may be infinite but not NaN."""
-
-
-def _as_points(x: ArrayLike) -> FloatArray:
-    """Convert ``x`` to a float array of at least one dimension (a scalar is a batch of one)."""
-    return np.atleast_1d(np.asarray(x, dtype=float))
-
-
-def _plain(value: Any) -> Any:
-    """Turn tuples into lists recursively, for YAML-friendly output."""
-    if isinstance(value, tuple | list):
-        return [_plain(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
-
-
-class TermBase(BaseModel):
-    """Base of every term family: frozen, no extra fields, discriminated by ``type``."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    type: str
-
-    @abstractmethod
-    def membership(self, x: ArrayLike) -> FloatArray:
-        """Return the membership of every element of ``x``, shaped like ``np.atleast_1d(x)``."""
-
-    @abstractmethod
-    def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
-        """Return the closed interval ``(lo, hi)`` outside which the membership is (nearly) 0."""
-
-    def piecewise_linear(self) -> tuple[FloatArray, FloatArray] | None:
-        """Return breakpoints ``(xs, ys)`` with ``np.interp(x, xs, ys) == membership(x)``, or None.
-
-        Returns
-        -------
-        tuple of ndarray, shape (P,) each, or None
-            Non-decreasing ``xs`` and the membership ``ys`` there, with the end values holding
-            outside ``[xs[0], xs[-1]]``; ``None`` for curved and Sugeno families.
-        """
-        return None
-
-    def to_params(self) -> dict[str, Any]:
-        """Return the YAML-friendly dict of this term: ``type`` first, no default values.
-
-        Examples
-        --------
-        >>> Triangle(a=0, b=1, c=2).to_params()
-        {'type': 'triangle', 'a': 0.0, 'b': 1.0, 'c': 2.0}
-        """
-        fields = self.model_dump(exclude_defaults=True, exclude={"type"})
-        if "height" in fields:  # after the family's own parameters
-            fields["height"] = fields.pop("height")
-        return {"type": self.type, **_plain(fields)}
-
-
-class MembershipTerm(TermBase):
-    """A fuzzy set: ``membership(x) = height * shape(x)`` with values in ``[0, 1]``.
-
-    Attributes
-    ----------
-    height : float
-        Scale of the membership function, in ``[0, 1]`` (fuzzylite's term height); default 1.
-    """
-
-    height: Real = 1.0
-
-    @field_validator("height")
-    @classmethod
-    def _check_height(cls, value: float) -> float:
-        if not 0.0 <= value <= 1.0:
-            raise ValueError(f"expected height in [0, 1], got {value}")
-        return value
-
-    @abstractmethod
-    def _shape(self, x: FloatArray) -> FloatArray:
-        """Return the unscaled membership of ``x`` (any value at NaN entries: they are masked)."""
-
-    def membership(self, x: ArrayLike) -> FloatArray:
-        """Return the membership degree of every element of ``x``.
-
-        Parameters
-        ----------
-        x : array_like
-            Crisp values, any shape, in the variable's unit.
-
-        Returns
-        -------
-        ndarray, shape of ``np.atleast_1d(x)``
-            Degrees in ``[0, height]``; NaN where ``x`` is NaN.
-        """
-        points = _as_points(x)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            shape = self._shape(points)
-        y: FloatArray = self.height * np.where(np.isnan(points), np.nan, shape)
-        return y
 
 
 class Triangle(MembershipTerm):
@@ -396,6 +293,12 @@ class Sigmoid(MembershipTerm):
         edge = self.center - math.log(1.0 / tolerance - 1.0) / self.slope
         return (edge, math.inf) if self.slope > 0 else (-math.inf, edge)
 
+    monotonic = True
+
+    def _inverse(self, y: FloatArray) -> FloatArray:
+        out: FloatArray = self.center + np.log(self.height / y - 1.0) / -self.slope
+        return out
+
 
 _PointList = tuple[tuple[float, float], ...]
 
@@ -576,7 +479,29 @@ def is_sugeno_term(term: TermBase) -> TypeGuard[Constant | Linear]:
 
 
 Term = Annotated[
-    Triangle | Trapezoid | Gaussian | Bell | Sigmoid | Constant | Linear | Points,
+    Triangle
+    | Trapezoid
+    | Gaussian
+    | Bell
+    | Sigmoid
+    | Constant
+    | Linear
+    | Points
+    | Ramp
+    | Rectangle
+    | SShape
+    | ZShape
+    | PiShape
+    | Cosine
+    | Concave
+    | Spike
+    | Binary
+    | GaussianProduct
+    | SigmoidDifference
+    | SigmoidProduct
+    | Arc
+    | SemiEllipse
+    | Function,
     Field(discriminator="type"),
 ]
 """Any term, discriminated by its ``type`` field (for pydantic models and ``TypeAdapter``)."""
@@ -590,6 +515,21 @@ _FAMILIES: Final[tuple[type[TermBase], ...]] = (
     Constant,
     Linear,
     Points,
+    Ramp,
+    Rectangle,
+    SShape,
+    ZShape,
+    PiShape,
+    Cosine,
+    Concave,
+    Spike,
+    Binary,
+    GaussianProduct,
+    SigmoidDifference,
+    SigmoidProduct,
+    Arc,
+    SemiEllipse,
+    Function,
 )
 
 TERM_TYPES: Final[dict[str, type[TermBase]]] = {

@@ -720,16 +720,46 @@ def clearances(
 def _side(
     on_link: FloatArray, on_obstacle: FloatArray, joint: FloatArray, direction: FloatArray
 ) -> FloatArray:
-    """``cross(lever, p - x_c)``: > 0 when the obstacle lies on the left of the moving link."""
+    """Cosine between the link point's motion ``z x lever`` and the direction to the obstacle.
+
+    Its sign is that of ``cross(lever, p - x_c)``: > 0 when the obstacle lies on the left of the
+    moving link. Where the link touches the obstacle (no direction) it is ``±1`` by the side the
+    obstacle's core lies on, or 0 on a tie.
+    """
     lever = on_link - joint
     lever = np.where((_norm(lever) <= _CONTACT)[..., None], direction, lever)
-    return _cross(lever, on_obstacle - on_link)
+    towards = on_obstacle - on_link
+    cross = _cross(lever, towards)
+    scale = _norm(lever) * _norm(towards)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cosine = np.where(scale > _CONTACT, cross / np.where(scale > 0, scale, 1.0), np.sign(cross))
+    return np.asarray(cosine, dtype=float)
 
 
 def _nearest(
-    clearance: FloatArray, side: FloatArray, index: IntArray, sonar_range: float
+    clearance: FloatArray,
+    side: FloatArray,
+    index: IntArray,
+    sonar_range: float,
+    *,
+    sweep: bool,
 ) -> tuple[FloatArray, IntArray]:
-    """Signed distance and obstacle index of the smallest of ``clearance (..., m)``."""
+    """Signed distance and obstacle index of the nearest of ``clearance (..., m)``.
+
+    With ``sweep`` the distance of each obstacle is its clearance divided by the cosine between
+    the link's motion and the direction to the obstacle (``side``): the distance along the way
+    the link sweeps. An obstacle straight ahead of the lever, which rotation neither approaches
+    nor leaves, is then "far" (``±sonar_range``) on both sides, so ``d`` does not jump when it
+    crosses from one side to the other.
+    """
+    if sweep:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            along = np.where(
+                clearance > 0.0,
+                clearance / np.abs(np.broadcast_to(side, clearance.shape)),
+                clearance,
+            )
+        clearance = np.where(np.isnan(along), np.inf, along)
     pad = (*clearance.shape[:-1], 1)
     c = np.concatenate([clearance, np.full(pad, np.inf)], axis=-1)
     s = np.concatenate([np.broadcast_to(side, clearance.shape), np.zeros(pad)], axis=-1)
@@ -751,6 +781,7 @@ def sense(
     *,
     sonar_range: float = 2.8,
     half_width: float = 0.02,
+    sweep: bool = True,
 ) -> SensorReading:
     """Signed distances per joint, minimum clearance and collision flag.
 
@@ -774,6 +805,15 @@ def sense(
         Sensor range ``delta`` [m] (2.8 m in the paper), ``> 0``.
     half_width : float
         The links' half-width ``d_a`` [m] (20 mm in the paper), ``>= 0``.
+    sweep : bool
+        Measure each obstacle along the direction the link sweeps (default): its clearance
+        divided by ``|cos θ|``, θ the angle between the closest link point's motion (as ``q_i``
+        increases) and the direction to the obstacle. An obstacle beside a link (θ = 0) keeps its
+        clearance; one straight ahead of the lever, which turning the joint neither approaches
+        nor leaves, reads as out of range, so ``d`` changes continuously when an obstacle passes
+        from one side to the other (with ``sweep=False``, the literal nearest clearance, ``d``
+        jumps from ``+c`` to ``-c`` there and so does the planner's force). Collisions and
+        ``clearance`` always use the true clearance.
 
     Returns
     -------
@@ -808,9 +848,13 @@ def sense(
     batch = geo.clearance.shape[:-2]
     index = np.arange(n, dtype=np.intp)
     d1, near1 = _nearest(
-        geo.clearance.reshape(*batch, 2 * n), side1.reshape(*batch, 2 * n), np.tile(index, 2), delta
+        geo.clearance.reshape(*batch, 2 * n),
+        side1.reshape(*batch, 2 * n),
+        np.tile(index, 2),
+        delta,
+        sweep=sweep,
     )
-    d2, near2 = _nearest(geo.clearance[..., 1, :], side2, index, delta)
+    d2, near2 = _nearest(geo.clearance[..., 1, :], side2, index, delta, sweep=sweep)
     clearance = np.asarray(np.min(geo.clearance, axis=(-2, -1), initial=np.inf), dtype=float)
     return SensorReading(
         d=np.stack([d1, d2], axis=-1),

@@ -65,12 +65,17 @@ def test_robust_term_is_bounded_by_rho_and_points_along_x(
     # worst-case uncertainty in the ellipsoid ‖Δ/ρ‖ ≤ 1 gains less than ε:
     if w_norm > 0:
         delta = rho * (rho * x) / w_norm
-        assert float(x @ delta - x @ gamma) <= eps * (1 + 1e-9)
+        # the difference of two large dot products: allow their rounding error
+        slack = 1e-12 * (abs(float(x @ delta)) + abs(float(x @ gamma)))
+        assert float(x @ delta - x @ gamma) <= eps * (1 + 1e-9) + slack
 
 
 @settings(deadline=None, max_examples=200)
-@given(x=arrays(np.float64, (2,), elements=finite), rho=st.floats(0.0, 100.0),
-       eps=st.floats(1e-3, 10.0))
+@given(
+    x=arrays(np.float64, (2,), elements=finite),
+    rho=st.floats(0.0, 100.0),
+    eps=st.floats(1e-3, 10.0),
+)
 def test_scalar_robust_term_norm_is_rho_times_a_saturating_ratio(
     x: np.ndarray, rho: float, eps: float
 ) -> None:
@@ -103,8 +108,9 @@ def test_desired_torque_without_tracking_is_gravity_plus_friction_plus_damping_a
 def test_at_rest_the_desired_current_holds_the_nominal_arm_against_gravity() -> None:
     q, _, current, _ = states(50, seed=1)
     nominal = NominalModel.from_plant(ARM, MOTORS, mass_factor=0.9)
-    out = control(q, np.zeros(2), current, np.zeros(2), np.zeros(2), nominal=nominal,
-                  gains=RobustGains())
+    out = control(
+        q, np.zeros(2), current, np.zeros(2), np.zeros(2), nominal=nominal, gains=RobustGains()
+    )
     np.testing.assert_allclose(nominal.motors.torque(out.i_d), nominal.arm.gravity(q), atol=1e-10)
     np.testing.assert_array_equal(out.gamma1, 0.0)
 
@@ -120,8 +126,11 @@ def test_positive_artificial_force_accelerates_the_joint_counter_clockwise(joint
     assert np.all(qdd[:, joint] > 0.0)
     assert np.all(np.sum(f_art * qdd, -1) > 0.0)
     # exactly M q̈ = F_art: gravity is compensated, every other term vanishes at rest
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", ARM.mass_matrix(q), qdd),
-                               np.broadcast_to(f_art, qdd.shape), atol=1e-9)
+    np.testing.assert_allclose(
+        np.einsum("nij,nj->ni", ARM.mass_matrix(q), qdd),
+        np.broadcast_to(f_art, qdd.shape),
+        atol=1e-9,
+    )
 
 
 def test_filter_state_equal_to_the_desired_current_gives_zero_current_rate() -> None:
@@ -134,29 +143,56 @@ def test_filter_state_equal_to_the_desired_current_gives_zero_current_rate() -> 
 
 def test_voltage_hand_value_at_a_single_state() -> None:
     arm = TwoLinkArm(lengths=(1.0, 1.0), masses=(1.0, 1.0), g=10.0)
-    motors = Motors(gear=(10.0, 10.0), kt=(1.0, 1.0), ke=(0.5, 0.5), resistance=(2.0, 2.0),
-                    inductance=(0.1, 0.1))
-    gains = RobustGains(kd=(1.0, 1.0), kp=(3.0, 3.0), rho1=(0.0, 0.0), rho2=0.0, coupling=False,
-                        id_filter=0.5)
+    motors = Motors(
+        gear=(10.0, 10.0),
+        kt=(1.0, 1.0),
+        ke=(0.5, 0.5),
+        resistance=(2.0, 2.0),
+        inductance=(0.1, 0.1),
+    )
+    gains = RobustGains(
+        kd=(1.0, 1.0), kp=(3.0, 3.0), rho1=(0.0, 0.0), rho2=0.0, coupling=False, id_filter=0.5
+    )
     # q = 0, q̇ = 0: f̂_1 = G = (30, 10), I_d = G / 10 = (3, 1); with I = (1, 1): η = (2, 0);
     # z = (2, 1): İ_d = (1, 0) / 0.5 = (2, 0); u = R I + L İ_d + K_P η = (2 + 0.2 + 6, 2).
-    out = control([0.0, 0.0], [0.0, 0.0], [1.0, 1.0], [2.0, 1.0], [0.0, 0.0],
-                  nominal=NominalModel(arm, motors), gains=gains)
+    out = control(
+        [0.0, 0.0],
+        [0.0, 0.0],
+        [1.0, 1.0],
+        [2.0, 1.0],
+        [0.0, 0.0],
+        nominal=NominalModel(arm, motors),
+        gains=gains,
+    )
     np.testing.assert_allclose(out.i_d, [3.0, 1.0])
     np.testing.assert_allclose(out.eta, [2.0, 0.0])
     np.testing.assert_allclose(out.i_d_rate, [2.0, 0.0])
     np.testing.assert_allclose(out.voltage, [8.2, 2.0])
     # moving at q̇ = (1, 0) adds back-EMF N K_e q̇ = 5 V and friction-free damping K_D a = −1 N m
-    moving = control([0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [2.0, 1.0], [0.0, 0.0],
-                     nominal=NominalModel(arm, motors), gains=gains)
+    moving = control(
+        [0.0, 0.0],
+        [1.0, 0.0],
+        [1.0, 1.0],
+        [2.0, 1.0],
+        [0.0, 0.0],
+        nominal=NominalModel(arm, motors),
+        gains=gains,
+    )
     np.testing.assert_allclose(moving.i_d - out.i_d, [-0.1, 0.0], atol=1e-12)
 
 
 def test_limits_clip_the_desired_current_and_the_voltage() -> None:
     motors = Motors(voltage_limit=30.0, current_limit=5.0)
     q, qd, current, f_art = states(100, seed=4)
-    out = control(q, qd, current, np.zeros(2), 20.0 * f_art,
-                  nominal=NominalModel(ARM, motors), gains=RobustGains())
+    out = control(
+        q,
+        qd,
+        current,
+        np.zeros(2),
+        20.0 * f_art,
+        nominal=NominalModel(ARM, motors),
+        gains=RobustGains(),
+    )
     assert np.max(np.abs(out.i_d)) == pytest.approx(5.0)
     assert np.max(np.abs(out.voltage)) == pytest.approx(30.0)
     np.testing.assert_allclose(out.eta, out.i_d - current)
@@ -165,16 +201,32 @@ def test_limits_clip_the_desired_current_and_the_voltage() -> None:
 def test_tracking_requires_a_goal_and_steers_towards_it() -> None:
     gains = RobustGains(tracking=(2.0, 3.0))
     with pytest.raises(InputError, match="q_goal"):
-        control([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], nominal=EXACT,
-                gains=gains)
-    out = control([0.0, 0.0], [0.5, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], nominal=EXACT,
-                  gains=gains, q_goal=[1.0, -1.0])
+        control(
+            [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], nominal=EXACT, gains=gains
+        )
+    out = control(
+        [0.0, 0.0],
+        [0.5, 0.0],
+        [0.0, 0.0],
+        [0.0, 0.0],
+        [0.0, 0.0],
+        nominal=EXACT,
+        gains=gains,
+        q_goal=[1.0, -1.0],
+    )
     np.testing.assert_allclose(out.a, [-0.5 + 2.0, -3.0])
 
 
 def test_outputs_broadcast_over_batch_axes() -> None:
-    out = control(np.zeros((4, 3, 2)), [0.1, 0.0], [1.0, 1.0], [0.0, 0.0], [5.0, 0.0],
-                  nominal=EXACT, gains=RobustGains())
+    out = control(
+        np.zeros((4, 3, 2)),
+        [0.1, 0.0],
+        [1.0, 1.0],
+        [0.0, 0.0],
+        [5.0, 0.0],
+        nominal=EXACT,
+        gains=RobustGains(),
+    )
     assert isinstance(out, ControlOutput)
     for field in ("a", "i_d", "i_d_rate", "eta", "voltage", "gamma1", "gamma2"):
         assert getattr(out, field).shape == (4, 3, 2), field
@@ -188,8 +240,9 @@ def test_invalid_gains_are_reported_with_their_field() -> None:
 
 def test_nominal_model_from_plant_scales_masses_and_drops_the_payload() -> None:
     arm = TwoLinkArm.uniform_rods(payload=2.0, viscous=(1.0, 2.0))
-    nominal = NominalModel.from_plant(arm, MOTORS, mass_factor=0.5, friction_factor=2.0,
-                                      resistance=1.1)
+    nominal = NominalModel.from_plant(
+        arm, MOTORS, mass_factor=0.5, friction_factor=2.0, resistance=1.1
+    )
     assert nominal.arm.masses == pytest.approx((0.4, 1.15))
     assert nominal.arm.inertias == pytest.approx((arm.inertias[0] / 2, arm.inertias[1] / 2))
     assert nominal.arm.payload == 0.0 and nominal.arm.viscous == (2.0, 4.0)
@@ -210,8 +263,9 @@ def test_lyapunov_function_matches_hand_value() -> None:
 
 def _kinetic_rate(arm: TwoLinkArm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     h = 1e-6  # central difference of T = ½ q̇ᵀ M q̇ along (q̇, q̈)
-    return (arm.kinetic_energy(q + h * qd, qd + h * qdd)
-            - arm.kinetic_energy(q - h * qd, qd - h * qdd)) / (2 * h)
+    return (
+        arm.kinetic_energy(q + h * qd, qd + h * qdd) - arm.kinetic_energy(q - h * qd, qd - h * qdd)
+    ) / (2 * h)
 
 
 def test_lyapunov_derivative_is_negative_with_exact_model_and_perfect_current() -> None:
@@ -231,8 +285,13 @@ def test_robust_term_bounds_the_lyapunov_derivative_under_model_error_and_distur
     true_arm = ARM.with_payload(1.5)
     nominal = NominalModel.from_plant(true_arm, MOTORS, mass_factor=0.9, friction_factor=0.8)
     tau_d = np.random.default_rng(7).uniform(-3.0, 3.0, (300, 2))
-    uncertainty = (true_arm.gravity(q) + true_arm.friction(qd)
-                   - nominal.arm.gravity(q) - nominal.arm.friction(qd) + tau_d)
+    uncertainty = (
+        true_arm.gravity(q)
+        + true_arm.friction(qd)
+        - nominal.arm.gravity(q)
+        - nominal.arm.friction(qd)
+        + tau_d
+    )
     rho = 1.05 * np.max(np.abs(uncertainty), axis=0) * np.sqrt(2.0)  # ‖Δ/ρ‖ ≤ 1 everywhere
     gains = RobustGains(rho1=(float(rho[0]), float(rho[1])), eps1=0.5)
     out = control(q, qd, np.zeros(2), np.zeros(2), np.zeros(2), nominal=nominal, gains=gains)
@@ -240,13 +299,18 @@ def test_robust_term_bounds_the_lyapunov_derivative_under_model_error_and_distur
     a = out.a
     v_dot = _kinetic_rate(true_arm, q, qd, qdd)
     damping = np.sum(np.asarray(gains.kd) * a * a, -1)
-    np.testing.assert_allclose(v_dot, -damping - np.sum(a * out.gamma1, -1)
-                               + np.sum(a * uncertainty, -1), rtol=1e-7, atol=1e-6)
+    np.testing.assert_allclose(
+        v_dot,
+        -damping - np.sum(a * out.gamma1, -1) + np.sum(a * uncertainty, -1),
+        rtol=1e-7,
+        atol=1e-6,
+    )
     assert np.all(v_dot <= -damping + gains.eps1 + 1e-9)
 
 
-def _closed_loop_rate(q: np.ndarray, qd: np.ndarray, current: np.ndarray, f_art: np.ndarray,
-                      gains: RobustGains) -> tuple[np.ndarray, np.ndarray, ControlOutput]:
+def _closed_loop_rate(
+    q: np.ndarray, qd: np.ndarray, current: np.ndarray, f_art: np.ndarray, gains: RobustGains
+) -> tuple[np.ndarray, np.ndarray, ControlOutput]:
     """V̇ by a central difference along the closed-loop ẋ, x = (q, q̇, I), İ_d exact.
 
     The filter state z is chosen so that the filter's İ_d = (I_d − z)/τ_f equals the exact
@@ -260,8 +324,10 @@ def _closed_loop_rate(q: np.ndarray, qd: np.ndarray, current: np.ndarray, f_art:
     base = run(q, qd, current, np.zeros(2))
     qdd = ARM.forward_dynamics(q, qd, MOTORS.torque(current))
     h = 1e-7
-    i_d_rate = (run(q + h * qd, qd + h * qdd, current, np.zeros(2)).i_d
-                - run(q - h * qd, qd - h * qdd, current, np.zeros(2)).i_d) / (2 * h)
+    i_d_rate = (
+        run(q + h * qd, qd + h * qdd, current, np.zeros(2)).i_d
+        - run(q - h * qd, qd - h * qdd, current, np.zeros(2)).i_d
+    ) / (2 * h)
     z = base.i_d - gains.id_filter * i_d_rate
     out = run(q, qd, current, z)
     np.testing.assert_allclose(out.i_d_rate, i_d_rate, rtol=1e-6, atol=1e-6)
@@ -274,8 +340,13 @@ def _closed_loop_rate(q: np.ndarray, qd: np.ndarray, current: np.ndarray, f_art:
     v_dot = (v(h) - v(-h)) / (2 * h)
     a, eta = out.a, out.eta
     kd, kp = np.asarray(gains.kd), np.asarray(gains.kp)
-    expected = (-np.sum(kd * a * a, -1) - np.sum(kp * eta * eta, -1)
-                - np.sum(a * out.gamma1, -1) - np.sum(eta * out.gamma2, -1) - np.sum(a * f_art, -1))
+    expected = (
+        -np.sum(kd * a * a, -1)
+        - np.sum(kp * eta * eta, -1)
+        - np.sum(a * out.gamma1, -1)
+        - np.sum(eta * out.gamma2, -1)
+        - np.sum(a * f_art, -1)
+    )
     return v_dot, expected, out
 
 

@@ -106,12 +106,12 @@ def test_vertical_arm_sees_disc_on_the_minus_x_side_as_left() -> None:
 
 def test_joint_2_ignores_link_1_clearance_of_a_disc_beside_link_1() -> None:
     disc = [Disc(center=(0.6, 0.5), radius=0.1)]
-    reading = sense(ARM, STRAIGHT, disc, 0.0)
+    reading = sense(ARM, STRAIGHT, disc, 0.0, sweep=False)
     assert reading.d[0] == pytest.approx(-0.38)
     # joint 2 measures from link 2 only: closest at the elbow; the disc is behind the elbow, on
     # the side link 2 reaches first when it swings counter-clockwise (left)
     assert reading.d[1] == pytest.approx(-(math.hypot(0.6, 0.5) - 0.12))
-    short = sense(ARM, STRAIGHT, disc, 0.0, sonar_range=0.5)
+    short = sense(ARM, STRAIGHT, disc, 0.0, sonar_range=0.5, sweep=False)
     assert short.d.tolist() == pytest.approx([-0.38, 0.5])
     assert short.nearest.tolist() == [0, -1]
 
@@ -235,10 +235,13 @@ def test_wall_crossing_link_1_collides() -> None:
     wall = [Segment(start=(0.6, -0.5), end=(0.6, 0.5))]
     c = clearances(ARM, STRAIGHT, wall, 0.0)
     np.testing.assert_allclose(c[:, 0], [-HW, 0.6 - HW])
-    reading = sense(ARM, STRAIGHT, wall, 0.0)
+    reading = sense(ARM, STRAIGHT, wall, 0.0, sweep=False)
     assert reading.collided
     assert reading.d[0] == 0.0
     assert reading.d[1] == pytest.approx(0.58)  # from link 2 (at the elbow)
+    # along the sweep, turning link 2 about the elbow neither nears nor leaves the wall behind it
+    swept = sense(ARM, STRAIGHT, wall, 0.0)
+    assert swept.collided and swept.d[0] == 0.0 and swept.d[1] == pytest.approx(2.8)
 
 
 def test_thick_bar_above_the_arm_is_left_with_its_half_thickness_removed() -> None:
@@ -462,7 +465,7 @@ def test_sign_of_d_matches_the_direction_that_shrinks_the_clearance() -> None:
     for _ in range(150):
         q = rng.uniform(-math.pi, math.pi, 2)
         obstacles = [_random_obstacle(rng) for _ in range(3)]
-        reading = sense(ARM, q, obstacles, 0.0)
+        reading = sense(ARM, q, obstacles, 0.0, sweep=False)
         for joint in range(2):
             k = int(reading.nearest[joint])
             if k < 0 or reading.clearance <= 0.0:
@@ -587,7 +590,40 @@ def test_batch_call_equals_per_sample_calls(
         np.testing.assert_allclose(batch.clearance[k], one.clearance, rtol=1e-12)
         assert batch.nearest[k].tolist() == one.nearest.tolist()
         assert bool(batch.collided[k]) == bool(one.collided)
-    # joint 1 sees every link: |d_1| is the overall clearance, clipped to [0, range]
-    expected = np.where(batch.clearance <= 1.5, np.clip(batch.clearance, 0.0, 1.5), 1.5)
-    np.testing.assert_allclose(np.abs(batch.d[:, 0]), expected, rtol=1e-12)
     assert np.all(np.abs(batch.d) <= 1.5)
+    # joint 1 sees every link: |d_1| is the overall clearance, clipped to [0, range] ...
+    literal = sense(ARM, qs, obstacles, ts, sonar_range=1.5, sweep=False)
+    expected = np.where(batch.clearance <= 1.5, np.clip(batch.clearance, 0.0, 1.5), 1.5)
+    np.testing.assert_allclose(np.abs(literal.d[:, 0]), expected, rtol=1e-12)
+    # ... and the distance along the sweep is never shorter than the clearance
+    assert np.all(np.abs(batch.d) >= np.abs(literal.d) - 1e-12)
+
+
+def test_sweep_distance_of_a_disc_beside_a_link_is_its_clearance() -> None:
+    # disc straight above the middle of link 1: the motion of the closest point points at it
+    reading = sense(ARM, STRAIGHT, [Disc(center=(0.6, 0.5), radius=0.1)], 0.0)
+    assert reading.d[0] == pytest.approx(-(0.5 - 0.1 - HW))
+
+
+def test_sweep_distance_is_continuous_as_an_obstacle_crosses_the_link_line() -> None:
+    # a disc beyond the tip moving down across the arm's line: the literal signed distance jumps
+    # from -0.73 to +0.73 m, the sweep distance changes side only once the obstacle is "far"
+    ys = np.linspace(0.6, -0.6, 241)
+    swept, literal = [], []
+    for y in ys:
+        disc = [Disc(center=(3.2, float(y)), radius=0.15)]
+        swept.append(sense(ARM, STRAIGHT, disc, 0.0).d[0])
+        literal.append(sense(ARM, STRAIGHT, disc, 0.0, sweep=False).d[0])
+    swept_d, literal_d = np.array(swept), np.array(literal)
+    flips = np.flatnonzero(np.sign(swept_d[1:]) != np.sign(swept_d[:-1]))
+    assert len(flips) == 1 and swept_d[0] < 0 < swept_d[-1]  # left above the line, right below
+    assert np.abs(swept_d[flips]).min() > 2.0 and np.abs(swept_d[flips + 1]).min() > 2.0
+    flip = np.flatnonzero(np.sign(literal_d[1:]) != np.sign(literal_d[:-1]))
+    assert np.abs(literal_d[flip]).max() < 0.8
+    # so the paper's planner force, whose far terms add nothing, is continuous along the way
+    import fuzzyrled
+
+    ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
+    force = ctl({"d": swept_d, "e": 0.0})["F"]
+    assert np.abs(np.diff(force)).max() < 0.05
+    assert np.abs(np.diff(ctl({"d": literal_d, "e": 0.0})["F"])).max() > 0.5

@@ -381,6 +381,22 @@ def test_registry_lists_families_in_order_under_their_type_names() -> None:
         "constant",
         "linear",
         "points",
+        # fuzzylite's further families (fuzzyrled.terms_extra)
+        "ramp",
+        "rectangle",
+        "s_shape",
+        "z_shape",
+        "pi_shape",
+        "cosine",
+        "concave",
+        "spike",
+        "binary",
+        "gaussian_product",
+        "sigmoid_difference",
+        "sigmoid_product",
+        "arc",
+        "semi_ellipse",
+        "function",
     ]
     for name, cls in TERM_TYPES.items():
         assert cls.model_fields["type"].default == name

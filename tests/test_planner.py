@@ -1,0 +1,149 @@
+"""FuzzyPlanner: joint routing, scaling, batching and the built-in ruleset's hand values."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fuzzyrled.errors import InputError
+from plant.planner import FuzzyPlanner
+
+
+class Recorder:
+    """Stand-in controller: F = 0.1 d − 0.5 e (clipped), remembers each call's inputs."""
+
+    inputs = ("d", "e")
+    outputs = ("F",)
+
+    def __init__(self) -> None:
+        self.calls: list[dict[str, np.ndarray]] = []
+
+    def __call__(self, inputs: Mapping[str, npt.ArrayLike]) -> dict[str, np.ndarray]:
+        d = np.asarray(inputs["d"], dtype=float)
+        e = np.asarray(inputs["e"], dtype=float)
+        self.calls.append({"d": d.copy(), "e": e.copy()})
+        return {"F": np.clip(0.1 * d - 0.5 * e, -1.0, 1.0)}
+
+
+def test_shared_controller_is_called_once_with_both_joints_stacked() -> None:
+    ctl = Recorder()
+    planner = FuzzyPlanner(controllers=(ctl, ctl), f_max=(100.0, 10.0))
+    d = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    e = np.zeros((3, 2))
+    planner(d, e)
+    assert len(ctl.calls) == 1
+    assert ctl.calls[0]["d"].tolist() == [1.0, 3.0, 5.0, 2.0, 4.0, 6.0]
+
+
+def test_distinct_controllers_each_see_only_their_joint() -> None:
+    first, second = Recorder(), Recorder()
+    planner = FuzzyPlanner(controllers=(first, second), f_max=(1.0, 1.0))
+    planner([[1.0, 2.0], [3.0, 4.0]], [[0.1, 0.2], [0.3, 0.4]])
+    assert [len(first.calls), len(second.calls)] == [1, 1]
+    assert first.calls[0]["d"].tolist() == [1.0, 3.0]
+    assert second.calls[0]["e"].tolist() == [0.2, 0.4]
+
+
+def test_output_is_scaled_by_each_joints_f_max() -> None:
+    ctl = Recorder()
+    planner = FuzzyPlanner(controllers=(ctl, ctl), f_max=(150.0, 60.0))
+    # F = 0.1 d - 0.5 e: joint 1 -> 0.1*2 - 0.5*0.2 = 0.1; joint 2 -> 0.1*0 - 0.5*(-1) = 0.5
+    out = planner([2.0, 0.0], [0.2, -1.0])
+    np.testing.assert_allclose(out, [15.0, 30.0])
+
+
+def test_batch_shape_is_kept_and_a_single_state_is_a_batch_of_one() -> None:
+    ctl = Recorder()
+    planner = FuzzyPlanner(controllers=(ctl, ctl), f_max=(1.0, 1.0))
+    assert planner(np.zeros((3, 4, 2)), np.zeros((3, 4, 2))).shape == (3, 4, 2)
+    assert planner([0.0, 0.0], [0.0, 0.0]).shape == (2,)
+    assert planner(np.zeros((5, 2)), [0.1, 0.2]).shape == (5, 2)  # e broadcasts
+
+
+@pytest.mark.parametrize(
+    ("d", "e", "match"),
+    [
+        (np.zeros(3), np.zeros(3), r"shape \(\.\.\., 2\)"),
+        (np.zeros((3, 2)), np.zeros((4, 2)), "do not broadcast"),
+        (1.0, 1.0, r"shape \(\.\.\., 2\)"),
+    ],
+)
+def test_bad_shapes_are_refused(d: object, e: object, match: str) -> None:
+    planner = FuzzyPlanner(controllers=(Recorder(), Recorder()), f_max=(1.0, 1.0))
+    with pytest.raises(InputError, match=match):
+        planner(d, e)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("f_max", [(1.0, -2.0), (1.0, float("nan")), (1.0,), ("a", 1.0)])
+def test_invalid_f_max_is_refused(f_max: object) -> None:
+    with pytest.raises(InputError, match="f_max"):
+        FuzzyPlanner(controllers=(Recorder(), Recorder()), f_max=f_max)  # type: ignore[arg-type]
+
+
+def test_a_controller_without_the_distance_input_is_refused_with_a_suggestion() -> None:
+    ctl = Recorder()
+    with pytest.raises(InputError, match=r"unknown controller input 'dd'.*did you mean 'd'"):
+        FuzzyPlanner(controllers=(ctl, ctl), f_max=(1.0, 1.0), d_input="dd")
+
+
+# ----------------------------------------------------------------- the built-in ruleset
+
+
+@pytest.fixture(scope="module")
+def paper() -> FuzzyPlanner:
+    return FuzzyPlanner.from_ruleset("rled_avoidance", f_max=(150.0, 60.0))
+
+
+def test_rule_one_far_left_and_big_negative_gives_left_small(paper: FuzzyPlanner) -> None:
+    # d FL (−2.8 m) and e BN (−2 rad) fire only rule 1 -> LS = 0.5 of F_max
+    np.testing.assert_allclose(paper([-2.8, -2.8], [-2.0, -2.0]), [75.0, 30.0])
+
+
+def test_close_obstacle_on_the_right_pushes_left_at_the_goal(paper: FuzzyPlanner) -> None:
+    # d = +0.2 is fully CR, e = 0 fully Z: cell (Z, CR) = LVB = +1
+    np.testing.assert_allclose(paper([0.2, 0.2], [0.0, 0.0]), [150.0, 60.0])
+
+
+def test_planner_from_a_path_or_a_model_is_shared_and_agrees(paper: FuzzyPlanner) -> None:
+    import fuzzyrled
+    import rulesets
+
+    path = rulesets.path("rled_avoidance")
+    from_path = FuzzyPlanner.from_ruleset(path, f_max=(150.0, 60.0))
+    from_model = FuzzyPlanner.from_ruleset(fuzzyrled.load(path), f_max=(150.0, 60.0))
+    assert from_path.shared and from_model.shared
+    d = np.array([[0.5, -1.2], [2.8, 0.1]])
+    e = np.array([[0.3, -0.4], [1.5, 0.0]])
+    np.testing.assert_array_equal(from_path(d, e), paper(d, e))
+    np.testing.assert_array_equal(from_model(d, e), paper(d, e))
+
+
+pair = st.tuples(st.floats(-2.8, 2.8), st.floats(-2.8, 2.8))
+err_pair = st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0))
+
+
+@settings(deadline=None, max_examples=60)
+@given(d=st.lists(pair, min_size=1, max_size=6), e=st.lists(err_pair, min_size=1, max_size=6))
+def test_batch_call_equals_one_call_per_state(
+    paper: FuzzyPlanner, d: list[tuple[float, float]], e: list[tuple[float, float]]
+) -> None:
+    n = min(len(d), len(e))
+    dd, ee = np.array(d[:n]), np.array(e[:n])
+    batch = paper(dd, ee)
+    single = np.stack([paper(dd[i], ee[i]) for i in range(n)])
+    np.testing.assert_allclose(batch, single, rtol=0, atol=1e-12)
+
+
+@settings(deadline=None, max_examples=60)
+@given(d=pair, e=err_pair)
+def test_mirroring_the_scene_flips_the_force(
+    paper: FuzzyPlanner, d: tuple[float, float], e: tuple[float, float]
+) -> None:
+    # the paper's table is antisymmetric: obstacle and goal on the other side -> opposite force
+    dd, ee = np.array(d), np.array(e)
+    np.testing.assert_allclose(paper(-dd, -ee), -paper(dd, ee), atol=1e-12)

@@ -1,0 +1,495 @@
+"""The closed loop: goal reaching, the paper's case, integrator order, stops, files, metrics."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from plant.scenario import Scenario, load_scenario
+from plant.sensing import Disc
+from plant.simulate import (
+    ClosedLoop,
+    Metrics,
+    SimResult,
+    SimulationConfigError,
+    _etd_coefficients,
+    _etdrk4_step,
+    _time_to_goal,
+    check_digital,
+    compute_metrics,
+    initial_state,
+    simulate,
+    simulate_batch,
+)
+
+
+def near_goal(**sections: Any) -> Scenario:
+    """The paper's goal, started 12° and 8° away, nothing in the way (fast to simulate)."""
+    base: dict[str, Any] = {
+        "name": "near_goal",
+        "start": {"q_deg": (-61.5, 19.5)},
+        "controller": {"eps1": 2.0},
+        "simulation": {"duration": 8.0},
+    }
+    base.update(sections)
+    return Scenario.model_validate(base)
+
+
+def every_series(result: SimResult) -> list[np.ndarray]:
+    return [
+        result.time,
+        result.q,
+        result.qd,
+        result.current,
+        result.i_d,
+        result.voltage,
+        result.f_art,
+        result.d,
+        result.e,
+        result.lyapunov,
+        result.obstacles,
+    ]
+
+
+# ------------------------------------------------------------------------- goal reaching
+
+
+@pytest.fixture(scope="module")
+def short_run() -> SimResult:
+    return simulate(near_goal())
+
+
+def test_a_short_run_without_obstacles_reaches_the_goal(short_run: SimResult) -> None:
+    assert short_run.status == "goal"
+    assert short_run.metrics.reached_goal
+    assert max(abs(v) for v in short_run.metrics.final_error_deg) < 1.0
+    assert short_run.time[-1] < 8.0  # stopped early, once settled
+    t_goal = short_run.metrics.time_to_goal_s
+    assert t_goal is not None and short_run.time[-1] == pytest.approx(t_goal + 0.5, abs=0.011)
+
+
+def test_results_never_contain_nan_and_v_is_non_negative(short_run: SimResult) -> None:
+    for series in every_series(short_run):
+        assert np.all(np.isfinite(series))
+    assert np.all(short_run.lyapunov >= 0.0)
+    assert np.all(np.isinf(short_run.clearance))  # no obstacle: +inf, never NaN
+
+
+def test_the_run_starts_held_with_no_current_error(short_run: SimResult) -> None:
+    # I(0) = I_d(0) and q̇(0) = 0, so a = 0, η = 0 and V(0) = 0
+    np.testing.assert_allclose(short_run.current[0], short_run.i_d[0], atol=1e-12)
+    assert short_run.lyapunov[0] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_series_are_sampled_at_the_output_rate(short_run: SimResult) -> None:
+    np.testing.assert_allclose(np.diff(short_run.time), 0.01, atol=1e-9)
+    assert short_run.q.shape == (len(short_run.time), 2)
+    assert short_run.obstacles.shape == (len(short_run.time), 0, 2)
+
+
+# ------------------------------------------------------------------------- the paper's case
+
+
+@pytest.fixture(scope="module")
+def paper_run() -> SimResult:
+    return simulate(load_scenario("paper_case1"))
+
+
+@pytest.fixture(scope="module")
+def free_run() -> SimResult:
+    return simulate(load_scenario("no_obstacle"))
+
+
+@pytest.mark.slow
+def test_paper_case_reaches_the_goal_without_collision(paper_run: SimResult) -> None:
+    m = paper_run.metrics
+    assert paper_run.status == "goal", paper_run.message
+    assert max(abs(v) for v in m.final_error_deg) < 1.0
+    assert not m.collided
+    assert m.min_clearance_m > 0.0  # clearance already includes the half-width d_a
+    for series in every_series(paper_run):
+        assert np.all(np.isfinite(series))
+
+
+@pytest.mark.slow
+def test_paper_case_slows_down_for_the_moving_disc(
+    paper_run: SimResult, free_run: SimResult
+) -> None:
+    free_speed = np.linalg.norm(free_run.qd, axis=1).max()
+    engaged = (paper_run.obstacle_clearance[:, 0] >= 0.4) & (
+        paper_run.obstacle_clearance[:, 0] <= 1.8
+    )  # the moving disc within the band where the table's obstacle terms act
+    assert engaged.sum() * 0.01 > 3.0  # for seconds, not a glance
+    slowdown = paper_run.metrics.slowdown
+    assert slowdown is not None
+    assert slowdown == pytest.approx(np.median(np.linalg.norm(paper_run.qd, axis=1)[engaged]))
+    assert slowdown < 0.2 * free_speed
+
+
+@pytest.mark.slow
+def test_without_obstacles_the_same_case_reaches_the_goal_faster(
+    paper_run: SimResult, free_run: SimResult
+) -> None:
+    assert free_run.status == "goal"
+    t_free, t_paper = free_run.metrics.time_to_goal_s, paper_run.metrics.time_to_goal_s
+    assert t_free is not None and t_paper is not None
+    assert t_free < t_paper - 5.0
+
+
+# ------------------------------------------------------------------------- digital mode
+
+
+def low_gain_digital(rate: float, **simulation: Any) -> Scenario:
+    """Low gains so that 500 Hz is a stable sampling rate; no friction kink, no disturbance."""
+    return Scenario.model_validate(
+        {
+            "name": "digital",
+            "controller": {"kp": (0.5, 0.5), "rho1": (0.0, 0.0), "rho2": 0.0, "rate": rate},
+            "simulation": {"output_rate": rate, "stop_at_goal": False, **simulation},
+        }
+    )
+
+
+def plant_states(result: SimResult) -> np.ndarray:
+    return np.concatenate([result.q, result.qd, result.current], axis=1)
+
+
+def test_digital_substeps_converge_at_fourth_order() -> None:
+    # error over the whole record against a tight Radau integration of the same sampled loop
+    reference = simulate(
+        low_gain_digital(
+            500.0, digital_integrator="reference", method="Radau", rtol=1e-9, atol=1e-11
+        ),
+        duration=0.04,
+    )
+    errors = [
+        np.abs(
+            plant_states(simulate(low_gain_digital(500.0, substeps=n), duration=0.04))
+            - plant_states(reference)
+        ).max()
+        for n in (2, 4, 8)
+    ]
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 13.0) & (ratios < 20.0)), (errors, ratios)  # halving h: 2^4 = 16
+
+
+def test_a_sampled_current_loop_at_1khz_with_kp_20_is_refused_naming_a_rate() -> None:
+    scenario = Scenario(name="x", controller={"rate": 1000.0})
+    # (R + K_P + ρ2²/ε2) / L = (1.6 + 20 + 3²/0.5) / 4.8e-3 = 8250 1/s: needs T_s below 1/8250
+    with pytest.raises(
+        SimulationConfigError, match=r"joint 1.*got 8\.25; use a controller rate above 8250 Hz"
+    ):
+        simulate(scenario, duration=0.01)
+    assert check_digital(Scenario(name="x", controller={"rate": 9000.0})) == 1
+
+
+def test_too_few_substeps_are_refused_naming_the_minimum() -> None:
+    # h R / L = (1/500) (1.6 / 4.8e-3) = 0.667 >= 0.5 with one substep: two are needed
+    with pytest.raises(SimulationConfigError, match="use at least 2 substeps"):
+        check_digital(low_gain_digital(500.0, substeps=1))
+    assert check_digital(low_gain_digital(500.0)) == 2
+
+
+def test_a_fast_digital_controller_follows_the_continuous_one() -> None:
+    def scenario(rate: float | None) -> Scenario:
+        return Scenario.model_validate(
+            {
+                "name": "x",
+                "controller": {"kp": (2.0, 2.0), "rho2": 0.5, "rate": rate},
+                "simulation": {"stop_at_goal": False},
+            }
+        )
+
+    digital = simulate(scenario(4000.0), duration=0.2)
+    continuous = simulate(scenario(None), duration=0.2)
+    np.testing.assert_allclose(digital.time, continuous.time, atol=1e-9)
+    np.testing.assert_allclose(digital.q, continuous.q, atol=2e-4)
+    np.testing.assert_allclose(digital.qd, continuous.qd, atol=5e-3)
+
+
+def test_etd_coefficients_reduce_to_rk4_weights_and_match_the_closed_forms() -> None:
+    h = 1e-3
+    e, e2, q, f1, f2, f3 = _etd_coefficients(np.array([0.0, -0.5]), h)
+    np.testing.assert_allclose(
+        [e[0], e2[0], q[0], f1[0], f2[0], f3[0]], [1.0, 1.0, h / 2, h / 6, h / 6, h / 6], rtol=1e-13
+    )
+    z = -0.5  # Cox & Matthews (2002), eq. (26), direct evaluation is accurate at |z| = 0.5
+    exact = [
+        math.exp(z),
+        math.exp(z / 2),
+        h * (math.exp(z / 2) - 1) / z,
+        h * (-4 - z + math.exp(z) * (4 - 3 * z + z * z)) / z**3,
+        h * (2 + z + math.exp(z) * (z - 2)) / z**3,
+        h * (-4 - 3 * z - z * z + math.exp(z) * (4 - z)) / z**3,
+    ]
+    np.testing.assert_allclose([e[1], e2[1], q[1], f1[1], f2[1], f3[1]], exact, rtol=1e-12)
+
+
+def test_etdrk4_integrates_a_held_armature_circuit_exactly() -> None:
+    # y' = λ y + c with λ = −R/L: one step of any size equals the exponential solution
+    lam = np.array([0.0, 0.0, 0.0, 0.0, -333.0, -250.0])
+    c = np.array([0.1, -0.2, 0.0, 0.0, 50.0, -20.0])
+    loop = SimpleNamespace(plant_rate=lambda t, y, u: lam * y + c)
+    counter = SimpleNamespace(calls=0)
+    y0 = np.array([[0.3, 0.2, 0.0, 0.0, 1.0, -2.0]])
+    h = 4e-3
+    y1 = _etdrk4_step(
+        loop, 0.0, h, y0, np.zeros((1, 2)), lam, _etd_coefficients(lam * h, h), counter
+    )  # type: ignore[arg-type]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exact = np.where(lam == 0, y0 + c * h, np.exp(lam * h) * y0 + c / lam * np.expm1(lam * h))
+    np.testing.assert_allclose(y1, exact, rtol=1e-13, atol=1e-15)
+    assert counter.calls == 4
+
+
+# ------------------------------------------------------------------------- stops and status
+
+
+def test_a_sampled_planner_holds_its_force_between_samples() -> None:
+    result = simulate(
+        near_goal(planner={"rate": 100.0}, simulation={"output_rate": 1000.0}), duration=0.05
+    )
+    blocks = result.f_art[:50].reshape(5, 10, 2)
+    np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], 10, axis=1))
+    assert np.all(np.abs(np.diff(blocks[:, 0, 0])) > 0)  # and it does change at each sample
+
+
+def test_an_obstacle_appearing_on_a_link_stops_the_run_with_a_collision() -> None:
+    # link 1 points up at the start: a disc appears on it at t = 0.05 s
+    obstacle = {"shape": "disc", "center": (0.0, 0.6), "radius": 0.1, "appear_at": 0.05}
+    result = simulate(near_goal(start={"q_deg": (90.0, 0.0)}, obstacles=[obstacle]))
+    assert result.status == "collision"
+    assert result.time[-1] == pytest.approx(0.05)
+    assert np.all(np.isinf(result.clearance[:-1])) and result.clearance[-1] <= 0.0
+    assert result.metrics.collided and result.metrics.min_clearance_m <= 0.0
+    assert "collision at t = 0.0500 s" in result.message
+
+
+def test_without_stop_on_collision_the_run_goes_on() -> None:
+    obstacle = {"shape": "disc", "center": (0.0, 0.6), "radius": 0.1, "appear_at": 0.02}
+    result = simulate(
+        near_goal(
+            start={"q_deg": (90.0, 0.0)},
+            obstacles=[obstacle],
+            simulation={"stop_on_collision": False},
+        ),
+        duration=0.05,
+    )
+    assert result.status == "timeout"
+    assert result.metrics.collided
+
+
+def test_a_blowing_up_plant_is_reported_as_diverged_without_nan(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    original = ClosedLoop.plant_rate
+
+    def unstable(self: ClosedLoop, t: Any, y: np.ndarray, voltage: np.ndarray) -> np.ndarray:
+        out = original(self, t, y, voltage)
+        out[..., 2:4] += 5000.0 * y[..., 2:4] + 1.0  # violent negative damping
+        return out
+
+    monkeypatch.setattr(ClosedLoop, "plant_rate", unstable)
+    result = simulate(near_goal(), duration=1.0)
+    assert result.status == "diverged"
+    assert result.message.startswith("diverged at t = ")
+    assert result.time[-1] < 1.0
+    for series in every_series(result):
+        assert np.all(np.isfinite(series))
+
+
+def test_a_short_duration_times_out_at_exactly_that_time() -> None:
+    result = simulate(near_goal(), duration=0.05)
+    assert result.status == "timeout"
+    assert result.metrics.simulated_time_s == pytest.approx(0.05)
+    assert len(result.time) == 6
+
+
+def test_progress_reports_increasing_simulated_times() -> None:
+    seen: list[float] = []
+    simulate(near_goal(), duration=0.05, progress=seen.append)
+    assert seen == sorted(seen) and seen[-1] == pytest.approx(0.05)
+
+
+def test_an_invalid_duration_is_refused() -> None:
+    with pytest.raises(SimulationConfigError, match="duration"):
+        simulate(near_goal(), duration=-1.0)
+
+
+# ------------------------------------------------------------------------- batched closed loop
+
+
+def test_the_closed_loop_rate_is_the_same_for_a_batch_and_row_by_row() -> None:
+    scenario = near_goal(obstacles=[{"shape": "disc", "center": (2.0, 0.5), "radius": 0.2}])
+    loop = ClosedLoop.from_scenario(scenario)
+    rng = np.random.default_rng(0)
+    x = initial_state(loop, scenario) + rng.normal(0.0, 0.3, size=(5, 8))
+    f = loop.forces(0.3, x)
+    batch = loop.rate(0.3, x, f)
+    rows = np.stack([loop.rate(0.3, x[i : i + 1], f[i : i + 1])[0] for i in range(5)])
+    np.testing.assert_allclose(batch, rows, rtol=1e-13, atol=1e-12)
+    assert batch.shape == (5, 8)
+
+
+def test_at_rest_held_against_gravity_only_the_planner_force_accelerates() -> None:
+    # q̇ = 0, I = I_d and an exact nominal model: q̈ = M⁻¹ F_art (the sign convention)
+    scenario = near_goal()
+    loop = ClosedLoop.from_scenario(scenario)
+    x = np.zeros((1, 8))
+    x[0, :2] = (0.4, -0.3)
+    f = np.array([[3.0, -1.0]])
+    i_d = loop.control(x, f).i_d
+    x[0, 4:6] = i_d[0]
+    x[0, 6:8] = i_d[0]
+    qdd = loop.rate(0.0, x, f)[0, 2:4]
+    np.testing.assert_allclose(
+        qdd, np.linalg.solve(loop.arm.mass_matrix(x[0, :2]), f[0]), rtol=1e-9
+    )
+
+
+# ------------------------------------------------------------------------- files and metrics
+
+
+@pytest.fixture(scope="module")
+def tiny_run() -> SimResult:
+    moving = {"shape": "disc", "center": (2.0, 0.5), "radius": 0.2, "velocity": (0.1, 0.0)}
+    return simulate(near_goal(obstacles=[moving]), duration=0.05)
+
+
+def test_results_round_trip_through_npz(tiny_run: SimResult, tmp_path: Path) -> None:
+    path = tmp_path / "run.npz"
+    tiny_run.save_npz(path)
+    back = SimResult.load_npz(path)
+    for name in (
+        "time",
+        "q",
+        "qd",
+        "current",
+        "i_d",
+        "voltage",
+        "f_art",
+        "d",
+        "e",
+        "lyapunov",
+        "clearance",
+        "obstacles",
+        "obstacle_clearance",
+    ):
+        np.testing.assert_array_equal(getattr(back, name), getattr(tiny_run, name))
+    assert (back.status, back.scenario_name, back.message) == (
+        tiny_run.status,
+        tiny_run.scenario_name,
+        tiny_run.message,
+    )
+    assert back.metrics == tiny_run.metrics
+
+
+def test_csv_has_a_header_and_one_row_per_sample(tiny_run: SimResult, tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    tiny_run.save_csv(path)
+    header = path.read_text().splitlines()[0].split(",")
+    assert header[:5] == ["t", "q1", "q2", "qd1", "qd2"]
+    assert header[-4:] == ["V", "clearance", "obs0_x", "obs0_y"]
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert table.shape == (len(tiny_run.time), len(header))
+    np.testing.assert_allclose(table[:, 1:3], tiny_run.q, rtol=1e-9)
+
+
+def test_metrics_are_json_ready(tiny_run: SimResult) -> None:
+    data = tiny_run.metrics.to_dict()
+    assert json.loads(json.dumps(data, allow_nan=False)) == data
+    assert Metrics.from_dict(data) == tiny_run.metrics
+
+
+def test_time_to_goal_is_the_entry_of_the_first_stretch_long_enough() -> None:
+    t = np.arange(10) * 0.5
+    inside = np.array([0, 1, 0, 1, 1, 1, 0, 1, 1, 1], dtype=bool)
+    assert _time_to_goal(t, inside, settle=1.0) == 1.5  # [1.5, 2.5] lasts 1 s; [0.5] does not
+    assert _time_to_goal(t, inside, settle=2.0) is None
+    assert _time_to_goal(t, np.zeros(10, dtype=bool), settle=0.0) is None
+
+
+def test_slowdown_is_the_median_speed_near_a_moving_obstacle_only() -> None:
+    n = 6
+    qd = np.array([[1.0, 0.0], [0.6, 0.8], [0.3, 0.4], [0.0, 0.1], [2.0, 0.0], [0.0, 0.0]])
+    # columns: a moving disc, a static disc (always 0.5 m away: inside the band, but static)
+    clearance = np.array([[3.0, 0.5], [0.9, 0.5], [0.5, 0.5], [0.3, 0.5], [0.45, 0.5], [2.0, 0.5]])
+    zeros = np.zeros((n, 2))
+    result = SimResult(
+        time=np.arange(n) * 0.1,
+        q=zeros,
+        qd=qd,
+        current=zeros,
+        i_d=zeros,
+        voltage=zeros,
+        f_art=zeros,
+        d=zeros,
+        e=zeros,
+        lyapunov=np.zeros(n),
+        clearance=clearance.min(axis=1),
+        obstacles=np.zeros((n, 2, 2)),
+        obstacle_clearance=clearance,
+        status="timeout",
+        metrics=Metrics(False, (0.0, 0.0), None, 0.0, False, None, 0.0, 0.0, 0.0, 0.0, 0, ""),
+        scenario_name="synthetic",
+    )
+    obstacles = [
+        Disc(center=(0, 0), radius=0.1, velocity=(0.1, 0.0)),
+        Disc(center=(1, 1), radius=0.1),
+    ]
+    metrics = compute_metrics(result, Scenario(name="x"), obstacles)
+    # inside [ζ = 0.4, reaction_distance = 1.8] for the moving disc: samples 1, 2, 4 with
+    # speeds 1.0, 0.5, 2.0 (sample 0 at 3.0 m and 5 at 2.0 m are outside, 3 at 0.3 m too close)
+    assert metrics.slowdown == pytest.approx(1.0)
+    assert compute_metrics(result, Scenario(name="x"), obstacles[1:] * 2).slowdown is None
+    assert metrics.min_clearance_m == pytest.approx(0.3)
+
+
+# ------------------------------------------------------------------------- batches and solvers
+
+
+def test_a_batch_run_agrees_with_one_run_per_member() -> None:
+    base = near_goal(simulation={"stop_at_goal": False})
+    moved = base.model_copy(
+        update={"start": base.start.model_copy(update={"q_deg": (-50.0, 30.0)})}
+    )
+    x0 = np.concatenate([initial_state(ClosedLoop.from_scenario(s), s) for s in (base, moved)])
+    batch = simulate_batch(base, x0, duration=0.15)
+    alone = [simulate(base, duration=0.15), simulate(moved, duration=0.15)]
+    for together, single in zip(batch, alone, strict=True):
+        np.testing.assert_allclose(together.q, single.q, atol=2e-6)
+        np.testing.assert_allclose(together.current, single.current, atol=2e-4)
+
+
+def test_a_stopped_member_is_frozen_while_the_others_go_on() -> None:
+    obstacle = {"shape": "disc", "center": (0.0, 0.6), "radius": 0.1, "appear_at": 0.05}
+    upright = near_goal(start={"q_deg": (90.0, 0.0)}, obstacles=[obstacle])
+    elsewhere = upright.model_copy(
+        update={"start": upright.start.model_copy(update={"q_deg": (-61.5, 19.5)})}
+    )
+    x0 = np.concatenate(
+        [initial_state(ClosedLoop.from_scenario(s), s) for s in (upright, elsewhere)]
+    )
+    hit, free = simulate_batch(upright, x0, duration=0.1)
+    assert (hit.status, free.status) == ("collision", "timeout")
+    assert hit.time[-1] == pytest.approx(0.05) and free.time[-1] == pytest.approx(0.1)
+
+
+def test_badly_shaped_initial_states_are_refused() -> None:
+    with pytest.raises(SimulationConfigError, match=r"shape \(B, 8\), got shape \(2, 6\)"):
+        simulate_batch(near_goal(), np.zeros((2, 6)), duration=0.1)
+
+
+def test_the_stiff_solvers_agree() -> None:
+    runs = {
+        name: simulate(near_goal(simulation={"method": name, "stop_at_goal": False}), duration=0.15)
+        for name in ("BDF", "LSODA", "Radau")
+    }
+    np.testing.assert_allclose(runs["LSODA"].q, runs["BDF"].q, atol=1e-5)
+    np.testing.assert_allclose(runs["Radau"].q, runs["BDF"].q, atol=1e-5)
