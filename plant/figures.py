@@ -115,18 +115,21 @@ def plot_workspace(
     n = len(result.time)
     picks = np.unique(np.linspace(0, n - 1, max(2, snapshots)).round().astype(int))
     cmap = colormaps["Blues"]
+    labelled: list[FloatArray] = []
     for rank, k in enumerate(picks):
         shade = 0.3 + 0.7 * rank / max(1, len(picks) - 1)
         pts = _arm_points(lengths, result.q[k])
         ax.plot(pts[:, 0], pts[:, 1], "-o", color=cmap(shade), lw=2.2, ms=3.5, zorder=3)
-        ax.annotate(
-            f"{result.time[k]:.0f} s",
-            pts[2],
-            fontsize=7,
-            color=cmap(shade),
-            xytext=(3, 3),
-            textcoords="offset points",
-        )
+        if all(np.hypot(*(pts[2] - tip)) > 0.25 for tip in labelled):  # no piles of labels
+            labelled.append(pts[2])
+            ax.annotate(
+                f"{result.time[k]:.0f} s",
+                pts[2],
+                fontsize=7,
+                color=cmap(shade),
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
         for j, obstacle in enumerate(obstacles):
             if _visible(result, k, j):
                 ax.add_patch(
