@@ -5,7 +5,10 @@ Every family is a :class:`TermBase` subclass whose ``type`` field names it in a 
 :data:`TERM_TYPES` maps each name to its class. Two groups exist:
 
 - *membership* families (:class:`MembershipTerm`: triangle, trapezoid, gaussian, bell, sigmoid,
-  points) map a crisp value to a degree in ``[0, height]`` with ``0 <= height <= 1``;
+  points, and fuzzylite's further families in :mod:`fuzzyrled.terms_extra`: ramp, rectangle,
+  s_shape, z_shape, pi_shape, cosine, concave, spike, binary, gaussian_product,
+  sigmoid_difference, sigmoid_product, arc, semi_ellipse, function) map a crisp value to a degree
+  in ``[0, height]`` with ``0 <= height <= 1`` (a ``function`` formula is not bounded);
 - *Sugeno* output levels (:class:`Constant`, :class:`Linear`) are evaluated from the inputs by
   :meth:`Constant.evaluate` / :meth:`Linear.evaluate` (see :func:`is_sugeno_term`).
 
@@ -18,8 +21,9 @@ Numbers are read strictly: ``True`` or ``"1.5"`` are refused, but the strings ``
 infinity is allowed, i.e. for open trapezoid shoulders.
 
 To add a family: subclass :class:`MembershipTerm` (implement ``_shape`` and ``support``, plus
-``piecewise_linear`` if it is piecewise linear), then list the class in ``_FAMILIES`` and in
-:data:`Term`.
+``piecewise_linear`` if it is piecewise linear, and ``monotonic = True`` with ``_inverse`` for
+Tsukamoto), then list the class in ``_FAMILIES`` and in :data:`Term`. The base classes live in
+:mod:`fuzzyrled.terms_base`.
 """
 
 from __future__ import annotations

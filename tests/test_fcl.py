@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_fll import broken_files, check_broken_file  # tests/ is on sys.path under pytest
 
 import fuzzyrled
 from fuzzyrled.errors import RulesetError
@@ -14,7 +15,6 @@ from fuzzyrled.io import fcl, fld, fll
 from fuzzyrled.io import yaml as fyaml
 from fuzzyrled.io.foreign import ConversionWarning, canonical
 from fuzzyrled.model import Ruleset
-from tests.test_fll import broken_files, check_broken_file
 
 SINGLETONS = """\
 (* a zero-order Sugeno controller written by hand *)
