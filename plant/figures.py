@@ -338,7 +338,12 @@ def write_animation(
 
 
 def write_all(
-    result: SimResult, scenario: Scenario, folder: str | Path, *, animate: bool = True
+    result: SimResult,
+    scenario: Scenario,
+    folder: str | Path,
+    *,
+    animate: bool = True,
+    max_frames: int = 150,
 ) -> list[Path]:
     """Write workspace.png, time_series.png, energy.png (and run.gif) into ``folder``."""
     out = Path(folder)
@@ -354,5 +359,5 @@ def write_all(
         fig.savefig(out / name, dpi=110)
         written.append(out / name)
     if animate:
-        written.append(write_animation(result, scenario, out / "run.gif"))
+        written.append(write_animation(result, scenario, out / "run.gif", max_frames=max_frames))
     return written

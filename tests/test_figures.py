@@ -38,7 +38,7 @@ def test_write_all_writes_three_figures_and_a_gif(
     run: tuple[SimResult, object], tmp_path: Path
 ) -> None:
     result, scenario = run
-    written = figures.write_all(result, scenario, tmp_path, animate=True)  # type: ignore[arg-type]
+    written = figures.write_all(result, scenario, tmp_path, animate=True, max_frames=20)  # type: ignore[arg-type]
     names = sorted(p.name for p in written)
     assert names == ["energy.png", "run.gif", "time_series.png", "workspace.png"]
     for name in ("workspace.png", "time_series.png", "energy.png"):
