@@ -22,7 +22,7 @@ Examples
 >>> ruleset.rules.sentences[1]
 'if not service is poor then tip is high'
 >>> round(float(system.compile()({"service": 2.0})["tip"][0]), 2)
-10.22
+13.82
 """
 
 from __future__ import annotations

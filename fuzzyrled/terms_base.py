@@ -112,6 +112,7 @@ class TermBase(BaseModel):
 
         Examples
         --------
+        >>> from fuzzyrled.terms import Triangle
         >>> Triangle(a=0, b=1, c=2).to_params()
         {'type': 'triangle', 'a': 0.0, 'b': 1.0, 'c': 2.0}
         """

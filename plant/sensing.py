@@ -828,9 +828,14 @@ def sense(
     >>> from types import SimpleNamespace
     >>> arm = SimpleNamespace(lengths=(1.2, 1.1))
     >>> rock = Disc(center=(0.6, 0.5), radius=0.1)
-    >>> reading = sense(arm, [0.0, 0.0], [rock], 0.0)
+    >>> reading = sense(arm, [0.0, 0.0], [rock], 0.0, sweep=False)
     >>> reading.d.round(4).tolist(), reading.nearest.tolist(), bool(reading.collided)
     ([-0.38, -0.661], [0, 0], False)
+
+    Along the sweep (the default), joint 2 sees the disc behind the elbow farther away:
+
+    >>> sense(arm, [0.0, 0.0], [rock], 0.0).d.round(4).tolist()
+    [-0.38, -1.0326]
     """
     delta = _number("sense", "sonar_range", sonar_range, lower=0.0, strict=True)
     geo = _geometry(arm, q, obstacles, t, half_width)
