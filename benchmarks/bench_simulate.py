@@ -1,12 +1,20 @@
-"""How fast the closed loop runs: the paper's case against real time.
+"""How fast the closed loop runs: the paper's case against real time, and batched.
 
 Usage::
 
-    python benchmarks/bench_simulate.py [--scenario paper_case1] [--out FILE.json]
+    python benchmarks/bench_simulate.py [--scenario paper_case1] [--method BDF]
+        [--batch 256] [--separate 3] [--duration S] [--out FILE.json]
 
-Prints the simulated time, the wall time, how many times faster than real time the run was, the
-number of right-hand-side calls and the cost of one call (closed-loop RHS with and without the
-planner, B = 1), and writes the numbers as JSON.
+Prints and writes as JSON:
+
+- the paper's case (B = 1): simulated time, wall time, how many times faster than real time,
+  right-hand-side calls, and the cost of one call of each part of the right-hand side (the
+  planner = sonar + fuzzy controller, the robust controller, the plant) at B = 1 and B = 256;
+- a batch of ``--batch`` perturbed copies (initial angles moved by N(0, 0.01 rad)) run together
+  by :func:`plant.simulate.simulate_batch`, against ``--separate`` of the same copies run one by
+  one: wall time per scenario of each and the ratio (256 separate runs would take too long to
+  time every time; the separate runs' median is the per-scenario cost);
+- ``--method`` overrides the scenario's solver (e.g. LSODA, whose steps cost a tenth of BDF's).
 """
 
 from __future__ import annotations
@@ -14,45 +22,102 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import statistics
 import time
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from plant.scenario import load_scenario
-from plant.simulate import ClosedLoop, initial_state, simulate
+from plant.scenario import Scenario, load_scenario
+from plant.simulate import ClosedLoop, initial_state, simulate, simulate_batch
 
 
-def per_call(fn: Callable[[], object], repeat: int = 300) -> float:
-    """Mean wall time of one call [s]."""
+def per_call(fn: Callable[[], object], repeat: int = 300, reps: int = 5) -> float:
+    """Median over ``reps`` of the mean wall time of ``repeat`` calls [s]."""
     fn()
+    samples = []
+    for _ in range(reps):
+        start = time.perf_counter()
+        for _ in range(repeat):
+            fn()
+        samples.append((time.perf_counter() - start) / repeat)
+    return statistics.median(samples)
+
+
+def call_costs(loop: ClosedLoop, x: np.ndarray, repeat: int) -> dict[str, float]:
+    """Cost of one call of each part of the right-hand side at the states ``x (B, 8)`` [s]."""
+    f = loop.forces(0.0, x)
+    voltage = loop.control(x, f).voltage
+    return {
+        "rate_s": per_call(lambda: loop.rate(0.0, x, f), repeat),
+        "planner_s": per_call(lambda: loop.forces(0.0, x), repeat),
+        "sense_s": per_call(lambda: loop.sense(0.0, x), repeat),
+        "control_s": per_call(lambda: loop.control(x, f), repeat),
+        "plant_rate_s": per_call(lambda: loop.plant_rate(0.0, x[:, :6], voltage), repeat),
+    }
+
+
+def perturbed(loop: ClosedLoop, scenario: Scenario, batch: int) -> np.ndarray:
+    """``batch`` initial states: the scenario's, angles moved by N(0, 0.01 rad) (seeded)."""
+    x0 = initial_state(loop, scenario)
+    states = np.repeat(x0, batch, axis=0)
+    states[1:, 0:2] += np.random.default_rng(0).normal(0.0, 0.01, (batch - 1, 2))
+    return states
+
+
+def batch_section(
+    scenario: Scenario, batch: int, separate: int, duration: float | None
+) -> dict[str, Any]:
+    loop = ClosedLoop.from_scenario(scenario)
+    states = perturbed(loop, scenario, batch)
     start = time.perf_counter()
-    for _ in range(repeat):
-        fn()
-    return (time.perf_counter() - start) / repeat
+    results = simulate_batch(scenario, states, duration=duration)
+    batch_wall = time.perf_counter() - start
+    singles = []
+    for b in range(separate):
+        start = time.perf_counter()
+        simulate_batch(scenario, states[b : b + 1], duration=duration)
+        singles.append(time.perf_counter() - start)
+    per_separate = statistics.median(singles)
+    return {
+        "members": batch,
+        "wall_time_s": batch_wall,
+        "per_scenario_s": batch_wall / batch,
+        "rhs_calls": results[0].metrics.rhs_calls,
+        "simulated_time_s": max(r.metrics.simulated_time_s for r in results),
+        "statuses": dict(Counter(r.status for r in results)),
+        "separate_runs_timed": separate,
+        "separate_per_scenario_s": per_separate,
+        "separate_wall_times_s": singles,
+        "speedup_per_scenario": per_separate / (batch_wall / batch),
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper_case1")
+    parser.add_argument("--method", default=None, help="override simulation.method")
+    parser.add_argument("--batch", type=int, default=256, help="batch size (0: skip)")
+    parser.add_argument("--separate", type=int, default=3, help="separate runs to time")
+    parser.add_argument("--duration", type=float, default=None, help="simulated time [s]")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "simulate.json"))
     args = parser.parse_args()
 
     scenario = load_scenario(args.scenario)
-    result = simulate(scenario)
+    if args.method is not None:
+        simulation = scenario.simulation.model_copy(update={"method": args.method})
+        scenario = scenario.model_copy(update={"simulation": simulation})
+    result = simulate(scenario, duration=args.duration)
     m = result.metrics
 
     loop = ClosedLoop.from_scenario(scenario)
-    x = initial_state(loop, scenario)
-    f = loop.forces(0.0, x)
-    costs = {
-        "rate_s": per_call(lambda: loop.rate(0.0, x, f)),
-        "planner_s": per_call(lambda: loop.forces(0.0, x)),
-        "control_s": per_call(lambda: loop.control(x, f)),
-        "plant_rate_s": per_call(lambda: loop.plant_rate(0.0, x[:, :6], np.zeros((1, 2)))),
-    }
-    report = {
+    x1 = initial_state(loop, scenario)
+    costs = call_costs(loop, x1, 300)
+    costs_256 = call_costs(loop, perturbed(loop, scenario, 256), 30)
+    report: dict[str, Any] = {
         "scenario": scenario.name,
         "status": result.status,
         "simulated_time_s": m.simulated_time_s,
@@ -61,6 +126,7 @@ def main() -> None:
         "rhs_calls": m.rhs_calls,
         "rhs_calls_per_simulated_s": m.rhs_calls / m.simulated_time_s,
         "per_call": costs,
+        "per_call_B256": costs_256,
         "metrics": m.to_dict(),
         "mode": "digital" if scenario.controller.rate else "continuous",
         "planner_rate_hz": scenario.planner.rate,
@@ -68,12 +134,22 @@ def main() -> None:
         "python": platform.python_version(),
         "machine": platform.machine(),
     }
-    print(f"{scenario.name}: {result.status} after {m.simulated_time_s:.2f} s simulated")
+    print(f"{scenario.name}: {result.status} after {m.simulated_time_s:.2f} s simulated "
+          f"({scenario.simulation.method})")
     print(f"  wall time        {m.wall_time_s:8.2f} s  ({m.realtime_factor:.2f}x real time)")
     rate = report["rhs_calls_per_simulated_s"]
     print(f"  rhs calls        {m.rhs_calls:8d}    ({rate:.0f} per simulated s)")
     for name, value in costs.items():
-        print(f"  {name:<16} {value * 1e6:8.1f} us per call (B = 1)")
+        print(f"  {name:<16} {value * 1e6:8.1f} us per call (B = 1)   "
+              f"{costs_256[name] * 1e6:8.1f} us (B = 256)")
+    if args.batch > 0:
+        b = batch_section(scenario, args.batch, args.separate, args.duration)
+        report["batch"] = b
+        print(f"  batch of {b['members']}: {b['wall_time_s']:.2f} s wall, "
+              f"{b['per_scenario_s']:.3f} s per scenario ({b['statuses']}); "
+              f"separate runs {b['separate_per_scenario_s']:.2f} s each "
+              f"(median of {b['separate_runs_timed']}): "
+              f"{b['speedup_per_scenario']:.1f}x faster per scenario batched")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2) + "\n")

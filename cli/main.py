@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from cli import convert_cmds, ruleset_cmds, simulate_cmds, view_cmds
+from cli import bench_cmds, convert_cmds, ruleset_cmds, simulate_cmds, sweep_cmds, view_cmds
 from cli._common import set_debug
 
 app = typer.Typer(
@@ -34,7 +34,9 @@ def _main(
 ruleset_cmds.register(app)
 convert_cmds.register(app)
 simulate_cmds.register(app)
+sweep_cmds.register(app)
 view_cmds.register(app)
+bench_cmds.register(app)
 
 if __name__ == "__main__":  # pragma: no cover
     app()

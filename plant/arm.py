@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -126,11 +127,19 @@ def solve2(m: FloatArray, b: FloatArray) -> FloatArray:
     return _pack((a22 * b1 - a12 * b2) / det, (a11 * b2 - a21 * b1) / det)
 
 
+def _shape_of(components: tuple[FloatArray | float, ...]) -> tuple[int, ...]:
+    """Broadcast shape of ``components`` (cheap when they all have one shape)."""
+    shapes = [np.shape(c) for c in components]
+    first = shapes[0]
+    if all(shape == first for shape in shapes):
+        return first
+    return np.broadcast_shapes(*shapes)
+
+
 def _pack(*components: FloatArray | float) -> FloatArray:
     """Stack broadcastable components along a new last axis (faster than ``np.stack``)."""
-    arrays = [np.asarray(c, dtype=np.float64) for c in components]
-    out = np.empty(np.broadcast_shapes(*(a.shape for a in arrays)) + (len(arrays),))
-    for i, a in enumerate(arrays):
+    out = np.empty(_shape_of(components) + (len(components),))
+    for i, a in enumerate(components):
         out[..., i] = a
     return out
 
@@ -140,10 +149,9 @@ def _pack2x2(
     a22: FloatArray | float,
 ) -> FloatArray:
     """Assemble batched 2×2 matrices ``[[a11, a12], [a21, a22]]``, shape (..., 2, 2)."""
-    arrays = [np.asarray(c, dtype=np.float64) for c in (a11, a12, a21, a22)]
-    out = np.empty(np.broadcast_shapes(*(a.shape for a in arrays)) + (2, 2))
-    out[..., 0, 0], out[..., 0, 1] = arrays[0], arrays[1]
-    out[..., 1, 0], out[..., 1, 1] = arrays[2], arrays[3]
+    out = np.empty(_shape_of((a11, a12, a21, a22)) + (2, 2))
+    out[..., 0, 0], out[..., 0, 1] = a11, a12
+    out[..., 1, 0], out[..., 1, 1] = a21, a22
     return out
 
 
@@ -338,6 +346,11 @@ class TwoLinkArm:
         return i1 + m1 * r1**2, i2 + m2 * r2**2 + float(self.payload) * l2**2
 
     def _coefficients(self) -> _Coefficients:
+        """Lumped constants, computed once per arm (the dataclass is frozen)."""
+        return self._k
+
+    @cached_property
+    def _k(self) -> _Coefficients:
         l1, l2 = (float(v) for v in self.lengths)
         m1, m2 = (float(v) for v in self.masses)
         r1, r2 = (l1, l2) if self.com is None else (float(v) for v in self.com)
@@ -429,9 +442,15 @@ class TwoLinkArm:
         array([30., 10.])
         """
         q = as_joint_array(q, "q")
-        k = self._coefficients()
-        c12 = np.cos(q[..., 0] + q[..., 1])
-        return _pack(k.g1 * np.cos(q[..., 0]) + k.g2 * c12, k.g2 * c12)
+        k = self._k
+        out = np.empty(q.shape)
+        second = out[..., 1]
+        np.cos(q[..., 0] + q[..., 1], out=second)
+        second *= k.g2
+        np.cos(q[..., 0], out=out[..., 0])
+        out[..., 0] *= k.g1
+        out[..., 0] += second
+        return out
 
     def friction(self, qd: npt.ArrayLike) -> FloatArray:
         """Joint friction ``F(q̇) = F_v q̇ + F_c tanh(q̇ / v)`` (smoothed Coulomb).
@@ -451,10 +470,21 @@ class TwoLinkArm:
         >>> TwoLinkArm(viscous=(2.0, 1.0), coulomb=(0.5, 0.0)).friction([1.0, -1.0])
         array([ 2.5, -1. ])
         """
-        qd = as_joint_array(qd, "qd")
+        return self._friction(as_joint_array(qd, "qd"))
+
+    @cached_property
+    def _friction_constants(self) -> tuple[FloatArray, FloatArray, float]:
         fv = np.asarray(self.viscous, dtype=np.float64)
         fc = np.asarray(self.coulomb, dtype=np.float64)
-        out: FloatArray = fv * qd + fc * np.tanh(qd / float(self.coulomb_velocity))
+        fv.flags.writeable = fc.flags.writeable = False
+        return fv, fc, float(self.coulomb_velocity)
+
+    def _friction(self, qd: FloatArray) -> FloatArray:
+        """:meth:`friction` of a checked ``qd (..., 2)`` (a new array)."""
+        fv, fc, v = self._friction_constants
+        out: FloatArray = np.tanh(qd / v)
+        out *= fc
+        out += fv * qd
         return out
 
     def forward_kinematics(self, q: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -635,15 +665,18 @@ class TwoLinkArm:
         tau = as_joint_array(tau, "tau")
         tau_d = as_joint_array(tau_d, "tau_d", allow_scalar=True)
         # The terms of mass_matrix, coriolis and gravity inlined (this is the simulator's hot path).
-        k = self._coefficients()
+        k = self._k
         c2 = np.cos(q[..., 1])
         h = k.beta * np.sin(q[..., 1])
         qd1, qd2 = qd[..., 0], qd[..., 1]
         gravity2 = k.g2 * np.cos(q[..., 0] + q[..., 1])
-        rest = tau - self.friction(qd) - tau_d
+        rest = tau - self._friction(qd) - tau_d
         r1 = rest[..., 0] + h * qd2 * (2.0 * qd1 + qd2) - k.g1 * np.cos(q[..., 0]) - gravity2
         r2 = rest[..., 1] - h * qd1 * qd1 - gravity2
         m11 = k.alpha + 2.0 * k.beta * c2
         m12 = k.delta + k.beta * c2
         det = m11 * k.delta - m12 * m12
-        return _pack((k.delta * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det)
+        out = np.empty(np.broadcast_shapes(r1.shape, r2.shape, det.shape) + (2,))
+        out[..., 0] = (k.delta * r1 - m12 * r2) / det
+        out[..., 1] = (m11 * r2 - m12 * r1) / det
+        return out

@@ -17,6 +17,7 @@ PUMA 560 joints 2 and 3 (Armstrong, Khatib & Burdick 1986; Corke & Armstrong-Hé
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -143,10 +144,17 @@ class Motors:
         qd = as_joint_array(qd, "qd")
         voltage = as_joint_array(voltage, "voltage")
         u_d = as_joint_array(u_d, "u_d", allow_scalar=True)
-        r = np.asarray(self.resistance, dtype=np.float64)
-        ell = np.asarray(self.inductance, dtype=np.float64)
+        r, ell = self._resistance, self._inductance
         out: FloatArray = (voltage - u_d - r * current - self.emf_constant * qd) / ell
         return out
+
+    @cached_property
+    def _resistance(self) -> FloatArray:
+        return _constant(self.resistance)
+
+    @cached_property
+    def _inductance(self) -> FloatArray:
+        return _constant(self.inductance)
 
     def saturate(self, voltage: npt.ArrayLike) -> FloatArray:
         """Clip the voltage to ``±voltage_limit`` (unchanged when there is no limit).
@@ -235,7 +243,7 @@ class Motors:
             kt=times(self.kt, kt),
         )
 
-    @property
+    @cached_property
     def electrical_pole(self) -> FloatArray:
         """Open-loop electrical pole ``R / L`` per joint [1/s], shape (2,).
 
@@ -244,12 +252,11 @@ class Motors:
         >>> Motors(resistance=(2.0, 1.0), inductance=(0.01, 0.01)).electrical_pole
         array([200., 100.])
         """
-        out: FloatArray = np.asarray(self.resistance, dtype=np.float64) / np.asarray(
-            self.inductance, dtype=np.float64
-        )
+        out: FloatArray = self._resistance / self._inductance
+        out.flags.writeable = False
         return out
 
-    @property
+    @cached_property
     def torque_constant(self) -> FloatArray:
         """Joint-side torque constant ``K_1 = N K_T`` per joint [N m/A], shape (2,).
 
@@ -258,12 +265,11 @@ class Motors:
         >>> Motors(gear=(10.0, 5.0), kt=(0.5, 0.5)).torque_constant
         array([5. , 2.5])
         """
-        out: FloatArray = np.asarray(self.gear, dtype=np.float64) * np.asarray(
-            self.kt, dtype=np.float64
-        )
+        out: FloatArray = _constant(self.gear) * _constant(self.kt)
+        out.flags.writeable = False
         return out
 
-    @property
+    @cached_property
     def emf_constant(self) -> FloatArray:
         """Joint-side back-EMF constant ``N K_e`` per joint [V s/rad], shape (2,).
 
@@ -272,7 +278,13 @@ class Motors:
         >>> Motors(gear=(10.0, 5.0), ke=(0.5, 0.5)).emf_constant
         array([5. , 2.5])
         """
-        out: FloatArray = np.asarray(self.gear, dtype=np.float64) * np.asarray(
-            self.ke, dtype=np.float64
-        )
+        out: FloatArray = _constant(self.gear) * _constant(self.ke)
+        out.flags.writeable = False
         return out
+
+
+def _constant(pair: tuple[float, float]) -> FloatArray:
+    """A per-joint parameter as a read-only array of shape (2,) (computed once per object)."""
+    out: FloatArray = np.asarray(pair, dtype=np.float64)
+    out.flags.writeable = False
+    return out

@@ -9,6 +9,12 @@ output in ``[−1, 1]``, scaled by the joint's ``F_max`` [N m]::
 
 A positive force turns the joint counter-clockwise ("left"). When both joints share one
 controller, a batch of ``N`` states is evaluated in one call on ``2 N`` points.
+
+When a controller is a compiled :class:`fuzzyrled.engine.Controller` whose ruleset has the
+factorised form (:class:`fuzzyrled.kernels.FactorisedRuleset`: the paper's table qualifies) and
+policies that need no per-call checks, the planner calls that kernel directly, with the same
+numbers as the controller's call but without its argument checks (the planner's inputs are
+arrays it built itself); non-finite inputs still go through the controller, which refuses them.
 """
 
 from __future__ import annotations
@@ -27,9 +33,32 @@ from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, expected_one_of
 
 if TYPE_CHECKING:
+    from fuzzyrled.kernels import FactorisedRuleset
     from fuzzyrled.model import Ruleset
 
 __all__ = ["FuzzyPlanner", "PointController"]
+
+
+@dataclass(frozen=True)
+class _Lean:
+    """A controller's factorised kernel and where the planner's names sit in it."""
+
+    kernel: FactorisedRuleset
+    d_is_row: bool
+    output: int
+
+
+def _lean(ctl: PointController, d_input: str, e_input: str, output: str) -> _Lean | None:
+    """The kernel the planner may call instead of ``ctl`` (see the module docstring), or None."""
+    from fuzzyrled.engine import Controller
+    from fuzzyrled.kernels import FactorisedRuleset
+
+    if not isinstance(ctl, Controller):
+        return None
+    kernel = FactorisedRuleset.from_ruleset(ctl.ruleset)
+    if kernel is None or not kernel.policy_lean or set(kernel.inputs) != {d_input, e_input}:
+        return None
+    return _Lean(kernel, kernel.inputs[0] == d_input, kernel.outputs.index(output))
 
 
 class PointController(Protocol):
@@ -114,6 +143,9 @@ class FuzzyPlanner:
         object.__setattr__(self, "controllers", tuple(self.controllers))
         for ctl in self.controllers[: 1 if self.shared else 2]:
             _check_names(ctl, (self.d_input, self.e_input), self.output)
+        object.__setattr__(self, "_scale", np.asarray(scale))
+        lean = [_lean(c, self.d_input, self.e_input, self.output) for c in self.controllers]
+        object.__setattr__(self, "_lean", tuple(lean))
 
     @property
     def shared(self) -> bool:
@@ -157,7 +189,8 @@ class FuzzyPlanner:
                 f"planner: expected d and e of shape (..., 2), got {dist.shape} and {err.shape}"
             )
         try:
-            dist, err = np.broadcast_arrays(dist, err)
+            if dist.shape != err.shape:
+                dist, err = np.broadcast_arrays(dist, err)
         except ValueError:
             raise InputError(
                 f"planner: shapes of d {dist.shape} and e {err.shape} do not broadcast"
@@ -171,10 +204,14 @@ class FuzzyPlanner:
             raw = values.reshape(2, n).T
         else:
             raw = np.stack([self._evaluate(j, flat_d[:, j], flat_e[:, j]) for j in (0, 1)], axis=-1)
-        force: FloatArray = raw * np.asarray(self.f_max)
+        force: FloatArray = raw * self._scale  # type: ignore[attr-defined]
         return force.reshape(*batch, 2)
 
     def _evaluate(self, joint: int, d: FloatArray, e: FloatArray) -> FloatArray:
+        lean: _Lean | None = self._lean[joint]  # type: ignore[attr-defined]
+        if lean is not None and bool(np.isfinite(d).all() and np.isfinite(e).all()):
+            row, col = (d, e) if lean.d_is_row else (e, d)
+            return lean.kernel(row, col)[lean.output]
         out = self.controllers[joint]({self.d_input: d, self.e_input: e})
         values = np.asarray(out[self.output], dtype=float).reshape(-1)
         if values.shape[0] != d.shape[0]:

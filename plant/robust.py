@@ -27,6 +27,7 @@ the ellipsoid ``‖Δ_1 / ρ_1‖ ≤ 1`` the robust term gives ``aᵀ Δ_1 − 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -102,6 +103,17 @@ class RobustGains:
                 Issue(f"expected true or false, got {self.coupling!r}", ("coupling",))
             )
         check_parameters(issues)
+
+    @cached_property
+    def _arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """``(K_D, K_P, ρ_1, Λ or None)`` as read-only arrays, built once."""
+        out = [
+            np.asarray(v, dtype=np.float64) for v in (self.kd, self.kp, self.rho1)
+        ] + [None if self.tracking is None else np.asarray(self.tracking, dtype=np.float64)]
+        for arr in out:
+            if arr is not None:
+                arr.flags.writeable = False
+        return out[0], out[1], out[2], out[3]  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -224,10 +236,17 @@ def robust_term(x: npt.ArrayLike, rho: npt.ArrayLike, eps: float) -> FloatArray:
         raise InputError(f"robust_term: expected a positive eps, got {eps!r}")
     if np.any(rho_arr < 0.0) or not np.all(np.isfinite(rho_arr)):
         raise InputError(f"robust_term: expected a non-negative rho, got {rho!r}")
-    w = rho_arr * x
-    norm = np.sqrt(np.einsum("...i,...i->...", w, w))[..., np.newaxis]
-    out: FloatArray = rho_arr * w / (norm + float(eps))
-    return out
+    return _robust_term(x, rho_arr, float(eps))
+
+
+def _robust_term(x: FloatArray, rho: FloatArray | float, eps: float) -> FloatArray:
+    """:func:`robust_term` of checked arguments (a new array)."""
+    w = rho * x
+    norm = np.sqrt(np.vecdot(w, w))[..., np.newaxis]
+    norm += eps
+    w *= rho
+    w /= norm
+    return w
 
 
 @dataclass(frozen=True)
@@ -321,59 +340,68 @@ def control(
     >>> bool(np.allclose(motors.torque(out.i_d), arm.gravity(q)))
     True
     """
-    q, qd, current, z, f_art = np.broadcast_arrays(
-        as_joint_array(q, "q"),
-        as_joint_array(qd, "qd"),
-        as_joint_array(current, "current"),
-        as_joint_array(i_d_filter_state, "i_d_filter_state"),
-        as_joint_array(f_art, "f_art"),
-    )
+    q = as_joint_array(q, "q")
+    qd = as_joint_array(qd, "qd")
+    current = as_joint_array(current, "current")
+    z = as_joint_array(i_d_filter_state, "i_d_filter_state")
+    f_art = as_joint_array(f_art, "f_art")
+    shape = q.shape
+    if not shape == qd.shape == current.shape == z.shape == f_art.shape:
+        shape = np.broadcast_shapes(q.shape, qd.shape, current.shape, z.shape, f_art.shape)
     arm, motors = nominal.arm, nominal.motors
-    if gains.tracking is None:
-        lam = np.zeros(2)
-        goal_error = np.zeros_like(q)
+    kd, kp, rho1, lam = gains._arrays
+    if lam is None:
+        # a = −q̇, q̇_r = q̈_r = 0: f̂_1 = Ĝ + F̂(q̇) (the inertia terms vanish)
+        a = np.negative(qd)
+        f1_hat = arm.gravity(q) + arm._friction(qd)
     else:
         if q_goal is None:
             raise InputError(
                 "control: gains.tracking is set, so q_goal (the goal joint angles [rad]) is "
                 "required; pass q_goal=... or set tracking=None"
             )
-        lam = np.asarray(gains.tracking, dtype=np.float64)
-        goal_error = as_joint_array(q_goal, "q_goal") - q
-    qd_r = lam * goal_error
-    a = qd_r - qd
-    qdd_r = -lam * qd
-    f1_hat = (
-        matvec(arm.mass_matrix(q), qdd_r)
-        + matvec(arm.coriolis(q, qd), qd_r)
-        + arm.gravity(q)
-        + arm.friction(qd)
-    )
+        qd_r = lam * (as_joint_array(q_goal, "q_goal") - q)
+        a = qd_r - qd
+        qdd_r = -lam * qd
+        f1_hat = (
+            matvec(arm.mass_matrix(q), qdd_r)
+            + matvec(arm.coriolis(q, qd), qd_r)
+            + arm.gravity(q)
+            + arm._friction(qd)
+        )
     k1 = motors.torque_constant
-    gamma1 = robust_term(a, np.asarray(gains.rho1, dtype=np.float64), gains.eps1)
-    kd = np.asarray(gains.kd, dtype=np.float64)
-    i_d = motors.clip_current((f1_hat + kd * a + f_art + gamma1) / k1)
+    gamma1 = _robust_term(a, rho1, float(gains.eps1))
+    i_d = (f1_hat + kd * a + f_art + gamma1) / k1
+    if motors.current_limit is not None:
+        i_d = motors.clip_current(i_d)
     i_d_rate = (i_d - z) / float(gains.id_filter)
     eta = i_d - current
-    gamma2 = robust_term(eta, gains.rho2, gains.eps2)
+    gamma2 = _robust_term(eta, float(gains.rho2), float(gains.eps2))
     u = (
-        np.asarray(motors.resistance, dtype=np.float64) * current
-        + np.asarray(motors.inductance, dtype=np.float64) * i_d_rate
+        motors._resistance * current
+        + motors._inductance * i_d_rate
         + motors.emf_constant * qd
-        + np.asarray(gains.kp, dtype=np.float64) * eta
+        + kp * eta
         + gamma2
     )
     if gains.coupling:
         u = u + k1 * a
+    if motors.voltage_limit is not None:
+        u = motors.saturate(u)
     return ControlOutput(
-        a=a,
-        i_d=i_d,
-        i_d_rate=i_d_rate,
-        eta=eta,
-        voltage=motors.saturate(u),
-        gamma1=gamma1,
-        gamma2=gamma2,
+        a=_full(a, shape),
+        i_d=_full(i_d, shape),
+        i_d_rate=_full(i_d_rate, shape),
+        eta=_full(eta, shape),
+        voltage=_full(u, shape),
+        gamma1=_full(gamma1, shape),
+        gamma2=_full(gamma2, shape),
     )
+
+
+def _full(x: FloatArray, shape: tuple[int, ...]) -> FloatArray:
+    """``x`` with the batch's broadcast shape (a copy only when it lacks some axes)."""
+    return x if x.shape == shape else np.broadcast_to(x, shape).copy()
 
 
 def lyapunov(

@@ -39,8 +39,10 @@ if TYPE_CHECKING:
     from plant.sensing import Obstacle
 
 __all__ = [
+    "CONTROLLER_KINDS",
     "ArmSpec",
     "BoxSpec",
+    "ControllerKind",
     "ControllerSpec",
     "DiscSpec",
     "DisturbanceSpec",
@@ -49,6 +51,7 @@ __all__ = [
     "NominalSpec",
     "ObstacleSpec",
     "PlannerSpec",
+    "PotentialSpec",
     "Scenario",
     "SegmentSpec",
     "SimulationSpec",
@@ -124,11 +127,63 @@ class NominalSpec(_Spec):
     ke_scale: Positive = Field(1.0, description="K̂_e = scale × K_e [-]")
     kt_scale: Positive = Field(1.0, description="K̂_T = scale × K_T [-]")
     friction_scale: NonNegative = Field(1.0, description="nominal friction = scale × true [-]")
+    masses: PositivePair | None = Field(
+        None,
+        description="nominal link masses [kg] (inertias follow in proportion); null = "
+        "mass_scale × true. Set, the controller's belief no longer follows the true arm (what "
+        "a sweep over the true masses needs)",
+    )
+    resistance: PositivePair | None = Field(
+        None, description="nominal R̂ [ohm]; null = resistance_scale × true"
+    )
+    inductance: PositivePair | None = Field(
+        None, description="nominal L̂ [H]; null = inductance_scale × true"
+    )
+
+
+ControllerKind = Literal["paper", "attraction_only", "apf", "torque_only"]
+"""The controllers a scenario can run (see :mod:`plant.baselines`)."""
+
+CONTROLLER_KINDS: tuple[str, ...] = ("paper", "attraction_only", "apf", "torque_only")
+"""Valid values of ``controller.kind``, the paper's first."""
+
+
+class PotentialSpec(_Spec):
+    """Gains of the artificial-potential-field baseline (``controller.kind: apf``); ours.
+
+    ``U = ½ Σ_i k_att,i (q_i − q_d,i)² + Σ_links,obstacles ½ k_rep (1/ρ − 1/ρ_0)²`` for
+    ``ρ < ρ_0`` (Khatib 1986), ``ρ`` the clearance of a link's closest point; ``F_art = −∇U``
+    clipped to ``±planner.f_max``. See :class:`plant.baselines.PotentialField`.
+    """
+
+    k_att: PositivePair = Field(
+        (60.0, 25.0), description="attractive stiffness k_att [N m/rad] (ours)"
+    )
+    k_rep: Positive = Field(8.0, description="repulsive gain k_rep (Khatib's η) [N m³] (ours)")
+    influence: Positive = Field(
+        1.0, description="distance of influence ρ_0 of the repulsion [m] (ours)"
+    )
+    min_clearance: Positive = Field(
+        1e-3, description="clearances below this count as this [m]: keeps U finite in contact"
+    )
 
 
 class ControllerSpec(_Spec):
-    """Gains of the robust two-step controller (eqs. 18–27 of the paper); defaults are ours."""
+    """Gains of the robust two-step controller (eqs. 18–27 of the paper); defaults are ours.
 
+    ``kind`` selects the controller (:mod:`plant.baselines`): ``paper`` (the fuzzy planner and
+    the robust two-step controller), ``attraction_only`` (the same with the planner's obstacle
+    input forced to ``+δ``: no avoidance), ``apf`` (an analytic potential field replaces the
+    fuzzy planner; gains in ``apf``), ``torque_only`` (the fuzzy planner, but the voltage
+    ignores the motor dynamics: ``u_e = R̂ I_d + N K̂_e q̇``).
+    """
+
+    kind: ControllerKind = Field(
+        "paper", description="paper | attraction_only | apf | torque_only (see plant.baselines)"
+    )
+    apf: PotentialSpec = Field(
+        PotentialSpec(), description="gains of the potential-field baseline (kind: apf)"
+    )
     kd: PositivePair = Field((20.0, 10.0), description="K_D [N m s/rad]")
     kp: PositivePair = Field((20.0, 20.0), description="K_P [V/A]")
     rho1: NonNegativePair = Field(
@@ -352,28 +407,7 @@ class Scenario(_Spec):
         >>> Scenario(name="x").build_arm().lengths
         (1.2, 1.1)
         """
-        from plant.arm import TwoLinkArm
-
-        a = self.arm
-        if a.model == "uniform_rods":
-            return TwoLinkArm.uniform_rods(
-                lengths=a.lengths,
-                masses=a.masses,
-                payload=a.payload,
-                g=a.g,
-                viscous=a.viscous,
-                coulomb=a.coulomb,
-                coulomb_velocity=a.coulomb_velocity,
-            )
-        return TwoLinkArm(
-            lengths=a.lengths,
-            masses=a.masses,
-            payload=a.payload,
-            g=a.g,
-            viscous=a.viscous,
-            coulomb=a.coulomb,
-            coulomb_velocity=a.coulomb_velocity,
-        )
+        return _arm_from(self.arm)
 
     def build_motors(self) -> Motors:
         """The true motors.
@@ -397,25 +431,40 @@ class Scenario(_Spec):
         )
 
     def build_nominal(self) -> NominalModel:
-        """The controller's model: scaled masses, assumed payload, scaled motor constants.
+        """The controller's model: scaled (or given) masses, assumed payload, motor constants.
+
+        ``nominal.masses``, ``nominal.resistance`` and ``nominal.inductance``, when set, replace
+        the scaled true values (their scales are then ignored).
 
         Examples
         --------
         >>> s = Scenario(name="x", nominal={"mass_scale": 0.5})
         >>> s.build_nominal().arm.masses
         (0.4, 1.15)
+        >>> Scenario(name="x", nominal={"masses": [1.0, 2.0]}).build_nominal().arm.masses
+        (1.0, 2.0)
         """
+        from dataclasses import replace
+
         from plant.robust import NominalModel
 
         n = self.nominal
+        arm = self.build_arm() if n.masses is None else _arm_from(
+            self.arm.model_copy(update={"masses": n.masses})
+        )
+        motors = self.build_motors()
+        if n.resistance is not None:
+            motors = replace(motors, resistance=n.resistance)
+        if n.inductance is not None:
+            motors = replace(motors, inductance=n.inductance)
         return NominalModel.from_plant(
-            self.build_arm(),
-            self.build_motors(),
-            mass_factor=n.mass_scale,
+            arm,
+            motors,
+            mass_factor=n.mass_scale if n.masses is None else 1.0,
             payload=n.payload,
             friction_factor=n.friction_scale,
-            resistance=n.resistance_scale,
-            inductance=n.inductance_scale,
+            resistance=n.resistance_scale if n.resistance is None else 1.0,
+            inductance=n.inductance_scale if n.inductance is None else 1.0,
             ke=n.ke_scale,
             kt=n.kt_scale,
         )
@@ -515,6 +564,31 @@ class Scenario(_Spec):
         from plant.planner import FuzzyPlanner
 
         return FuzzyPlanner.from_ruleset(self.ruleset_path(), f_max=self.planner.f_max)
+
+
+def _arm_from(a: ArmSpec) -> TwoLinkArm:
+    """The :class:`~plant.arm.TwoLinkArm` an :class:`ArmSpec` describes."""
+    from plant.arm import TwoLinkArm
+
+    if a.model == "uniform_rods":
+        return TwoLinkArm.uniform_rods(
+            lengths=a.lengths,
+            masses=a.masses,
+            payload=a.payload,
+            g=a.g,
+            viscous=a.viscous,
+            coulomb=a.coulomb,
+            coulomb_velocity=a.coulomb_velocity,
+        )
+    return TwoLinkArm(
+        lengths=a.lengths,
+        masses=a.masses,
+        payload=a.payload,
+        g=a.g,
+        viscous=a.viscous,
+        coulomb=a.coulomb,
+        coulomb_velocity=a.coulomb_velocity,
+    )
 
 
 def resolve_ruleset(ruleset: str, scenario_file: Path | None) -> Path:

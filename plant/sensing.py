@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -312,12 +312,14 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
-    out: FloatArray = a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+    out: FloatArray = np.vecdot(a, b)
     return out
 
 
 def _norm(a: FloatArray) -> FloatArray:
-    out: FloatArray = np.hypot(a[..., 0], a[..., 1])
+    # sqrt of the dot product: a few times faster than np.hypot on batches; lengths here are
+    # far from overflow, and the result is within an ulp or two of hypot's
+    out: FloatArray = np.sqrt(np.vecdot(a, a))
     return out
 
 
@@ -433,12 +435,29 @@ class _Group:
 
 @dataclass(frozen=True, eq=False)
 class _Packed:
-    """A sequence of obstacles as arrays: all of them in order, and one :class:`_Group` per kind."""
+    """A sequence of obstacles as arrays: all of them in order, and one :class:`_Group` per kind.
+
+    ``kinds`` pairs each non-empty group with its core function; ``appearing`` says whether some
+    obstacle appears after ``t = -inf`` (then a time mask is needed).
+    """
 
     everything: _Group
     discs: _Group | None
     segments: _Group | None
     boxes: _Group | None
+
+    @functools.cached_property
+    def kinds(self) -> tuple[tuple[_Group, _CoreFunction], ...]:
+        cores = {"discs": _disc_core, "segments": _segment_core, "boxes": _box_core}
+        return tuple(
+            (group, cores[name])
+            for name in ("discs", "segments", "boxes")
+            if (group := getattr(self, name)) is not None
+        )
+
+    @functools.cached_property
+    def appearing(self) -> bool:
+        return bool(np.any(self.everything.appear_at > -np.inf))
 
 
 def _readonly(x: npt.ArrayLike) -> FloatArray:
@@ -493,12 +512,15 @@ def _pack(obstacles: Sequence[Obstacle]) -> _Packed:
     return _pack_cached(tuple(obstacles))
 
 
+_CoreFunction = Callable[["_Group", FloatArray, FloatArray, FloatArray], "_Core"]
+
+
 @dataclass(frozen=True)
 class _Core:
     """Core distance and closest points of the links to one kind of obstacle.
 
-    ``dist (..., 2, n_k)`` [m] (negative inside a box), ``on_link`` and ``on_obstacle``
-    ``(..., 2, n_k, 2)`` [m] (the latter: the point used for the side).
+    ``dist (..., 2, n_k)`` [m] (negative inside a box), ``on_link`` ``(..., 2, n_k, 2)`` and
+    ``on_obstacle`` broadcastable to it [m] (the latter: the point used for the side).
     """
 
     dist: FloatArray
@@ -509,7 +531,7 @@ class _Core:
 def _disc_core(group: _Group, a: FloatArray, b: FloatArray, t: FloatArray) -> _Core:
     centre = group.at(t)[..., None, :, :]
     on_link, dist = _point_segment(centre, a, b)
-    return _Core(dist, on_link, np.broadcast_to(centre, on_link.shape))
+    return _Core(dist, on_link, centre)
 
 
 def _segment_core(group: _Group, a: FloatArray, b: FloatArray, t: FloatArray) -> _Core:
@@ -552,14 +574,14 @@ def _as_q(q: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(q, dtype=float)
     if arr.ndim == 0 or arr.shape[-1] != 2:
         raise InputError(f"q: expected joint angles of shape (..., 2) [rad], got shape {arr.shape}")
-    if not bool(np.all(np.isfinite(arr))):
+    if not bool(np.isfinite(arr).all()):
         raise InputError(f"q: expected finite joint angles [rad], got {arr[~np.isfinite(arr)][0]}")
     return arr
 
 
 def _as_t(t: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(t, dtype=float)
-    if not bool(np.all(np.isfinite(arr))):
+    if not bool(np.isfinite(arr).all()):
         raise InputError(f"t: expected finite times [s], got {arr[~np.isfinite(arr)][0]}")
     return arr
 
@@ -614,16 +636,22 @@ def link_segments(arm: ArmLike, q: npt.ArrayLike) -> FloatArray:
     >>> link_segments(arm, [0.0, 0.0]).tolist()
     [[[0.0, 0.0], [1.2, 0.0]], [[1.2, 0.0], [2.3, 0.0]]]
     """
-    angles = _as_q(q)
     l1, l2 = (float(x) for x in arm.lengths)
-    q1 = angles[..., 0]
-    q12 = q1 + angles[..., 1]
-    out = np.zeros((*angles.shape[:-1], 2, 2, 2))
-    out[..., 0, 1, 0] = l1 * np.cos(q1)
-    out[..., 0, 1, 1] = l1 * np.sin(q1)
+    return _links(np.array([l1, l2]), _as_q(q))
+
+
+def _links(lengths: FloatArray, q: FloatArray) -> FloatArray:
+    """:func:`link_segments` of checked angles ``q (..., 2)``; ``lengths (2,)`` [m]."""
+    angles = np.cumsum(q, axis=-1)  # (q1, q1 + q2): the links' absolute directions
+    out = np.empty((*q.shape[:-1], 2, 2, 2))
+    base = out[..., 0, 0, :]
+    base.fill(0.0)
+    span = out[..., :, 1, :]  # (..., link, xy): each link's vector, then its end point
+    np.cos(angles, out=span[..., 0])
+    np.sin(angles, out=span[..., 1])
+    span *= lengths[:, None]
+    out[..., 1, 1, :] += span[..., 0, :]
     out[..., 1, 0, :] = out[..., 0, 1, :]
-    out[..., 1, 1, 0] = out[..., 0, 1, 0] + l2 * np.cos(q12)
-    out[..., 1, 1, 1] = out[..., 0, 1, 1] + l2 * np.sin(q12)
     return out
 
 
@@ -632,46 +660,49 @@ class _Geometry:
     links: FloatArray  # (..., 2, 2, 2)
     clearance: FloatArray  # (..., 2, n)
     on_link: FloatArray  # (..., 2, n, 2)
-    on_obstacle: FloatArray  # (..., 2, n, 2)
+    on_obstacle: FloatArray  # broadcastable to (..., 2, n, 2)
 
 
 def _geometry(
-    arm: ArmLike,
-    q: npt.ArrayLike,
-    obstacles: Sequence[Obstacle],
-    t: npt.ArrayLike,
-    half_width: float,
+    lengths: FloatArray,
+    angles: FloatArray,
+    packed: _Packed,
+    times: FloatArray,
+    hw: float,
 ) -> _Geometry:
-    hw = _number("sensing", "half_width", half_width, lower=0.0, strict=False)
-    angles, times = _as_q(q), _as_t(t)
-    batch = np.broadcast_shapes(angles.shape[:-1], times.shape)
-    links = link_segments(arm, np.broadcast_to(angles, (*batch, 2)))
-    times = np.broadcast_to(times, batch)
-    packed = _pack(obstacles)
-    n = len(obstacles)
-    dist = np.empty((*batch, 2, n))
-    on_link = np.empty((*batch, 2, n, 2))
-    on_obstacle = np.empty((*batch, 2, n, 2))
+    """Clearances and closest points of checked angles ``(..., 2)`` and times (broadcasting)."""
+    batch = angles.shape[:-1]
+    if times.ndim and times.shape != batch:  # a single time broadcasts by itself
+        batch = np.broadcast_shapes(batch, times.shape)
+        angles = np.broadcast_to(angles, (*batch, 2))
+        times = np.broadcast_to(times, batch)
+    links = _links(lengths, angles)
     a, b = links[..., :, None, 0, :], links[..., :, None, 1, :]  # (..., 2, 1, 2)
-    for group, core_of in (
-        (packed.discs, _disc_core),
-        (packed.segments, _segment_core),
-        (packed.boxes, _box_core),
-    ):
-        if group is not None:
-            # near-parallel lines give huge (even inf) line parameters: every one is clipped to
-            # [0, 1] or discarded by a mask, so the overflow is harmless
-            with np.errstate(over="ignore", invalid="ignore"):
-                core = core_of(group, a, b, times)
-            dist[..., group.index] = core.dist
-            on_link[..., group.index, :], on_obstacle[..., group.index, :] = (
-                core.on_link,
-                core.on_obstacle,
-            )
+    groups = packed.kinds
     everything = packed.everything
-    appeared = (times[..., None] >= everything.appear_at)[..., None, :]
-    clearance = np.where(appeared, dist - everything.inflation - hw, np.inf)
-    return _Geometry(links, clearance, on_link, on_obstacle)
+    n = everything.index.shape[0]
+    # near-parallel lines give huge (even inf) line parameters: every one is clipped to [0, 1]
+    # or discarded by a mask, so the overflow is harmless
+    with np.errstate(over="ignore", invalid="ignore"):
+        if len(groups) == 1:  # one kind: its core is already in the caller's order
+            group, core_of = groups[0]
+            core = core_of(group, a, b, times)
+            dist, on_link, on_obstacle = core.dist, core.on_link, core.on_obstacle
+        else:
+            dist = np.empty((*batch, 2, n))
+            on_link = np.empty((*batch, 2, n, 2))
+            on_obstacle = np.empty((*batch, 2, n, 2))
+            for group, core_of in groups:
+                core = core_of(group, a, b, times)
+                dist[..., group.index] = core.dist
+                on_link[..., group.index, :] = core.on_link
+                on_obstacle[..., group.index, :] = core.on_obstacle
+    dist = dist - everything.inflation
+    dist -= hw
+    if packed.appearing:
+        appeared = (times[..., None] >= everything.appear_at)[..., None, :]
+        dist = np.where(appeared, dist, np.inf)
+    return _Geometry(links, dist, on_link, on_obstacle)
 
 
 def clearances(
@@ -714,7 +745,14 @@ def clearances(
     >>> clearances(arm, [0.0, 0.0], [rock], 0.0).round(4).tolist()
     [[0.38], [0.661]]
     """
-    return _geometry(arm, q, obstacles, t, half_width).clearance
+    hw = _number("sensing", "half_width", half_width, lower=0.0, strict=False)
+    angles, times = _as_q(q), _as_t(t)
+    packed = _pack(obstacles)
+    lengths = np.array([float(x) for x in arm.lengths])
+    if not packed.kinds:
+        batch = np.broadcast_shapes(angles.shape[:-1], times.shape)
+        return np.empty((*batch, 2, 0))
+    return _geometry(lengths, angles, packed, times, hw).clearance
 
 
 def _side(
@@ -730,10 +768,11 @@ def _side(
     lever = np.where((_norm(lever) <= _CONTACT)[..., None], direction, lever)
     towards = on_obstacle - on_link
     cross = _cross(lever, towards)
-    scale = _norm(lever) * _norm(towards)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cosine = np.where(scale > _CONTACT, cross / np.where(scale > 0, scale, 1.0), np.sign(cross))
-    return np.asarray(cosine, dtype=float)
+    scale = _norm(lever)
+    scale *= _norm(towards)
+    positive = scale > _CONTACT
+    cosine = np.divide(cross, scale, out=np.sign(cross), where=positive)
+    return cosine
 
 
 def _nearest(
@@ -744,33 +783,148 @@ def _nearest(
     *,
     sweep: bool,
 ) -> tuple[FloatArray, IntArray]:
-    """Signed distance and obstacle index of the nearest of ``clearance (..., m)``.
+    """Signed distance and obstacle index of the nearest of ``clearance (..., m)``, ``m >= 1``.
 
     With ``sweep`` the distance of each obstacle is its clearance divided by the cosine between
     the link's motion and the direction to the obstacle (``side``): the distance along the way
     the link sweeps. An obstacle straight ahead of the lever, which rotation neither approaches
     nor leaves, is then "far" (``±sonar_range``) on both sides, so ``d`` does not jump when it
-    crosses from one side to the other.
+    crosses from one side to the other. Ties go to the first candidate.
     """
     if sweep:
         with np.errstate(divide="ignore", invalid="ignore"):
-            along = np.where(
-                clearance > 0.0,
-                clearance / np.abs(np.broadcast_to(side, clearance.shape)),
-                clearance,
-            )
+            along = np.where(clearance > 0.0, clearance / np.abs(side), clearance)
         clearance = np.where(np.isnan(along), np.inf, along)
-    pad = (*clearance.shape[:-1], 1)
-    c = np.concatenate([clearance, np.full(pad, np.inf)], axis=-1)
-    s = np.concatenate([np.broadcast_to(side, clearance.shape), np.zeros(pad)], axis=-1)
-    k = np.argmin(c, axis=-1)[..., None]
-    c_min = np.take_along_axis(c, k, axis=-1)[..., 0]
-    left = np.take_along_axis(s, k, axis=-1)[..., 0] > 0.0
+    m = clearance.shape[-1]
+    k = np.argmin(clearance, axis=-1)
+    flat = k.reshape(-1) + np.arange(0, k.size * m, m)
+    c_min = clearance.reshape(-1)[flat].reshape(k.shape)
+    left = side.reshape(-1)[flat].reshape(k.shape) > 0.0
     within = c_min <= sonar_range
-    magnitude = np.clip(c_min, 0.0, sonar_range)
+    magnitude = np.maximum(c_min, 0.0)  # <= sonar_range where it is used
     d = np.where(within, np.where(left, -magnitude, magnitude), sonar_range)
-    nearest = np.where(within, np.append(index, -1)[k[..., 0]], -1).astype(np.intp)
+    nearest: IntArray = np.where(within, index[k], -1)
     return d, nearest
+
+
+@dataclass(frozen=True, eq=False)
+class Sonar:
+    """The arm's sonar for fixed link lengths and obstacles, checked once: :meth:`read` is lean.
+
+    :func:`sense` checks its arguments and uses one of these (memoised); a simulator that reads
+    the sonar many times builds one and calls :meth:`read` directly.
+
+    Parameters
+    ----------
+    lengths : tuple of float
+        Link lengths ``(l1, l2)`` [m], positive.
+    obstacles : tuple of Disc, Segment or Box
+        The obstacles, length n_obs.
+    sonar_range : float
+        Sensor range ``delta`` [m], ``> 0``.
+    half_width : float
+        The links' half-width ``d_a`` [m], ``>= 0``.
+    sweep : bool
+        Measure along the swept direction (see :func:`sense`).
+
+    Raises
+    ------
+    fuzzyrled.errors.InputError
+        A bad range, half-width, length or obstacle.
+
+    Examples
+    --------
+    >>> sonar = Sonar((1.2, 1.1), (Disc(center=(0.6, 0.5), radius=0.1),), sweep=False)
+    >>> sonar.read(np.array([0.0, 0.0]), np.array(0.0)).d.round(4).tolist()
+    [-0.38, -0.661]
+    """
+
+    lengths: tuple[float, float]
+    obstacles: tuple[Obstacle, ...]
+    sonar_range: float = 2.8
+    half_width: float = 0.02
+    sweep: bool = True
+
+    def __post_init__(self) -> None:
+        delta = _number("sense", "sonar_range", self.sonar_range, lower=0.0, strict=True)
+        hw = _number("sensing", "half_width", self.half_width, lower=0.0, strict=False)
+        lengths = tuple(
+            _number("sense", "lengths", v, lower=0.0, strict=True) for v in self.lengths
+        )
+        if len(lengths) != 2:
+            raise InputError(f"sense: lengths: expected two link lengths [m], got {self.lengths!r}")
+        object.__setattr__(self, "sonar_range", delta)
+        object.__setattr__(self, "half_width", hw)
+        object.__setattr__(self, "lengths", lengths)
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(self, "_packed", _pack(self.obstacles))
+        object.__setattr__(self, "_lengths", _readonly(lengths))
+        n = len(self.obstacles)
+        object.__setattr__(self, "_index", np.tile(np.arange(n, dtype=np.intp), 2))
+
+    def read(self, q: FloatArray, t: FloatArray) -> SensorReading:
+        """The reading at finite angles ``q (..., 2)`` [rad] and times ``t`` (broadcasting) [s].
+
+        Unchecked: :func:`sense` is the checked entry point. See it for the meaning of the
+        fields.
+        """
+        packed: _Packed = self._packed  # type: ignore[attr-defined]
+        if not packed.kinds:
+            batch = np.broadcast_shapes(q.shape[:-1], np.shape(t))
+            return SensorReading(
+                d=np.full((*batch, 2), self.sonar_range),
+                clearance=np.full(batch, np.inf),
+                nearest=np.full((*batch, 2), -1, dtype=np.intp),
+                collided=np.zeros(batch, dtype=bool),
+            )
+        geo = _geometry(self._lengths, q, packed, t, self.half_width)  # type: ignore[attr-defined]
+        return _reading(geo, self._index, self.sonar_range, self.sweep)  # type: ignore[attr-defined]
+
+
+def _reading(geo: _Geometry, index: IntArray, sonar_range: float, sweep: bool) -> SensorReading:
+    """Both joints' signed distances from one geometry (one side and one nearest pass)."""
+    links, c, on_link = geo.links, geo.clearance, geo.on_link
+    batch, n = c.shape[:-2], c.shape[-1]
+    # joint axis j: joint 1 (base, both links) and joint 2 (elbow, link 2 only); the lever of a
+    # link point is its offset from the joint, the link direction where it is the joint itself
+    lever = np.empty((*batch, 2, 2, n, 2))
+    lever[..., 0, :, :, :] = on_link
+    np.subtract(on_link, links[..., 1, None, None, 0, :], out=lever[..., 1, :, :, :])
+    contact = _norm(lever) <= _CONTACT
+    if contact.any():
+        direction = links[..., 1, :] - links[..., 0, :]  # (..., link, xy)
+        joint_dir = np.empty((*batch, 2, 2, 1, 2))
+        joint_dir[..., 0, :, 0, :] = direction
+        joint_dir[..., 1, :, 0, :] = direction[..., 1:2, :]
+        lever = np.where(contact[..., None], joint_dir, lever)
+    towards = geo.on_obstacle - on_link  # (..., link, n, xy), the same for both joints
+    cross = _cross(lever, towards[..., None, :, :, :])
+    scale = _norm(lever)
+    scale *= _norm(towards)[..., None, :, :]
+    side = np.divide(cross, scale, out=np.sign(cross), where=scale > _CONTACT)
+    candidates = np.empty((*batch, 2, 2, n))
+    candidates[..., 0, :, :] = c
+    candidates[..., 1, 0, :] = np.inf  # joint 2 does not move link 1
+    candidates[..., 1, 1, :] = c[..., 1, :]
+    d, nearest = _nearest(
+        candidates.reshape(*batch, 2, 2 * n),
+        side.reshape(*batch, 2, 2 * n),
+        index,
+        sonar_range,
+        sweep=sweep,
+    )
+    clearance = np.asarray(np.min(c, axis=(-2, -1)))
+    return SensorReading(
+        d=d, clearance=clearance, nearest=nearest, collided=np.asarray(clearance <= 0.0)
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _sonar(
+    lengths: tuple[float, ...], obstacles: tuple[Obstacle, ...], delta: float, hw: float,
+    sweep: bool,
+) -> Sonar:
+    return Sonar((lengths[0], lengths[1]), obstacles, delta, hw, sweep)
 
 
 def sense(
@@ -832,38 +986,15 @@ def sense(
     >>> reading.d.round(4).tolist(), reading.nearest.tolist(), bool(reading.collided)
     ([-0.38, -0.661], [0, 0], False)
 
-    Along the sweep (the default), joint 2 sees the disc behind the elbow farther away:
+    Measured along the sweep (the default), joint 2's lever sees the disc at an angle, so its
+    distance reads longer (clearance / |cos θ|):
 
     >>> sense(arm, [0.0, 0.0], [rock], 0.0).d.round(4).tolist()
     [-0.38, -1.0326]
     """
     delta = _number("sense", "sonar_range", sonar_range, lower=0.0, strict=True)
-    geo = _geometry(arm, q, obstacles, t, half_width)
-    n = geo.clearance.shape[-1]
-    base = np.zeros(2)
-    elbow = geo.links[..., 1, 0, :]
-    direction = geo.links[..., :, 1, :] - geo.links[..., :, 0, :]  # (..., 2, 2)
-    side1 = _side(geo.on_link, geo.on_obstacle, base, direction[..., :, None, :])  # (..., 2, n)
-    side2 = _side(  # (..., n)
-        geo.on_link[..., 1, :, :],
-        geo.on_obstacle[..., 1, :, :],
-        elbow[..., None, :],
-        direction[..., 1, None, :],
-    )
-    batch = geo.clearance.shape[:-2]
-    index = np.arange(n, dtype=np.intp)
-    d1, near1 = _nearest(
-        geo.clearance.reshape(*batch, 2 * n),
-        side1.reshape(*batch, 2 * n),
-        np.tile(index, 2),
-        delta,
-        sweep=sweep,
-    )
-    d2, near2 = _nearest(geo.clearance[..., 1, :], side2, index, delta, sweep=sweep)
-    clearance = np.asarray(np.min(geo.clearance, axis=(-2, -1), initial=np.inf), dtype=float)
-    return SensorReading(
-        d=np.stack([d1, d2], axis=-1),
-        clearance=clearance,
-        nearest=np.stack([near1, near2], axis=-1),
-        collided=np.asarray(clearance <= 0.0),
-    )
+    hw = _number("sensing", "half_width", half_width, lower=0.0, strict=False)
+    angles, times = _as_q(q), _as_t(t)
+    _pack(obstacles)  # checks the obstacle kinds
+    sonar = _sonar(tuple(float(x) for x in arm.lengths), tuple(obstacles), delta, hw, sweep)
+    return sonar.read(angles, times)

@@ -1,0 +1,495 @@
+"""How fast the compiled engine runs, side by side with pyfuzzylite, simpful and scikit-fuzzy.
+
+Usage::
+
+    python benchmarks/bench_engine.py [--quick] [--conformance] [--out FILE.json]
+
+Measured in one run, repetitions interleaved (case A, B, C, A, B, C, ...), medians with the
+spread (min and max) of the repetitions:
+
+- batch inference of the paper's ruleset (30 rules, product t-norm, weighted average): points/s
+  of our factorised kernel (:class:`fuzzyrled.kernels.FactorisedRuleset`), of the compiled
+  controller's call and of its general path, of a plain numpy outer-product reference written
+  here, of pyfuzzylite 8.0.6 vectorised, of simpful (point by point: it has no batch call) and
+  of scikit-fuzzy's control API (point by point; Mamdani only, so the nearest it offers: output
+  terms as narrow triangles at the levels, product conjunction, centroid);
+- single-point calls of each (µs);
+- the general path on conformance-like engines: the Mamdani tipper (built-in ruleset) against
+  pyfuzzylite on the same engine, and with ``--conformance`` every example engine of
+  pyfuzzylite against pyfuzzylite vectorised;
+- memory of a batch of 10 M points (tracemalloc peak, in a subprocess);
+- start-up time of ``fuzzyrled --help`` and ``fuzzyrled validate`` (subprocess, median of N).
+
+Every peer is checked against ours on the batch (largest difference printed). A peer that is not
+installed is reported as missing. Prints a table and writes ``benchmarks/results/engine.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import fuzzyrled
+from fuzzyrled.kernels import FactorisedRuleset
+from fuzzyrled.model import Ruleset
+from fuzzyrled.rules import simple_conjunction
+
+HERE = Path(__file__).resolve().parent
+Case = Callable[[], object]
+
+
+# ------------------------------------------------------------------ the paper's system, per peer
+
+
+def _tables(ruleset: Ruleset) -> tuple[list[tuple[np.ndarray, np.ndarray]], ...]:
+    """Breakpoints of every input term, in order (d first, then e)."""
+    out = []
+    for var in ruleset.inputs.values():
+        pts = []
+        for term in var.terms.values():
+            pl = term.piecewise_linear()
+            assert pl is not None
+            pts.append(pl)
+        out.append(pts)
+    return tuple(out)
+
+
+def _rule_list(ruleset: Ruleset) -> list[tuple[str, str, str]]:
+    """(d term, e term, output term) of each rule."""
+    rules = []
+    for sourced in ruleset.parsed_rules:
+        terms = simple_conjunction(sourced.rule)
+        assert terms is not None
+        rules.append((terms["d"], terms["e"], sourced.rule.consequents[0].term))
+    return rules
+
+
+def _level(term: object) -> float:
+    """The value of a constant output term."""
+    from fuzzyrled.terms import Constant
+
+    assert isinstance(term, Constant)
+    return float(term.value)
+
+
+def numpy_reference(ruleset: Ruleset) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """A plain numpy evaluation: ``np.interp`` per term, then the outer-product form."""
+    d_pts, e_pts = _tables(ruleset)
+    d_names, e_names = ruleset.inputs["d"].term_names, ruleset.inputs["e"].term_names
+    levels = {k: _level(t) for k, t in ruleset.outputs["F"].terms.items()}
+    w = np.zeros((len(d_names), len(e_names)))
+    f = np.zeros_like(w)
+    for dt, et, out in _rule_list(ruleset):
+        i, j = d_names.index(dt), e_names.index(et)
+        w[i, j] += 1.0
+        f[i, j] += levels[out]
+
+    def evaluate(d: np.ndarray, e: np.ndarray) -> np.ndarray:
+        md = np.stack([np.interp(d, xs, ys) for xs, ys in d_pts], axis=-1)
+        me = np.stack([np.interp(e, xs, ys) for xs, ys in e_pts], axis=-1)
+        num = np.einsum("ni,ij,nj->n", md, f, me)
+        den = np.einsum("ni,ij,nj->n", md, w, me)
+        out: np.ndarray = num / den
+        return out
+
+    return evaluate
+
+
+def pyfuzzylite_engine(ruleset: Ruleset) -> Any:
+    """The same ruleset as a pyfuzzylite engine (through our FLL writer)."""
+    import fuzzylite as fl
+
+    from fuzzyrled.io import fll
+
+    return fl.FllImporter().from_string(fll.dumps(ruleset))
+
+
+def pyfuzzylite_batch(engine: Any, x: np.ndarray) -> np.ndarray:
+    engine.input_values = x
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        engine.process()
+    return np.asarray(engine.output_values, dtype=float).reshape(len(x), -1)[:, 0]
+
+
+def simpful_system(ruleset: Ruleset) -> Any:
+    """The paper's table in simpful: piecewise-linear sets, crisp outputs, product AND."""
+    import simpful as sf  # type: ignore[import-untyped]
+
+    fs = sf.FuzzySystem(operators=["AND_PRODUCT"], show_banner=False, verbose=False)
+    for (name, var), pts in zip(ruleset.inputs.items(), _tables(ruleset), strict=True):
+        lo, hi = var.range
+        sets = []
+        for term, (xs, ys) in zip(var.term_names, pts, strict=True):
+            points = [[lo, float(ys[0])]]
+            for x, y in zip(xs, ys, strict=True):
+                if not lo < x < hi:
+                    continue
+                if x <= points[-1][0]:  # a vertical step: simpful needs increasing x
+                    points[-1][0] = x - 1e-9
+                points.append([float(x), float(y)])
+            points.append([hi, float(ys[-1])])
+            sets.append(sf.FuzzySet(points=points, term=term))
+        variable = sf.LinguisticVariable(sets, universe_of_discourse=[lo, hi])
+        fs.add_linguistic_variable(name, variable)
+    for term, level in ruleset.outputs["F"].terms.items():
+        fs.set_crisp_output_value(term, _level(level))
+    rules = _rule_list(ruleset)
+    fs.add_rules([f"IF (d IS {d}) AND (e IS {e}) THEN (F IS {o})" for d, e, o in rules])
+    return fs
+
+
+def simpful_point(fs: Any, d: float, e: float) -> float:
+    fs.set_variable("d", d)
+    fs.set_variable("e", e)
+    return float(fs.Sugeno_inference(["F"])["F"])
+
+
+def skfuzzy_system(ruleset: Ruleset) -> Any:
+    """scikit-fuzzy's control API: the same sets, output levels as narrow triangles, centroid."""
+    from skfuzzy import control as ctrl
+
+    variables = {}
+    for (name, var), pts in zip(ruleset.inputs.items(), _tables(ruleset), strict=True):
+        universe = np.linspace(var.range[0], var.range[1], 561)
+        ant = ctrl.Antecedent(universe, name)
+        for term, (xs, ys) in zip(var.term_names, pts, strict=True):
+            ant[term] = np.interp(universe, xs, ys)
+        variables[name] = ant
+    out = ctrl.Consequent(np.linspace(-1.0, 1.0, 201), "F", defuzzify_method="centroid")
+    for term, level in ruleset.outputs["F"].terms.items():
+        v = _level(level)
+        out[term] = np.maximum(0.0, 1.0 - np.abs(out.universe - v) / 0.01)
+    rules = [
+        ctrl.Rule(variables["d"][d] & variables["e"][e], out[o], and_func=np.multiply)
+        for d, e, o in _rule_list(ruleset)
+    ]
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), cache=False)
+
+
+def skfuzzy_point(sim: Any, d: float, e: float) -> float:
+    sim.input["d"] = d
+    sim.input["e"] = e
+    sim.compute()
+    return float(sim.output["F"])
+
+
+# ------------------------------------------------------------------ timing
+
+
+def interleaved(cases: dict[str, Case], reps: int) -> dict[str, list[float]]:
+    """Wall time of each case, ``reps`` times, the cases interleaved (after one warm-up each)."""
+    for fn in cases.values():
+        fn()
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    for _ in range(reps):
+        for name, fn in cases.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return times
+
+
+def summary(samples: list[float], scale: float = 1.0) -> dict[str, float]:
+    """Median, min and max of ``samples * scale``."""
+    values = [s * scale for s in samples]
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def _repeat(fn: Callable[[], object], k: int) -> Case:
+    def run() -> None:
+        for _ in range(k):
+            fn()
+
+    return run
+
+
+def batch_section(reps: int, n: int, n_slow: int, n_point: int) -> dict[str, Any]:
+    ruleset = fuzzyrled.load_builtin("rled_avoidance")
+    ctl = fuzzyrled.compile(ruleset)
+    kernel = FactorisedRuleset.from_ruleset(ruleset)
+    assert kernel is not None
+    rng = np.random.default_rng(0)
+    d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1416, 3.1416, n)
+    sizes: dict[str, int] = {}
+    cases: dict[str, Case] = {}
+    outputs: dict[str, Callable[[], np.ndarray]] = {}
+
+    def add(name: str, size: int, run: Callable[[], np.ndarray]) -> None:
+        sizes[name], cases[name], outputs[name] = size, run, run
+
+    add("ours: factorised kernel", n, lambda: kernel(d, e)[0])
+    add("ours: controller call", n, lambda: ctl({"d": d, "e": e})["F"])
+    add("ours: general path", n_slow, lambda: ctl.evaluate({"d": d[:n_slow], "e": e[:n_slow]})
+        .outputs["F"])
+    reference = numpy_reference(ruleset)
+    add("numpy outer-product reference", n, lambda: reference(d, e))
+    missing: dict[str, str] = {}
+    try:
+        engine = pyfuzzylite_engine(ruleset)
+        x_fl = np.stack([d[:n_slow], e[:n_slow]], -1)
+        add("pyfuzzylite 8 vectorised", n_slow, lambda: pyfuzzylite_batch(engine, x_fl))
+    except ImportError as exc:
+        missing["pyfuzzylite"] = str(exc)
+    try:
+        fs = simpful_system(ruleset)
+        add("simpful (per point)", n_point, lambda: np.array(
+            [simpful_point(fs, d[i], e[i]) for i in range(n_point)]))
+    except ImportError as exc:
+        missing["simpful"] = str(exc)
+    try:
+        sim = skfuzzy_system(ruleset)
+        add("scikit-fuzzy ctrl (per point)", n_point, lambda: np.array(
+            [skfuzzy_point(sim, d[i], e[i]) for i in range(n_point)]))
+    except ImportError as exc:
+        missing["scikit-fuzzy"] = str(exc)
+    ours = kernel(d, e)[0]
+    differences = {name: np.abs(run() - ours[: sizes[name]]) for name, run in outputs.items()}
+    times = interleaved(cases, reps)
+    batch = {
+        name: {
+            "points": sizes[name],
+            **summary([sizes[name] / t for t in ts]),
+            "max_abs_difference_vs_kernel": float(differences[name].max()),
+            "median_abs_difference_vs_kernel": float(np.median(differences[name])),
+        }
+        for name, ts in times.items()
+    }
+    single = single_section(reps, ruleset, ctl, kernel, reference, missing)
+    return {"batch_points_per_s": batch, "single_call_us": single, "missing": missing}
+
+
+def single_section(
+    reps: int, ruleset: Ruleset, ctl: Any, kernel: FactorisedRuleset,
+    reference: Callable[[np.ndarray, np.ndarray], np.ndarray], missing: dict[str, str],
+) -> dict[str, Any]:
+    d1, e1 = np.array([0.3]), np.array([-0.2])
+    k = {"fast": 2000, "slow": 30}
+    cases: dict[str, tuple[int, Case]] = {
+        "ours: factorised kernel": (k["fast"], lambda: kernel(d1, e1)),
+        "ours: controller call": (k["fast"] // 4, lambda: ctl({"d": 0.3, "e": -0.2})),
+        "numpy outer-product reference": (k["fast"] // 4, lambda: reference(d1, e1)),
+    }
+    if "pyfuzzylite" not in missing:
+        engine = pyfuzzylite_engine(ruleset)
+
+        def fl_point() -> float:
+            engine.input_variable("d").value = 0.3
+            engine.input_variable("e").value = -0.2
+            engine.process()
+            return float(np.asarray(engine.output_variable("F").value).reshape(-1)[0])
+
+        cases["pyfuzzylite 8 vectorised"] = (k["slow"], fl_point)
+    if "simpful" not in missing:
+        fs = simpful_system(ruleset)
+        cases["simpful (per point)"] = (k["slow"] * 3, lambda: simpful_point(fs, 0.3, -0.2))
+    if "scikit-fuzzy" not in missing:
+        sim = skfuzzy_system(ruleset)
+        cases["scikit-fuzzy ctrl (per point)"] = (k["slow"], lambda: skfuzzy_point(sim, 0.3, -0.2))
+    times = interleaved({n: _repeat(fn, kk) for n, (kk, fn) in cases.items()}, reps)
+    return {n: summary(ts, 1e6 / cases[n][0]) for n, ts in times.items()}
+
+
+# ------------------------------------------------------------------ the general path
+
+
+def general_section(reps: int, n: int, conformance: bool) -> dict[str, Any]:
+    """Ours (general path) vs pyfuzzylite vectorised: the tipper, and optionally all examples."""
+    out: dict[str, Any] = {}
+    try:
+        import fuzzylite  # noqa: F401
+    except ImportError as exc:
+        return {"missing": str(exc)}
+    engines: list[tuple[str, Ruleset, Any]] = []
+    tipper = fuzzyrled.load_builtin("tipper")
+    engines.append(("tipper (built-in, Mamdani)", tipper, pyfuzzylite_engine(tipper)))
+    if conformance:
+        import fuzzylite as fl
+
+        sys.path.insert(0, str(HERE))
+        from conformance import example_files
+
+        from fuzzyrled.io import fll
+
+        for path in example_files():
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                engines.append((path.stem, fll.load(path), fl.FllImporter().from_file(path)))
+    rng = np.random.default_rng(0)
+    for name, ruleset, engine in engines:
+        ctl = fuzzyrled.compile(ruleset)
+        x = np.stack([rng.uniform(*v.range, n) for v in ruleset.inputs.values()], -1)
+        inputs = {k: x[:, i] for i, k in enumerate(ctl.inputs)}
+
+        def ours(ctl: Any = ctl, inputs: dict[str, np.ndarray] = inputs) -> None:
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ctl(inputs, allow_nan=True, sequence=True)
+
+        def theirs(engine: Any = engine, x: np.ndarray = x) -> None:
+            engine.input_values = x
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                engine.process()
+
+        try:
+            times = interleaved({"ours": ours, "pyfuzzylite": theirs}, reps)
+        except Exception as exc:  # noqa: BLE001 - a benchmark row, not a test
+            out[name] = {"error": f"{type(exc).__name__}: {exc}"}
+            continue
+        o, t = statistics.median(times["ours"]), statistics.median(times["pyfuzzylite"])
+        out[name] = {"points": n, "ours_points_per_s": n / o, "pyfuzzylite_points_per_s": n / t,
+                     "speedup": t / o}
+    return out
+
+
+# ------------------------------------------------------------------ memory and start-up
+
+_MEMORY_SCRIPT = """
+import resource, sys, tracemalloc
+import numpy as np
+import fuzzyrled
+from fuzzyrled.kernels import FactorisedRuleset
+n = int(sys.argv[1]); which = sys.argv[2]
+rs = fuzzyrled.load_builtin("rled_avoidance")
+rng = np.random.default_rng(0)
+d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1, 3.1, n)
+call = FactorisedRuleset.from_ruleset(rs) if which == "kernel" else fuzzyrled.compile(rs)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+tracemalloc.start()
+if which == "kernel":
+    out = call(d, e)
+else:
+    out = call({"d": d, "e": e})
+peak = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(peak, before * 1024, after * 1024)
+"""
+
+
+def memory_section(n: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"points": n, "inputs_bytes": 2 * 8 * n}
+    for which in ("kernel", "controller"):
+        proc = subprocess.run(
+            [sys.executable, "-c", _MEMORY_SCRIPT, str(n), which],
+            capture_output=True, text=True, check=False,
+        )
+        if proc.returncode != 0:
+            out[which] = {"error": proc.stderr.strip().splitlines()[-1:]}
+            continue
+        peak, before, after = (int(v) for v in proc.stdout.split())
+        out[which] = {"tracemalloc_peak_bytes": peak, "maxrss_before_bytes": before,
+                      "maxrss_after_bytes": after}
+    return out
+
+
+def startup_section(reps: int) -> dict[str, Any]:
+    exe = shutil.which("fuzzyrled") or str(Path(sys.executable).parent / "fuzzyrled")
+    ruleset = HERE.parent / "rulesets" / "rled_avoidance.yaml"
+    commands = {"fuzzyrled --help": [exe, "--help"],
+                "fuzzyrled validate": [exe, "validate", str(ruleset)]}
+    out: dict[str, Any] = {}
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+    for name, cmd in commands.items():
+        samples = []
+        for _ in range(reps):
+            start = time.perf_counter()
+            subprocess.run(cmd, capture_output=True, check=False, env=env)
+            samples.append(time.perf_counter() - start)
+        out[name] = summary(samples)
+    return out
+
+
+# ------------------------------------------------------------------ report
+
+
+def _machine() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "platform": platform.platform()}
+
+
+def print_report(report: dict[str, Any]) -> None:
+    m = report["machine"]
+    print(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}")
+    batch = report["paper"]["batch_points_per_s"]
+    single = report["paper"]["single_call_us"]
+    print(f"\n{'paper ruleset (30 rules)':<32} {'points/s':>12} {'(min..max)':>22} "
+          f"{'single call':>12} {'max |diff|':>10} {'median':>8}")
+    for name, row in batch.items():
+        s = single.get(name, {}).get("median", float("nan"))
+        print(f"{name:<32} {row['median']:>12.3g} ({row['min']:9.3g}..{row['max']:9.3g}) "
+              f"{s:>10.1f}us {row['max_abs_difference_vs_kernel']:>10.1e} "
+              f"{row['median_abs_difference_vs_kernel']:>8.1e}")
+    for name, why in report["paper"]["missing"].items():
+        print(f"{name:<32} missing: {why}")
+    general = report["general"]
+    if general:
+        print(f"\n{'general path (ours vs pyfuzzylite)':<44} {'ours pts/s':>12} "
+              f"{'fuzzylite pts/s':>16} {'speed-up':>9}")
+        for name, row in general.items():
+            if "speedup" in row:
+                print(f"{name:<44} {row['ours_points_per_s']:>12.3g} "
+                      f"{row['pyfuzzylite_points_per_s']:>16.3g} {row['speedup']:>8.1f}x")
+            else:
+                print(f"{name:<44} {row}")
+    mem = report["memory"]
+    for which in ("kernel", "controller"):
+        row = mem.get(which, {})
+        if "tracemalloc_peak_bytes" in row:
+            print(f"\nmemory, {mem['points']:,} points, {which}: tracemalloc peak "
+                  f"{row['tracemalloc_peak_bytes'] / 2**20:.0f} MiB, max RSS "
+                  f"{row['maxrss_after_bytes'] / 2**20:.0f} MiB (inputs "
+                  f"{mem['inputs_bytes'] / 2**20:.0f} MiB)", end="")
+    print()
+    for name, row in report["startup_s"].items():
+        print(f"start-up {name:<22} {row['median']:.3f} s (min {row['min']:.3f}, max "
+              f"{row['max']:.3f})")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer points and repetitions")
+    parser.add_argument("--conformance", action="store_true",
+                        help="also time every pyfuzzylite example engine")
+    parser.add_argument("--out", default=str(HERE / "results" / "engine.json"))
+    args = parser.parse_args()
+    reps = 3 if args.quick else 7
+    n = 200_000 if args.quick else 1_000_000
+    report = {
+        "machine": _machine(),
+        "paper": batch_section(reps, n, n_slow=n // 10, n_point=100 if args.quick else 300),
+        "general": general_section(reps, 2_000 if args.quick else 10_000, args.conformance),
+        "memory": memory_section(1_000_000 if args.quick else 10_000_000),
+        "startup_s": startup_section(3 if args.quick else 9),
+    }
+    print_report(report)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

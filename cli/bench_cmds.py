@@ -1,0 +1,120 @@
+"""``fuzzyrled bench``: how fast this installation evaluates the paper's ruleset and closed loop.
+
+Only our own numbers (the side-by-side comparison with pyfuzzylite, simpful and scikit-fuzzy is
+``benchmarks/bench_engine.py``): batch points per second and single-call times of the compiled
+controller and its factorised kernel, and the cost of one closed-loop right-hand-side call.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import time
+from collections.abc import Callable
+from functools import partial
+from typing import Annotated, Any
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add this group's commands to ``app``."""
+    app.command("bench")(bench)
+
+
+def _median_time(fn: Callable[[], object], *, inner: int, reps: int) -> float:
+    """Median over ``reps`` of the mean wall time of ``inner`` calls [s]."""
+    fn()
+    samples = []
+    for _ in range(reps):
+        start = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        samples.append((time.perf_counter() - start) / inner)
+    return statistics.median(samples)
+
+
+def measure(*, quick: bool) -> dict[str, Any]:
+    """Our numbers (see the module docstring); ``quick``: fewer points and repetitions.
+
+    Returns
+    -------
+    dict
+        ``engine`` (points/s and µs per call), ``closed_loop`` (µs per call at B = 1 and B = 256)
+        and ``machine``.
+    """
+    import os
+    import platform
+
+    import numpy as np
+
+    import fuzzyrled
+    from fuzzyrled.kernels import FactorisedRuleset
+    from plant.scenario import load_scenario
+    from plant.simulate import ClosedLoop, initial_state
+
+    reps = 3 if quick else 7
+    n = 100_000 if quick else 1_000_000
+    ruleset = fuzzyrled.load_builtin("rled_avoidance")
+    ctl = fuzzyrled.compile(ruleset)
+    kernel = FactorisedRuleset.from_ruleset(ruleset)
+    assert kernel is not None  # the built-in table qualifies
+    rng = np.random.default_rng(0)
+    d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1416, 3.1416, n)
+    small = n // 10
+    engine = {
+        "kernel_points_per_s": n / _median_time(lambda: kernel(d, e), inner=1, reps=reps),
+        "controller_points_per_s": n
+        / _median_time(lambda: ctl({"d": d, "e": e}), inner=1, reps=reps),
+        "general_path_points_per_s": small
+        / _median_time(
+            lambda: ctl.evaluate({"d": d[:small], "e": e[:small]}), inner=1, reps=reps
+        ),
+        "kernel_single_call_us": 1e6
+        * _median_time(lambda: kernel(d[:1], e[:1]), inner=200, reps=reps),
+        "controller_single_call_us": 1e6
+        * _median_time(lambda: ctl({"d": 0.3, "e": -0.2}), inner=50, reps=reps),
+    }
+    scenario = load_scenario("paper_case1")
+    loop = ClosedLoop.from_scenario(scenario)
+    closed_loop: dict[str, float] = {}
+    x1 = initial_state(loop, scenario)
+    for batch in (1, 256):
+        x = np.repeat(x1, batch, axis=0) + rng.normal(0.0, 1e-3, (batch, 8))
+        f = loop.forces(0.0, x)
+        inner = 50 if batch == 1 else 5
+        closed_loop[f"planner_us_B{batch}"] = 1e6 * _median_time(
+            partial(loop.forces, 0.0, x), inner=inner, reps=reps
+        )
+        closed_loop[f"rate_us_B{batch}"] = 1e6 * _median_time(
+            partial(loop.rate, 0.0, x, f), inner=inner, reps=reps
+        )
+    machine = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+        "cores": os.cpu_count(),
+    }
+    return {"engine": engine, "closed_loop": closed_loop, "machine": machine}
+
+
+def bench(
+    quick: Annotated[bool, typer.Option("--quick", help="Fewer points and repetitions.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
+) -> None:
+    """Time the paper's ruleset and closed loop on this machine (our numbers only)."""
+    report = measure(quick=quick)
+    if as_json:
+        typer.echo(json.dumps(report, indent=2))
+        return
+    eng, loop = report["engine"], report["closed_loop"]
+    typer.echo("paper ruleset (30 rules, product, weighted average)")
+    typer.echo(f"  factorised kernel   {eng['kernel_points_per_s']:12.4g} points/s"
+               f"   {eng['kernel_single_call_us']:8.1f} us per single call")
+    typer.echo(f"  controller call     {eng['controller_points_per_s']:12.4g} points/s"
+               f"   {eng['controller_single_call_us']:8.1f} us per single call")
+    typer.echo(f"  general path        {eng['general_path_points_per_s']:12.4g} points/s")
+    typer.echo("closed loop of the paper's case, per call")
+    for batch in (1, 256):
+        typer.echo(f"  B = {batch:<4} planner {loop[f'planner_us_B{batch}']:9.1f} us   "
+                   f"right-hand side {loop[f'rate_us_B{batch}']:9.1f} us")

@@ -1,0 +1,217 @@
+"""``fuzzyrled sweep``: Monte Carlo robustness sweeps of a scenario (see :mod:`plant.sweep`)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from cli._common import EXIT_USAGE, fail, stdout_is_terminal, user_errors
+
+if TYPE_CHECKING:
+    from plant.sweep import SweepPlan
+
+EXIT_INTERRUPTED = 130
+
+_VARY_HELP = (
+    "What varies, NAME=SPEC items separated by commas (the option may repeat). NAME: payload, "
+    "mass, R, L, start.q, obstacle.position, obstacle.velocity (every obstacle; "
+    "obstacle\\[k].position for obstacle k). "
+    "SPEC: LOW:HIGH (uniform), ±X or +-X (around the scenario's value, in its unit), ±X% "
+    "(relative), or a number. E.g. payload=0:2,mass=±20%,R=±10%,L=±10%,obstacle.velocity=±0.1."
+)
+
+
+def register(app: typer.Typer) -> None:
+    """Add this group's commands to ``app``."""
+    app.command("sweep")(sweep)
+
+
+def _default_out(name: str, controller: str) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    candidate = Path("runs") / f"sweep-{name}-{controller}-{stamp}"
+    suffix = 1
+    while candidate.exists():
+        suffix += 1
+        candidate = Path("runs") / f"sweep-{name}-{controller}-{stamp}-{suffix}"
+    return candidate
+
+
+def _percent(rate: dict[str, Any]) -> str:
+    if rate["rate"] is None:
+        return f"{rate['count']}/{rate['n']}"
+    return (
+        f"{rate['count']}/{rate['n']}  {100 * rate['rate']:.1f} %  "
+        f"[{100 * rate['low']:.1f}, {100 * rate['high']:.1f}] %"
+    )
+
+
+def _median(dist: dict[str, Any]) -> str:
+    if dist["median"] is None:
+        return "-"
+    interval = (
+        f" [{dist['median_low']:.4g}, {dist['median_high']:.4g}]"
+        if dist["median_low"] is not None
+        else ""
+    )
+    return (
+        f"median {dist['median']:.4g}{interval}  (5-95 %: {dist['q05']:.4g} .. "
+        f"{dist['q95']:.4g}, n = {dist['n']})"
+    )
+
+
+def _format_summary(summary: dict[str, Any], chunks: int) -> str:
+    counts = ", ".join(f"{k} {v}" for k, v in summary["statuses"].items() if v)
+    lines = [
+        f"sweep {summary['scenario']} · controller {summary['controller']} · "
+        f"{summary['samples']} samples (seed {summary['seed']}) · {chunks} chunks",
+        f"  vary                 {', '.join(summary['vary']) or '-'}",
+        f"  statuses             {counts}",
+        f"  success              {_percent(summary['success'])}",
+        f"  collision            {_percent(summary['collision'])}",
+        f"  min clearance [m]    {_median(summary['min_clearance_m'])}",
+        f"  time to goal [s]     {_median(summary['time_to_goal_s'])}",
+        f"  final error [deg]    {_median(summary['final_error_deg'])}",
+        "  (95 % intervals: Wilson for rates, order statistics for medians)",
+    ]
+    return "\n".join(lines)
+
+
+def _plan(
+    scenario: str,
+    ruleset: str | None,
+    vary: list[str],
+    samples: int,
+    seed: int,
+    controller: str | None,
+    chunk_size: int,
+    duration: float | None,
+) -> SweepPlan:
+    """Load, check and draw everything (raises the package's errors)."""
+    from plant.scenario import load_scenario
+    from plant.sweep import SweepPlan, parse_vary
+
+    spec = load_scenario(scenario)
+    if ruleset is not None:
+        path = Path(ruleset)
+        source = str(path.resolve()) if path.exists() else ruleset
+        planner = spec.planner.model_copy(update={"ruleset": source})
+        spec = spec.model_copy(update={"planner": planner})
+        spec.ruleset_path()  # an unknown ruleset fails here, with the built-in names
+    plan = SweepPlan.create(
+        spec,
+        vary=parse_vary(vary, spec),
+        samples=samples,
+        seed=seed,
+        controller=controller,
+        chunk_size=chunk_size,
+        duration=duration,
+    )
+    plan.check()
+    return plan
+
+
+def sweep(
+    scenario: Annotated[
+        str, typer.Argument(help="Scenario file or built-in name (default: the paper's case).")
+    ] = "paper_case1",
+    ruleset: Annotated[
+        str | None,
+        typer.Option("--ruleset", help="Planner ruleset file or built-in name (overrides)."),
+    ] = None,
+    samples: Annotated[int, typer.Option("--samples", help="Number of samples N.")] = 64,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the draws (>= 0).")] = 0,
+    vary: Annotated[list[str] | None, typer.Option("--vary", help=_VARY_HELP)] = None,
+    controller: Annotated[
+        str | None,
+        typer.Option(
+            "--controller",
+            help="paper | attraction_only | apf | torque_only (default: the scenario's).",
+        ),
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option("--duration", help="Simulated time in seconds (overrides).")
+    ] = None,
+    chunk_size: Annotated[
+        int,
+        typer.Option(
+            "--chunk-size",
+            help="Samples per chunk (part of the sweep: results depend on it, not on workers).",
+        ),
+    ] = 8,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", help="Processes / Dask workers (default: the CPU count)."),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Run on Dask: 'local' (a LocalCluster) or tcp://HOST:PORT (a running cluster).",
+        ),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue the sweep in --out from its chunks.")
+    ] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Folder for the results (default: a new one under runs/)."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+    plots: Annotated[
+        bool, typer.Option("--plots/--no-plots", help="Write the PNG figures.")
+    ] = True,
+) -> None:
+    """Monte Carlo sweep: simulate N perturbed copies of a scenario, report rates and spreads."""
+    if resume and out is None:
+        fail("--resume: expected --out DIR, the folder of the sweep to continue", EXIT_USAGE)
+    from plant.sweep import run_sweep
+    from plant.sweep_report import summarize, write_report
+
+    with user_errors():
+        plan = _plan(
+            scenario, ruleset, vary or [], samples, seed, controller, chunk_size, duration
+        )
+        kind = plan.scenario.controller.kind
+        folder = out if out is not None else _default_out(plan.scenario.name, kind)
+        try:
+            if stdout_is_terminal() and not as_json:
+                label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"
+                with typer.progressbar(length=plan.chunks, label=label) as bar:
+                    seen = [0]
+
+                    def progress(done: int, total: int) -> None:
+                        bar.update(done - seen[0])
+                        seen[0] = done
+
+                    result = run_sweep(
+                        plan, folder, workers=workers, scheduler=scheduler, resume=resume,
+                        progress=progress,
+                    )
+            else:
+                result = run_sweep(
+                    plan, folder, workers=workers, scheduler=scheduler, resume=resume
+                )
+        except KeyboardInterrupt:
+            written = len(list((folder / "chunks").glob("chunk_*.json")))
+            typer.echo(
+                f"\ninterrupted: {written} of {plan.chunks} chunks are in {folder}/chunks; "
+                f"continue with --resume --out {folder}",
+                err=True,
+            )
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        written_files = write_report(result, folder, plots=plots)
+    summary = summarize(result)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+        return
+    typer.echo(_format_summary(summary, plan.chunks))
+    if result.resumed:
+        typer.echo(f"  ({result.resumed} of {plan.chunks} chunks resumed from {folder}/chunks)")
+    typer.echo(
+        f"results in {folder}{os.sep} ({', '.join(p.name for p in written_files)}, chunks/)"
+    )

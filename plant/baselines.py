@@ -1,0 +1,344 @@
+"""Baselines beside the paper's controller, run by the same closed loop (``controller.kind``).
+
+Four controllers share the plant, the sensor and the harness (:class:`plant.simulate.ClosedLoop`):
+
+``paper``
+    The fuzzy planner's force ``F_art`` realised by the robust two-step controller
+    (:func:`plant.robust.control`): the paper's scheme.
+``attraction_only``
+    The same fuzzy table and controller, with the obstacle input forced to ``d = +δ`` (nothing
+    sensed): the table's goal attraction alone, i.e. what happens without avoidance
+    (:func:`attraction_only_force`).
+``apf``
+    A classical analytic artificial potential field replaces the fuzzy planner
+    (:class:`PotentialField`): a quadratic attractive potential in joint space and Khatib's
+    repulsive potential on the closest point of each link to each obstacle, mapped to joint
+    torques through that point's Jacobian; realised by the same robust controller.
+``torque_only``
+    The fuzzy planner, but a controller that ignores the motor dynamics: it computes the same
+    desired current ``I_d`` and applies the static voltage ``u_e = R̂ I_d + N K̂_e q̇`` that would
+    hold ``I = I_d`` in steady state -- no current loop, no ``η`` feedback, no ``L̂ İ_d``
+    (:func:`torque_only_control`).
+
+The gains of the potential field are ours (``controller.apf`` in a scenario, defaults in
+:class:`plant.scenario.PotentialSpec`): ``k_att = (60, 25)`` N m/rad, close to the fuzzy
+table's slope near the goal (level 1 of 4 at ``|e| = 0.3`` rad, i.e. ``F_max / 1.2`` per rad) and
+below ``F_max`` over most of the paper's 165° swing; ``k_rep = 8`` N m³ makes the repulsion of an
+obstacle ``ζ = 0.4`` m from a link point ~2 m from the base about ``F_max,1 = 150`` N m;
+``ρ_0 = 1`` m.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from fuzzyrled._types import FloatArray
+from fuzzyrled.errors import InputError
+
+if TYPE_CHECKING:
+    from plant.planner import FuzzyPlanner
+    from plant.robust import ControlOutput, NominalModel, RobustGains
+    from plant.scenario import PotentialSpec
+    from plant.sensing import ArmLike, Obstacle
+
+__all__ = [
+    "CONTROLLER_HELP",
+    "PotentialField",
+    "attraction_only_force",
+    "torque_only_control",
+]
+
+CONTROLLER_HELP = {
+    "paper": "fuzzy planner + robust two-step controller (the paper's scheme)",
+    "attraction_only": "the same with the obstacle input forced to +delta (no avoidance)",
+    "apf": "analytic potential field (quadratic attraction, Khatib repulsion) + robust controller",
+    "torque_only": "fuzzy planner, voltage u = R^ I_d + N K^_e qd (ignores the motor dynamics)",
+}
+"""One line per ``controller.kind``, for help texts."""
+
+
+def attraction_only_force(
+    planner: FuzzyPlanner, q: npt.ArrayLike, q_goal: npt.ArrayLike, *, sonar_range: float
+) -> FloatArray:
+    """The fuzzy planner's force with nothing sensed: ``F(d = +δ, e = q − q_d)``.
+
+    Parameters
+    ----------
+    planner : FuzzyPlanner
+        The paper's planner (its table, its ``F_max``).
+    q : array_like, shape (..., 2)
+        Joint angles [rad].
+    q_goal : array_like, shape (2,)
+        Goal ``q_d`` [rad].
+    sonar_range : float
+        ``δ`` [m]: the distance the sensor reports when nothing is in range.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ``F_art`` [N m].
+
+    Examples
+    --------
+    >>> from plant.planner import FuzzyPlanner
+    >>> planner = FuzzyPlanner.from_ruleset("rled_avoidance", f_max=(150.0, 60.0))
+    >>> attraction_only_force(planner, [0.0, 0.0], [0.0, 0.0], sonar_range=2.8).tolist()
+    [0.0, 0.0]
+    """
+    err = np.asarray(q, dtype=float) - np.asarray(q_goal, dtype=float)
+    far = np.full(err.shape, float(sonar_range))
+    return planner(far, err)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PotentialField:
+    """Artificial potential field in joint space with Khatib's repulsion on the links.
+
+    Potential and force (``ρ_lk(q)`` the clearance between link ``l`` and obstacle ``k``, the
+    surface-to-surface distance of :func:`plant.sensing.clearances`)::
+
+        U(q) = ½ Σ_i k_att,i (q_i − q_d,i)²  +  Σ_{l,k: ρ_lk < ρ_0} ½ k_rep (1/ρ_lk − 1/ρ_0)²
+        F_art = −∇U = −k_att (q − q_d) + Σ k_rep (1/ρ − 1/ρ_0) / ρ² · ∇ρ,     clipped to ±f_max
+
+    The gradient of a clearance is that of the distance between the two closest points, so
+    ``∇ρ = J_c(q)ᵀ n`` with ``J_c`` the Jacobian of the closest link point and ``n`` the unit
+    normal from the obstacle to it (Khatib 1986's mapping of an operational-space force to the
+    joints). It is evaluated as a central difference of the exact clearance (step
+    ``step`` rad), which is that product for every obstacle shape (discs, segments, boxes);
+    where the closest point jumps (a kink of ``ρ``) it is the mean of the two one-sided values.
+    Obstacles that have not appeared (``ρ = inf``) and clearances beyond ``ρ_0`` contribute
+    nothing; clearances below ``min_clearance`` (contact) count as ``min_clearance``.
+
+    Parameters
+    ----------
+    k_att : tuple of float
+        Attractive stiffness per joint [N m/rad], positive.
+    k_rep : float
+        Repulsive gain (Khatib's ``η``) [N m³], positive.
+    influence : float
+        Distance of influence ``ρ_0`` [m], positive.
+    f_max : tuple of float
+        Clip of the total force per joint [N m] (the fuzzy planner's ``F_max``: the same
+        actuator budget), ``>= 0``.
+    half_width : float
+        Links' half-width ``d_a`` [m].
+    min_clearance : float
+        Floor of ``ρ`` [m], positive.
+    step : float
+        Central-difference step in ``q`` [rad].
+
+    Raises
+    ------
+    fuzzyrled.errors.InputError
+        A gain, distance or step that is not a positive finite number.
+
+    Examples
+    --------
+    Far from every obstacle only the attraction acts:
+
+    >>> from plant.arm import TwoLinkArm
+    >>> field = PotentialField(k_att=(60.0, 25.0), k_rep=8.0, influence=1.0,
+    ...                        f_max=(150.0, 60.0))
+    >>> field.force(TwoLinkArm(), [0.5, 0.2], [0.0, 0.0], [], 0.0).tolist()
+    [-30.0, -5.0]
+    """
+
+    k_att: tuple[float, float]
+    k_rep: float
+    influence: float
+    f_max: tuple[float, float]
+    half_width: float = 0.02
+    min_clearance: float = 1e-3
+    step: float = 1e-6
+
+    def __post_init__(self) -> None:
+        values = {
+            "k_att": self.k_att,
+            "k_rep": self.k_rep,
+            "influence": self.influence,
+            "min_clearance": self.min_clearance,
+            "step": self.step,
+        }
+        for name, value in values.items():
+            arr = np.asarray(value, dtype=float)
+            if not (np.all(np.isfinite(arr)) and np.all(arr > 0.0)):
+                raise InputError(
+                    f"potential field: {name}: expected positive numbers, got {value!r}"
+                )
+        f_max = np.asarray(self.f_max, dtype=float)
+        if f_max.shape != (2,) or not (np.all(np.isfinite(f_max)) and np.all(f_max >= 0.0)):
+            raise InputError(
+                f"potential field: f_max: expected two numbers >= 0 [N m], got {self.f_max!r}"
+            )
+
+    @classmethod
+    def from_spec(
+        cls, spec: PotentialSpec, *, f_max: tuple[float, float], half_width: float
+    ) -> PotentialField:
+        """Build from a scenario's ``controller.apf`` section.
+
+        Examples
+        --------
+        >>> from plant.scenario import PotentialSpec
+        >>> PotentialField.from_spec(PotentialSpec(), f_max=(150.0, 60.0), half_width=0.02).k_rep
+        8.0
+        """
+        return cls(
+            k_att=spec.k_att,
+            k_rep=spec.k_rep,
+            influence=spec.influence,
+            min_clearance=spec.min_clearance,
+            f_max=f_max,
+            half_width=half_width,
+        )
+
+    def _repulsion_factor(self, rho: FloatArray) -> FloatArray:
+        """``k_rep (1/ρ − 1/ρ_0) / ρ²`` inside the influence, 0 outside (and for ρ = inf)."""
+        inside = rho < self.influence
+        r = np.maximum(np.where(inside, rho, self.influence), self.min_clearance)
+        out: FloatArray = np.where(
+            inside, self.k_rep * (1.0 / r - 1.0 / self.influence) / r**2, 0.0
+        )
+        return out
+
+    def force(
+        self,
+        arm: ArmLike,
+        q: npt.ArrayLike,
+        q_goal: npt.ArrayLike,
+        obstacles: Sequence[Obstacle],
+        t: npt.ArrayLike,
+    ) -> FloatArray:
+        """``F_art = −∇U`` at ``q``, clipped to ``±f_max``.
+
+        Parameters
+        ----------
+        arm : ArmLike
+            Provides the link lengths [m].
+        q : array_like, shape (..., 2)
+            Joint angles [rad].
+        q_goal : array_like, shape (2,)
+            Goal ``q_d`` [rad].
+        obstacles : sequence of Disc, Segment or Box
+        t : array_like, shape (...)
+            Times [s], broadcasting with ``q``'s leading axes.
+
+        Returns
+        -------
+        ndarray, shape (..., 2)
+            [N m].
+        """
+        from plant.sensing import clearances
+
+        angles = np.asarray(q, dtype=float)
+        if angles.ndim == 0 or angles.shape[-1] != 2:
+            raise InputError(f"potential field: expected q of shape (..., 2), got {angles.shape}")
+        force = -np.asarray(self.k_att) * (angles - np.asarray(q_goal, dtype=float))
+        if len(obstacles):
+            h = self.step
+            probes = np.array([[0.0, 0.0], [h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
+            shifted = angles + probes.reshape((5,) + (1,) * (angles.ndim - 1) + (2,))
+            rho = clearances(arm, shifted, obstacles, t, half_width=self.half_width)
+            with np.errstate(invalid="ignore"):  # inf − inf of an obstacle not yet there
+                grad = np.stack([rho[1] - rho[2], rho[3] - rho[4]], axis=-1) / (2.0 * h)
+            grad = np.where(np.isfinite(grad), grad, 0.0)  # (..., links, obstacles, 2)
+            weight = self._repulsion_factor(rho[0])[..., None]
+            force = force + np.sum(weight * grad, axis=(-3, -2))
+        f_max = np.asarray(self.f_max, dtype=float)
+        out: FloatArray = np.clip(force, -f_max, f_max)
+        return out
+
+    def potential(
+        self,
+        arm: ArmLike,
+        q: npt.ArrayLike,
+        q_goal: npt.ArrayLike,
+        obstacles: Sequence[Obstacle],
+        t: npt.ArrayLike,
+    ) -> FloatArray:
+        """The potential ``U(q)`` [J] (shape ``(...)``), of which :meth:`force` is ``−∇U``.
+
+        Examples
+        --------
+        >>> from plant.arm import TwoLinkArm
+        >>> field = PotentialField(k_att=(2.0, 2.0), k_rep=8.0, influence=1.0, f_max=(9.0, 9.0))
+        >>> float(field.potential(TwoLinkArm(), [1.0, 0.0], [0.0, 0.0], [], 0.0))
+        1.0
+        """
+        from plant.sensing import clearances
+
+        angles = np.asarray(q, dtype=float)
+        err = angles - np.asarray(q_goal, dtype=float)
+        u = 0.5 * np.sum(np.asarray(self.k_att) * err**2, axis=-1)
+        if len(obstacles):
+            rho = clearances(arm, angles, obstacles, t, half_width=self.half_width)
+            inside = rho < self.influence
+            r = np.maximum(np.where(inside, rho, self.influence), self.min_clearance)
+            pair = np.where(inside, 0.5 * self.k_rep * (1.0 / r - 1.0 / self.influence) ** 2, 0.0)
+            u = u + np.sum(pair, axis=(-2, -1))
+        out: FloatArray = np.asarray(u, dtype=float)
+        return out
+
+
+def torque_only_control(
+    q: npt.ArrayLike,
+    qd: npt.ArrayLike,
+    current: npt.ArrayLike,
+    i_d_filter_state: npt.ArrayLike,
+    f_art: npt.ArrayLike,
+    *,
+    nominal: NominalModel,
+    gains: RobustGains,
+    q_goal: npt.ArrayLike | None = None,
+) -> ControlOutput:
+    """A controller that treats the current command as the torque: ``u_e = R̂ I_d + N K̂_e q̇``.
+
+    The desired current ``I_d`` is the paper's (eq. 18–21, :func:`plant.robust.control`, with
+    ``f̂_1``, ``K_D a``, ``F_art`` and ``γ_1``); the voltage is the static armature equation
+    solved for ``I = I_d`` with the nominal ``R̂`` and ``K̂_e``: no current loop (``K_P``, ``γ_2``,
+    the coupling term) and no inductive term ``L̂ İ_d``. On the RLED plant the current then lags
+    ``I_d`` by the electrical time constant ``L/R`` and settles at ``(R̂/R) I_d`` minus the
+    back-EMF error. ``eta`` is still reported (``I_d − I``); ``gamma2`` is 0.
+
+    Parameters
+    ----------
+    q, qd, current, i_d_filter_state, f_art
+        As for :func:`plant.robust.control` (shapes ``(..., 2)``).
+    nominal : NominalModel
+        The controller's model (its ``R̂``, ``K̂_e`` and voltage limit are used).
+    gains : RobustGains
+        Gains (``K_D``, ``ρ_1``, ``ε_1``, tracking, filter).
+    q_goal : array_like, optional
+        Goal [rad], required with tracking.
+
+    Returns
+    -------
+    ControlOutput
+
+    Examples
+    --------
+    >>> from plant.arm import TwoLinkArm
+    >>> from plant.motor import Motors
+    >>> from plant.robust import NominalModel, RobustGains
+    >>> nominal = NominalModel(TwoLinkArm(), Motors())
+    >>> out = torque_only_control([0.3, 0.2], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0],
+    ...                           nominal=nominal, gains=RobustGains())
+    >>> bool(np.allclose(out.voltage, 1.6 * out.i_d))
+    True
+    """
+    from plant.robust import control
+
+    out = control(
+        q, qd, current, i_d_filter_state, f_art, nominal=nominal, gains=gains, q_goal=q_goal
+    )
+    motors = nominal.motors
+    velocity = np.broadcast_to(np.asarray(qd, dtype=float), out.i_d.shape)
+    voltage = (
+        np.asarray(motors.resistance, dtype=float) * out.i_d + motors.emf_constant * velocity
+    )
+    return replace(out, voltage=motors.saturate(voltage), gamma2=np.zeros_like(out.gamma2))
