@@ -26,6 +26,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -50,6 +51,7 @@ from fuzzyrled.inference import (
     memberships,
     strengths,
 )
+from fuzzyrled.kernels import FactorisedRuleset
 from fuzzyrled.model import InputVariable, Ruleset
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, simple_conjunction
 from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm
@@ -144,6 +146,7 @@ class Controller:
     rule_texts: tuple[str, ...]
     _tables: Tables = field(repr=False)
     _bilinear_inputs: tuple[int, int] | None = field(repr=False)
+    _kernel: FactorisedRuleset | None = field(repr=False, default=None)
 
     @property
     def n_rules(self) -> int:
@@ -299,13 +302,17 @@ class Controller:
                 arrays.append(np.asarray(inputs[name], dtype=float))
             except (TypeError, ValueError) as exc:
                 raise InputError(f"input '{name}': expected numbers, got {inputs[name]!r}") from exc
-        try:
-            broadcast = np.broadcast_arrays(*arrays)
-        except ValueError as exc:
-            shapes = ", ".join(f"{n}: {a.shape}" for n, a in zip(self.inputs, arrays, strict=True))
-            raise InputError(f"input shapes do not broadcast ({shapes})") from exc
+        broadcast = arrays
+        if any(a.shape != arrays[0].shape for a in arrays):
+            try:
+                broadcast = list(np.broadcast_arrays(*arrays))
+            except ValueError as exc:
+                shapes = ", ".join(
+                    f"{n}: {a.shape}" for n, a in zip(self.inputs, arrays, strict=True)
+                )
+                raise InputError(f"input shapes do not broadcast ({shapes})") from exc
         shape = broadcast[0].shape or (1,)
-        x = np.empty((int(np.prod(shape)), len(self.inputs)))
+        x = np.empty((math.prod(shape), len(self.inputs)))
         for i, (name, var, arr) in enumerate(
             zip(self.inputs, self._tables.in_vars, broadcast, strict=True)
         ):
@@ -338,8 +345,10 @@ class Controller:
         for out in self._outs:
             value = np.empty(len(x))
             alive = np.empty(len(x), dtype=bool)
-            for start in range(0, len(x), CHUNK):
-                rows = slice(start, start + CHUNK)
+            # a Mamdani output holds rows × resolution temporaries: keep them near 2 MB
+            step = CHUNK if out.kind != "mamdani" else max(64, 262_144 // max(out.x.size, 1))
+            for start in range(0, len(x), step):
+                rows = slice(start, start + step)
                 chunk_env = {k: v[rows] for k, v in env.items()}
                 value[rows], alive[rows] = defuzzify(out, x[rows], s[rows], chunk_env)
             final = finish_output(out, value, alive, shape, previous, sequence)
@@ -350,6 +359,13 @@ class Controller:
     def _bilinear(self, x: FloatArray) -> tuple[dict[str, FloatArray], dict[str, BoolArray]]:
         assert self._bilinear_inputs is not None  # guarded by the caller
         r, c = self._bilinear_inputs
+        if self._kernel is not None:  # piecewise-linear terms: cell look-up, no memberships
+            value, alive = self._kernel.evaluate(x[:, r], x[:, c])
+            names = self._kernel.outputs
+            return (
+                {name: value[o] for o, name in enumerate(names)},
+                {name: alive[o] for o, name in enumerate(names)},
+            )
         in_vars = self._tables.in_vars
         mu_r = memberships(in_vars[r], x[:, r])
         mu_c = memberships(in_vars[c], x[:, c])
@@ -370,16 +386,16 @@ class Controller:
         return raw, fired
 
 
-def _checked_column(
-    name: str, var: InputVariable, col: FloatArray, allow_nan: bool
-) -> FloatArray:
-    bad = ~np.isfinite(col) & ~(allow_nan & np.isnan(col))
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"input '{name}' row {row}: expected a finite number, got {col[row]}")
+def _checked_column(name: str, var: InputVariable, col: FloatArray, allow_nan: bool) -> FloatArray:
+    finite = np.isfinite(col)
+    if not finite.all():
+        bad = ~finite & ~(allow_nan & np.isnan(col))
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise InputError(f"input '{name}' row {row}: expected a finite number, got {col[row]}")
     lo, hi = var.range
     if var.out_of_range == "clamp":
-        return np.clip(col, lo, hi)
+        return np.minimum(np.maximum(col, lo), hi)
     if var.out_of_range == "error":
         out = (col < lo) | (col > hi)
         if out.any():
@@ -478,6 +494,7 @@ def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mir
         rule_texts=tuple(rule.text for rule in rules),
         _tables=tables,
         _bilinear_inputs=pair,
+        _kernel=FactorisedRuleset.from_ruleset(ruleset) if pair is not None else None,
     )
 
 

@@ -779,6 +779,7 @@ def test_aliased_copies_equal_their_anchor_and_are_located_at_the_alias(data: An
     text = f"a: &x {body}\nb: *x\n"
     doc = read_yaml(text)
     assert doc.data["a"] == doc.data["b"] == data
+    alias_line = text.splitlines().index("b: *x") + 1  # the body may span lines ("\n" keys)
     for path in all_paths(doc.data["b"], ("b",)):
-        assert doc.marks[path] == Mark(2, 4)
+        assert doc.marks[path] == Mark(alias_line, 4)
     assert set(doc.marks) == set(all_paths(doc.data))
