@@ -14,6 +14,8 @@ Prints and writes as JSON:
   by :func:`plant.simulate.simulate_batch`, against ``--separate`` of the same copies run one by
   one: wall time per scenario of each and the ratio (256 separate runs would take too long to
   time every time; the separate runs' median is the per-scenario cost);
+- the batch runs with ``simulation.batch_method`` (RODAS4 on per-member steps by default); the
+  separate runs are timed both with the scenario's ``method`` and with RODAS4;
 - ``--method`` overrides the scenario's solver (e.g. LSODA, whose steps cost a tenth of BDF's).
 """
 
@@ -68,31 +70,49 @@ def perturbed(loop: ClosedLoop, scenario: Scenario, batch: int) -> np.ndarray:
     return states
 
 
+def _with_method(scenario: Scenario, method: str) -> Scenario:
+    simulation = scenario.simulation.model_copy(update={"method": method})
+    return scenario.model_copy(update={"simulation": simulation})
+
+
 def batch_section(
     scenario: Scenario, batch: int, separate: int, duration: float | None
 ) -> dict[str, Any]:
+    """The batch (``simulation.batch_method``) against separate runs of its first members.
+
+    Separate runs are timed with the scenario's ``method`` (the way a single run is made) and
+    with RODAS4 (the batch's own integrator, so the ratio shows the vectorisation alone).
+    """
     loop = ClosedLoop.from_scenario(scenario)
     states = perturbed(loop, scenario, batch)
     start = time.perf_counter()
     results = simulate_batch(scenario, states, duration=duration)
     batch_wall = time.perf_counter() - start
-    singles = []
-    for b in range(separate):
-        start = time.perf_counter()
-        simulate_batch(scenario, states[b : b + 1], duration=duration)
-        singles.append(time.perf_counter() - start)
-    per_separate = statistics.median(singles)
+    singles: dict[str, list[float]] = {scenario.simulation.method: [], "RODAS4": []}
+    for b in range(separate):  # interleaved
+        for method, walls in singles.items():
+            start = time.perf_counter()
+            simulate_batch(_with_method(scenario, method), states[b : b + 1], duration=duration)
+            walls.append(time.perf_counter() - start)
+    per_separate = statistics.median(singles[scenario.simulation.method])
+    per_rodas = statistics.median(singles["RODAS4"])
+    per_batch = batch_wall / batch
     return {
         "members": batch,
+        "batch_method": scenario.simulation.batch_method,
         "wall_time_s": batch_wall,
-        "per_scenario_s": batch_wall / batch,
+        "per_scenario_s": per_batch,
         "rhs_calls": results[0].metrics.rhs_calls,
         "simulated_time_s": max(r.metrics.simulated_time_s for r in results),
         "statuses": dict(Counter(r.status for r in results)),
         "separate_runs_timed": separate,
+        "separate_method": scenario.simulation.method,
         "separate_per_scenario_s": per_separate,
-        "separate_wall_times_s": singles,
-        "speedup_per_scenario": per_separate / (batch_wall / batch),
+        "separate_wall_times_s": singles[scenario.simulation.method],
+        "separate_rodas4_per_scenario_s": per_rodas,
+        "separate_rodas4_wall_times_s": singles["RODAS4"],
+        "speedup_per_scenario": per_separate / per_batch,
+        "speedup_vs_separate_rodas4": per_rodas / per_batch,
     }
 
 
@@ -147,9 +167,11 @@ def main() -> None:
         report["batch"] = b
         print(f"  batch of {b['members']}: {b['wall_time_s']:.2f} s wall, "
               f"{b['per_scenario_s']:.3f} s per scenario ({b['statuses']}); "
-              f"separate runs {b['separate_per_scenario_s']:.2f} s each "
-              f"(median of {b['separate_runs_timed']}): "
-              f"{b['speedup_per_scenario']:.1f}x faster per scenario batched")
+              f"separate runs {b['separate_per_scenario_s']:.2f} s each with "
+              f"{b['separate_method']}, {b['separate_rodas4_per_scenario_s']:.2f} s with "
+              f"RODAS4 (medians of {b['separate_runs_timed']}): "
+              f"{b['speedup_per_scenario']:.1f}x ({b['speedup_vs_separate_rodas4']:.1f}x) "
+              "faster per scenario batched")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2) + "\n")

@@ -334,10 +334,16 @@ class SimulationSpec(_Spec):
     """How the closed loop is integrated and when it stops."""
 
     duration: Positive = Field(30.0, description="simulated time [s]")
-    method: Literal["LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853"] = Field(
+    method: Literal["BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853", "RODAS4"] = Field(
         "BDF",
-        description="scipy ODE method of the continuous mode (BDF: fewest right-hand-side calls "
-        "measured on the paper's case, LSODA 1.6x, Radau 2.4x)",
+        description="ODE method of the continuous mode: a scipy solver (BDF: fewest "
+        "right-hand-side calls measured on the paper's case, LSODA 1.6x, Radau 2.4x) or "
+        "RODAS4 (plant.integrate: per-member steps, 2.5x BDF's calls)",
+    )
+    batch_method: Literal["RODAS4", "method"] = Field(
+        "RODAS4",
+        description="continuous mode, batches of 2 or more: RODAS4 on per-member steps (each "
+        "member's result is the one it has alone), or `method` with one step for all",
     )
     rtol: Positive = Field(1e-6, description="relative tolerance")
     atol: Positive = Field(1e-8, description="absolute tolerance")

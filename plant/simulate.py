@@ -37,8 +37,17 @@ tolerance and ``‖q̇‖`` below ``goal.speed_tolerance`` for ``goal.settle_tim
 ``"collision"`` (a clearance ``≤ 0``, with ``stop_on_collision``), ``"diverged"`` (a non-finite
 or absurd state, or a failed solver step; :attr:`SimResult.message` says which), else
 ``"timeout"``. The checks run at the recording rate (``output_rate``), so a contact shorter
-than one output period can be missed. In a batch (:func:`simulate_batch`) a stopped member is
-frozen and the solver restarted without it; a failed solver step stops every member.
+than one output period can be missed. In a batch (:func:`simulate_batch`) a member that stops
+at the goal or in a collision is no longer recorded but goes on being integrated, so that the
+solver keeps its history (a restart costs a stiff solver dozens of small steps); a diverged
+member is frozen and the solver restarted without it; a failed solver step stops every member.
+
+Batches (``simulation.batch_method``): by default a batch of two or more members is integrated
+by RODAS4 on per-member steps (:mod:`plant.integrate`): each member keeps its own time, step
+size and error control while every right-hand-side call evaluates all of them, so a member's
+result is bit for bit the one it has alone with ``method: RODAS4``, and one member's kinks do not
+cut the others' steps. ``batch_method: method`` integrates the flattened batch with ``method``
+on one shared step instead (what the members' results then depend on: the whole batch).
 
 Batches of different plants (:func:`simulate_members`): members may differ in their true link
 masses and payload, motor ``R`` and ``L``, obstacles and start, with one shared controller;
@@ -47,9 +56,10 @@ the arm's dynamics stay one vectorised evaluation through the linear parametrisa
 ``controller.kind`` (``paper``, or a baseline of :mod:`plant.baselines`).
 
 Cost: the stiff modes (current loop ``(R + K_P + ρ₂²/ε₂)/L`` ≈ 8,000 1/s, the robust damping
-``M⁻¹ρ₁²/ε₁`` up to ≈ 1,000 1/s) make an explicit method useless; BDF takes about 400
-right-hand-side calls per simulated second on the paper's case with the planner inside the
-right-hand side. A 100-Hz zero-order-held planner costs ~10x more: each sample restarts the
+``M⁻¹ρ₁²/ε₁`` up to ≈ 1,000 1/s) make an explicit method useless; BDF takes about 650
+right-hand-side calls per simulated second on the paper's case (rtol 1e-6) with the planner
+inside the right-hand side (the Jacobian is one stacked call), RODAS4 about 1,700 — but calls of
+a whole batch. A 100-Hz zero-order-held planner costs ~10x more: each sample restarts the
 solver and its force step excites the current loop, which must be resolved again.
 """
 
@@ -883,13 +893,19 @@ class _Monitor:
         self.message = [""] * batch
         self.stop_index = np.full(batch, -1)
         self.goal_since = np.full(batch, np.nan)
+        self._active = np.ones(batch, dtype=bool)
 
     @property
     def active(self) -> BoolArray:
-        return np.array([s == "running" for s in self.status])
+        """Members still running (a fresh array after every change: do not modify it)."""
+        return self._active
+
+    def _set(self, b: int, status: str) -> None:
+        self.status[b] = status
+        self._active = np.array([s == "running" for s in self.status])
 
     def _stop(self, b: int, status: str, message: str) -> None:
-        self.status[b] = status
+        self._set(b, status)
         self.message[b] = message
         self.stop_index[b] = len(self.times) - 1
 
@@ -899,7 +915,7 @@ class _Monitor:
             return
         if x is not None:
             reason = _divergence_reason(x) or reason
-        self.status[b] = "diverged"
+        self._set(b, "diverged")
         self.message[b] = f"diverged at t = {t:.4f} s: {reason}"
         self.stop_index[b] = len(self.times) - 1
 
@@ -910,11 +926,10 @@ class _Monitor:
 
         ``reading`` is the sensor reading at ``(t, x)`` when the caller already has it.
         """
-        active = self.active
         bad = ~_healthy(x)
-        for b in np.flatnonzero(bad & active):
+        for b in np.flatnonzero(bad & self.active):
             self.diverge(int(b), t, x[b])
-        active &= ~bad
+        active = self.active & ~bad
         if not active.any():
             return
         self.times.append(t)
@@ -954,7 +969,7 @@ class _Monitor:
                 settled = not np.isnan(self.goal_since[b]) and (
                     t - self.goal_since[b] >= self.goal.settle_time - _TIME_TOL
                 )
-                self.status[b] = "goal" if settled else "timeout"
+                self._set(b, "goal" if settled else "timeout")
                 self.message[b] = (
                     f"at the goal at the end (t = {t:.4f} s)"
                     if settled
@@ -993,24 +1008,35 @@ class _Counter:
 
 
 _SOLVERS_WITH_JAC = ("LSODA", "BDF", "Radau")
+_DENSE_BATCH = 16
+"""Up to this batch size the solvers get a dense Jacobian (a sparse LU of a few 8x8 blocks costs
+more than the dense one), above it a sparse block-diagonal one."""
+_RECORD_BLOCK = 8
+"""Output samples sensed together (at 100 Hz: 80 ms)."""
+_RING = 64
+"""Output samples a per-member run holds between the slowest and the fastest member."""
 
 
 def _batched_jacobian(
-    fun: Callable[[float, FloatArray], FloatArray],
-    t: float,
+    rows_fun: Callable[[FloatArray], FloatArray],
     y: FloatArray,
     batch: int,
     sparse: bool,
 ) -> Any:
-    """Forward-difference Jacobian of a batch of independent 8-state systems (8 + 1 calls)."""
+    """Forward-difference Jacobian of a batch of independent 8-state systems, in one call.
+
+    ``rows_fun`` evaluates stacked rows ``(R, B, 8)`` at once: the unperturbed batch and the 8
+    perturbed copies go through the closed loop together, so the Jacobian costs about one
+    right-hand-side call, whatever ``B``.
+    """
     x = y.reshape(batch, 8)
-    f0 = fun(t, y).reshape(batch, 8)
-    h = 1.5e-8 * np.maximum(np.abs(x), 1.0)
-    blocks = np.empty((batch, 8, 8))
-    for k in range(8):
-        xk = x.copy()
-        xk[:, k] += h[:, k]
-        blocks[:, :, k] = (fun(t, xk.reshape(-1)).reshape(batch, 8) - f0) / h[:, k, None]
+    h = 1.4901161193847656e-08 * np.maximum(np.abs(x), 1.0)  # √eps · max(|x|, 1)
+    rows = np.broadcast_to(x, (9, batch, 8)).copy()
+    idx = np.arange(8)
+    rows[1 + idx, :, idx] += h.T
+    out = rows_fun(rows)
+    # blocks[b, i, k] = ∂ẋ_i/∂x_k of member b
+    blocks = np.moveaxis((out[1:] - out[0]) / h.T[:, :, None], 0, -1)
     if sparse:
         from scipy.sparse import block_diag
 
@@ -1030,9 +1056,9 @@ class _JacobianCache:
     """
 
     def __init__(
-        self, fun: Callable[[float, FloatArray], FloatArray], batch: int, *, sparse: bool
+        self, rows_fun: Callable[[float, FloatArray], FloatArray], batch: int, *, sparse: bool
     ) -> None:
-        self.fun = fun
+        self.rows_fun = rows_fun
         self.batch = batch
         self.sparse = sparse
         self.cached: Any = None
@@ -1043,7 +1069,9 @@ class _JacobianCache:
 
     def __call__(self, t: float, y: FloatArray) -> Any:
         if not self.reuse:
-            self.cached = _batched_jacobian(self.fun, t, y, self.batch, self.sparse)
+            self.cached = _batched_jacobian(
+                lambda rows: self.rows_fun(t, rows), y, self.batch, self.sparse
+            )
         self.reuse = False
         return self.cached
 
@@ -1080,35 +1108,56 @@ class _ContinuousRun:
         self.outputs = _sample_times(self.sim.output_rate, t_end)
         self.next_output = 0
         self.held = np.zeros((self.batch, 2))
+        self.frozen = np.zeros(self.batch, dtype=bool)
+        self.pending: list[tuple[FloatArray, FloatArray]] = []
         self.step: float | None = None
         self.method = getattr(si, self.sim.method)
         self.options: dict[str, Any] = {"rtol": self.sim.rtol, "atol": self.sim.atol}
         self.jac: _JacobianCache | None = None
         if self.sim.method in _SOLVERS_WITH_JAC:
-            self.jac = _JacobianCache(self.rhs, self.batch, sparse=self.sim.method != "LSODA")
+            self.jac = _JacobianCache(
+                self.rhs_rows,
+                self.batch,
+                sparse=self.sim.method != "LSODA" and self.batch > _DENSE_BATCH,
+            )
             self.options["jac"] = self.jac
 
     def rhs(self, t: float, y: FloatArray) -> FloatArray:
         """Flattened closed-loop derivative; stopped members are frozen."""
-        self.counter.calls += 1
-        state = y.reshape(self.batch, 8)
-        if not np.all(np.isfinite(state)):
-            return np.full_like(y, np.nan)
-        f = self.held if self.planner_rate is not None else self.loop.forces(t, state)
-        dx = np.where(self.monitor.active[:, None], self.loop.rate(t, state, f), 0.0)
-        return dx.reshape(-1)
+        return self.rhs_rows(t, y.reshape(self.batch, 8)).reshape(-1)
 
-    def record(self, t: float, state: FloatArray) -> None:
-        """Hand an output sample (with the force in effect and its reading) to the monitor."""
-        safe = np.where(_healthy(state)[:, None], state, 0.0)
-        reading = self.loop.sense(t, safe)
+    def rhs_rows(self, t: float, state: FloatArray) -> FloatArray:
+        """Closed-loop derivative of states ``(..., B, 8)`` (rows evaluated together)."""
+        self.counter.calls += 1
+        if not np.all(np.isfinite(state)):
+            return np.full_like(state, np.nan)
+        f = self.held if self.planner_rate is not None else self.loop.forces(t, state)
+        dx: FloatArray = np.where(self.frozen[:, None], 0.0, self.loop.rate(t, state, f))
+        return dx
+
+    def record(self, times: FloatArray, states: FloatArray) -> None:
+        """Hand output samples ``states (K, B, 8)`` at ``times (K,)`` to the monitor.
+
+        The samples are sensed (and the forces in effect computed) in one call.
+        """
+        from plant.sensing import SensorReading
+
+        safe = np.where(_healthy(states)[..., None], states, 0.0)
+        reading = self.loop.sense(times[:, None], safe)
         if self.planner_rate is not None:
-            force = self.held.copy()
+            forces = np.broadcast_to(self.held, (len(times), *self.held.shape))
         else:
-            force = self.loop.forces(t, safe, reading)
-        self.monitor.observe(t, state, force, reading)
-        if self.progress is not None:
-            self.progress(t)
+            forces = self.loop.forces(times[:, None], safe, reading)
+        for k, t in enumerate(times.tolist()):
+            part = SensorReading(
+                d=reading.d[k],
+                clearance=reading.clearance[k],
+                nearest=reading.nearest[k],
+                collided=reading.collided[k],
+            )
+            self.monitor.observe(t, states[k], forces[k].copy(), part)
+            if self.progress is not None:
+                self.progress(t)
 
     def run(self) -> None:
         """Integrate to the end, or until every member has stopped."""
@@ -1123,11 +1172,12 @@ class _ContinuousRun:
                 self.next_output < len(self.outputs)
                 and abs(self.outputs[self.next_output] - ta) <= _TIME_TOL
             ):
-                self.record(float(ta), self.x)
+                self.queue(self.outputs[self.next_output : self.next_output + 1], self.x[None])
                 self.next_output += 1
             t0 = float(ta)
             while self.monitor.active.any() and t0 < tb - _TIME_TOL:
                 t0 = self.solve(t0, float(tb), last=tb >= self.t_end - _TIME_TOL)
+            self.flush()  # the held force changes at the next sample
             if not self.monitor.active.any():
                 return
             if self.step is not None:
@@ -1148,43 +1198,224 @@ class _ContinuousRun:
             solver.step()
             y_now = solver.y.reshape(self.batch, 8)
             if solver.status == "failed":
+                self.flush()
                 for b in np.flatnonzero(self.monitor.active):
                     reason = f"{self.sim.method} failed: {solver.message}"
                     self.monitor.diverge(int(b), solver.t, y_now[b], reason)
                 return tb
             sizes.append(solver.step_size)
             self.step = max(sizes[-2:])
-            running = self.monitor.active
             self.emit(solver, tb, last)
-            bad = self.monitor.active & ~_healthy(y_now)
-            for b in np.flatnonzero(bad):
+            bad = ~self.frozen & ~_healthy(y_now)
+            if bad.any():
+                self.flush()
+            for b in np.flatnonzero(bad & self.monitor.active):
                 self.monitor.diverge(int(b), solver.t, y_now[b])
-            if not np.array_equal(running, self.monitor.active):
-                self.x = y_now.copy()  # freeze the diverged at their last recorded state
-                if bad.any():
-                    states = self.monitor.states
-                    self.x[bad] = states[-1][bad] if states else self.x0[bad]
+            if not self.monitor.active.any():
+                return tb
+            if bad.any():  # freeze the diverged at their last recorded state and restart
+                self.x = y_now.copy()
+                states = self.monitor.states
+                self.x[bad] = states[-1][bad] if states else self.x0[bad]
+                self.frozen |= bad
                 return float(solver.t)
         self.x = solver.y.reshape(self.batch, 8).copy()
         return tb
 
     def emit(self, solver: Any, tb: float, last: bool) -> None:
         """Record the output samples the last step covered (dense output between steps)."""
-        dense = None
-        outputs = self.outputs
+        outputs, first = self.outputs, self.next_output
+        stop = first
         while (
-            self.next_output < len(outputs)
-            and outputs[self.next_output] <= solver.t + _TIME_TOL
-            and (outputs[self.next_output] < tb - _TIME_TOL or last)
+            stop < len(outputs)
+            and outputs[stop] <= solver.t + _TIME_TOL
+            and (outputs[stop] < tb - _TIME_TOL or last)
         ):
-            t = float(outputs[self.next_output])
-            if abs(t - solver.t) <= _TIME_TOL:
-                state = solver.y.reshape(self.batch, 8).copy()
-            else:
-                dense = dense if dense is not None else solver.dense_output()
-                state = np.asarray(dense(t)).reshape(self.batch, 8)
-            self.record(t, state)
-            self.next_output += 1
+            stop += 1
+        if stop == first:
+            return
+        times = outputs[first:stop]
+        at_step = np.abs(times - solver.t) <= _TIME_TOL
+        states = np.empty((len(times), self.batch, 8))
+        if not at_step.all():
+            dense = solver.dense_output()
+            states[~at_step] = np.asarray(dense(times[~at_step])).T.reshape(-1, self.batch, 8)
+        states[at_step] = solver.y.reshape(self.batch, 8)
+        self.next_output = stop
+        self.queue(times, states)
+
+    def queue(self, times: FloatArray, states: FloatArray) -> None:
+        """Record output samples in blocks of :data:`_RECORD_BLOCK` (sensed in one call).
+
+        The solver runs at most one block past a stop before the monitor sees it: a few dozen
+        milliseconds of simulated time whose samples are not recorded.
+        """
+        self.pending.append((times, states))
+        if sum(len(t) for t, _ in self.pending) >= _RECORD_BLOCK:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the queued output samples to the monitor."""
+        if self.pending:
+            times = np.concatenate([t for t, _ in self.pending])
+            states = np.concatenate([x for _, x in self.pending])
+            self.pending = []
+            self.record(times, states)
+
+
+class _MemberRun:
+    """The continuous mode on per-member steps (:class:`plant.integrate.MemberRosenbrock`).
+
+    Each member has its own time and step size; every right-hand-side call evaluates all of them.
+    Output samples are interpolated into a ring of :data:`_RING` slots as each member passes
+    them, and handed to the monitor (sensed in one call) once every running member has passed
+    them; no member steps past the last free slot, so none runs far ahead of the slowest.
+    """
+
+    def __init__(
+        self,
+        loop: ClosedLoop,
+        scenario: Scenario,
+        x0: FloatArray,
+        t_end: float,
+        monitor: _Monitor,
+        counter: _Counter,
+        progress: Callable[[float], None] | None,
+    ) -> None:
+        from plant.integrate import MemberRosenbrock
+
+        self.loop, self.monitor, self.counter, self.progress = loop, monitor, counter, progress
+        self.sim = scenario.simulation
+        self.batch = b = x0.shape[0]
+        self.t_end = t_end
+        self.outputs = _sample_times(self.sim.output_rate, t_end)
+        self.samples = np.full((_RING, b, 8), np.nan)
+        self.held_at = np.zeros((_RING, b, 2))
+        self.filled = np.zeros(b, dtype=np.intp)  # outputs interpolated so far, per member
+        self.recorded = 0  # outputs handed to the monitor
+        self.failed: dict[int, tuple[float, FloatArray, str]] = {}
+        self.planner_rate = scenario.planner.rate
+        self.period = math.inf if self.planner_rate is None else 1.0 / self.planner_rate
+        self.held = np.zeros((b, 2))
+        self.next_sample = np.full(b, self.period)
+        if self.planner_rate is not None:
+            self.held = self.loop.forces(0.0, x0)
+        self.ros = MemberRosenbrock(self.rhs, 0.0, x0, rtol=self.sim.rtol, atol=self.sim.atol)
+        self.samples[0], self.held_at[0] = x0, self.held
+        self.filled[:] = 1
+
+    def rhs(self, t: FloatArray, y: FloatArray) -> FloatArray:
+        """Closed-loop derivative of rows ``y (R, B, 8)`` at times ``t (R, B)``."""
+        self.counter.calls += 1
+        bad: BoolArray = ~np.all(np.isfinite(y), axis=-1)
+        if bad.any():
+            y = np.where(bad[..., None], 0.0, y)
+        f = self.held if self.planner_rate is not None else self.loop.forces(t, y)
+        dx: FloatArray = self.loop.rate(t, y, f)
+        if bad.any():
+            dx[bad] = np.nan
+        return dx
+
+    def run(self) -> None:
+        """Integrate every member to the end, or until it stops."""
+        ros, outputs = self.ros, self.outputs
+        while True:
+            last_slot = outputs[min(self.recorded + _RING - 1, len(outputs) - 1)]
+            bound = np.minimum(np.minimum(self.next_sample, self.t_end), last_slot)
+            running = self.monitor.active & (ros.t < bound - _TIME_TOL)
+            running[list(self.failed)] = False
+            if not running.any():
+                if not self.flush(final=True):
+                    break
+                continue
+            accept = ros.step(bound, running)
+            for b in np.flatnonzero(running & ros.stalled):
+                self.failed[int(b)] = (float(ros.t[b]), ros.y[b].copy(), "step size underflow")
+            if accept.any():
+                healthy = _healthy(ros.y)
+                for b in np.flatnonzero(accept & ~healthy):
+                    self.failed[int(b)] = (float(ros.t[b]), ros.y[b].copy(), "")
+                self.fill(accept & healthy)
+                if self.planner_rate is not None:
+                    self.resample(accept & healthy)
+            self.flush(final=False)
+        for member, (t, x, reason) in sorted(self.failed.items()):
+            self.monitor.diverge(member, t, x, f"RODAS4: {reason}" if reason else "")
+
+    def fill(self, members: BoolArray) -> None:
+        """Interpolate the output samples the members' last steps passed."""
+        ros, outputs = self.ros, self.outputs
+        last = np.searchsorted(outputs, ros.t + _TIME_TOL, side="right")
+        count = np.where(members, last - self.filled, 0)
+        for j in range(int(count.max(initial=0))):
+            m = np.flatnonzero(count > j)
+            k = self.filled[m] + j
+            states = ros.interpolate(m, outputs[k])
+            exact = np.abs(outputs[k] - ros.t[m]) <= _TIME_TOL
+            states[exact] = ros.y[m[exact]]
+            self.samples[k % _RING, m] = states
+            self.held_at[k % _RING, m] = self.held[m]
+        self.filled = np.where(members, last, self.filled)
+
+    def resample(self, members: BoolArray) -> None:
+        """New held planner forces for the members that reached a planner sample."""
+        ros = self.ros
+        hit = members & (np.abs(ros.t - self.next_sample) <= _TIME_TOL)
+        if not hit.any():
+            return
+        fresh = self.loop.forces(ros.t, ros.y)
+        self.held = np.where(hit[:, None], fresh, self.held)
+        self.next_sample = np.where(hit, self.next_sample + self.period, self.next_sample)
+        # a sample at the planner instant sees the new force, as in the restarted solver
+        k = self.filled - 1
+        at = hit & (np.abs(self.outputs[k] - ros.t) <= _TIME_TOL)
+        self.held_at[k[at] % _RING, np.flatnonzero(at)] = self.held[at]
+        ros.relinearise()
+
+    def _complete(self) -> int:
+        """Outputs that every member still running has passed."""
+        need = self.monitor.active.copy()
+        need[list(self.failed)] = False
+        return int(self.filled[need].min()) if need.any() else len(self.outputs)
+
+    def flush(self, *, final: bool) -> bool:
+        """Hand the completed output samples to the monitor; whether any were handed."""
+        complete = min(self._complete(), len(self.outputs))
+        first = self.recorded
+        if complete <= first or (not final and complete - first < _RECORD_BLOCK):
+            return False
+        for k0 in range(first, complete, _RING // 2):
+            k1 = min(k0 + _RING // 2, complete)
+            self.record(np.arange(k0, k1))
+        return True
+
+    def record(self, ks: np.ndarray) -> None:
+        """Sense the samples ``ks`` in one call and hand them to the monitor in order."""
+        from plant.sensing import SensorReading
+
+        times = self.outputs[ks]
+        states = self.samples[ks % _RING]
+        safe = np.where(_healthy(states)[..., None], states, 0.0)
+        reading = self.loop.sense(times[:, None], safe)
+        if self.planner_rate is not None:
+            forces = self.held_at[ks % _RING]
+        else:
+            forces = self.loop.forces(times[:, None], safe, reading)
+        for i, t in enumerate(times.tolist()):
+            for b, (t_fail, x, reason) in list(self.failed.items()):
+                if t_fail < t - _TIME_TOL:
+                    self.monitor.diverge(b, t_fail, x, f"RODAS4: {reason}" if reason else "")
+                    del self.failed[b]
+            part = SensorReading(
+                d=reading.d[i],
+                clearance=reading.clearance[i],
+                nearest=reading.nearest[i],
+                collided=reading.collided[i],
+            )
+            self.monitor.observe(t, states[i], forces[i].copy(), part)
+            if self.progress is not None:
+                self.progress(t)
+        self.recorded = int(ks[-1]) + 1
 
 
 # ---------------------------------------------------------------------- digital mode
@@ -1592,6 +1823,8 @@ def _run(
         else:
             substeps = max(check_digital(s, loop.member(b)) for b, s in enumerate(scenarios))
         _run_digital(loop, scenario, x0, t_end, monitor, counter, progress, substeps)
+    elif _per_member(scenario, x0.shape[0]):
+        _MemberRun(loop, scenario, x0, t_end, monitor, counter, progress).run()
     else:
         _ContinuousRun(loop, scenario, x0, t_end, monitor, counter, progress).run()
     monitor.finish(monitor.times[-1] if monitor.times else 0.0)
@@ -1600,6 +1833,12 @@ def _run(
         _assemble(loop.member(b), scenarios[b], monitor, counter.calls, wall, member=b)
         for b in range(x0.shape[0])
     ]
+
+
+def _per_member(scenario: Scenario, batch: int) -> bool:
+    """Whether the continuous mode runs on per-member RODAS4 steps."""
+    sim = scenario.simulation
+    return sim.method == "RODAS4" or (batch > 1 and sim.batch_method == "RODAS4")
 
 
 def _assemble(
