@@ -48,10 +48,12 @@ reaches its goal without collision. Four steps, each a function of plain data:
    16.0 s as one chunk of 8 against 28.4 s in chunks of 1, the same statuses. A batch member that
    diverges is rerun alone (the shared solver fails for all when one member blows up); a
    sample whose run raises is reported with status ``"error"``. Neither stops the sweep.
-   Batch members share the solver's error control, so a member's numbers depend on its chunk
-   mates at the tolerance level (``rtol``): the chunk size is part of the plan, and the results
-   are identical whichever process or scheduler runs the chunks (given the same numpy and
-   scipy builds).
+   With the default ``simulation.batch_method: RODAS4`` every member steps on its own (see
+   :mod:`plant.integrate`), so a sample's numbers are the ones it has alone, whatever its chunk
+   mates and the chunk size; with ``batch_method: method`` the members share one scipy solver
+   and its error control, and then depend on their chunk mates at the tolerance level
+   (``rtol``). Either way the results are identical whichever process or scheduler runs the
+   chunks (given the same numpy and scipy builds).
    :func:`run_sweep` runs the chunks in this process, in a pool of processes
    (``workers``), on a Dask ``LocalCluster`` (``scheduler="local"``) or on an existing Dask
    cluster (``scheduler="tcp://HOST:PORT"``); with an output folder every finished chunk is
@@ -115,7 +117,8 @@ __all__ = [
 STATUSES = ("goal", "collision", "timeout", "diverged", "error")
 """Statuses a sample can end with (``"error"``: its run raised)."""
 DEFAULT_CHUNK_SIZE = 8
-"""Samples per chunk unless told otherwise (part of the plan: results depend on it)."""
+"""Samples per chunk unless told otherwise (part of the plan: with ``batch_method: method`` the
+results depend on it)."""
 _FORMAT = "fuzzyrled-sweep/1"
 
 
