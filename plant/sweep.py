@@ -49,7 +49,8 @@ reaches its goal without collision. Four steps, each a function of plain data:
    diverges is rerun alone (the shared solver fails for all when one member blows up); a
    sample whose run raises is reported with status ``"error"``. Neither stops the sweep.
    With the default ``simulation.batch_method: RODAS4`` every member steps on its own (see
-   :mod:`plant.integrate`), so a sample's numbers are the ones it has alone, whatever its chunk
+   :mod:`plant.integrate`), so a sample's numbers are the ones it has alone (to round-off: a
+   batch of different plants evaluates their dynamics in another arrangement), whatever its chunk
    mates and the chunk size; with ``batch_method: method`` the members share one scipy solver
    and its error control, and then depend on their chunk mates at the tolerance level
    (``rtol``). Either way the results are identical whichever process or scheduler runs the
