@@ -1,7 +1,5 @@
 """The ``convert`` command: a ruleset from one format to another, by file extension."""
 
-from __future__ import annotations
-
 import warnings
 from typing import Annotated
 

@@ -1,10 +1,14 @@
 """The ``fuzzyrled`` application: registers the command groups.
 
-Heavy imports (numpy, pydantic, matplotlib, scipy, the plant) happen inside the commands, so
-``fuzzyrled --help`` starts fast.
-"""
+Start-up time matters for ``fuzzyrled --help`` and ``fuzzyrled validate``, so:
 
-from __future__ import annotations
+- heavy imports (numpy, matplotlib, scipy, the plant) happen inside the commands that need them;
+  ``validate`` imports pydantic and PyYAML but not numpy (``tests/test_startup.py`` checks this);
+- the command modules do not use ``from __future__ import annotations``: typer reads the
+  signature of every command when it builds the application, and with string annotations it
+  evaluates them all again (twice per command) on every start. Names that exist only for the
+  type checker are quoted where they appear in annotations.
+"""
 
 from typing import Annotated
 

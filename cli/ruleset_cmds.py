@@ -1,10 +1,7 @@
 """Commands over one ruleset: ``validate``, ``show``, ``eval``."""
 
-from __future__ import annotations
-
 import csv
 import io
-import json
 import math
 import sys
 from pathlib import Path
@@ -30,7 +27,7 @@ def register(app: typer.Typer) -> None:
 # ------------------------------------------------------------------------------ validate
 
 
-def summary(rs: Ruleset) -> str:
+def summary(rs: "Ruleset") -> str:
     """One line: name, variables with their term counts, rules, defuzzifier."""
 
     def variables(group: dict[str, Any]) -> str:
@@ -87,7 +84,7 @@ def _term_text(term: Any) -> str:
     return f"{kind}(" + ", ".join(f"{k}={v}" for k, v in params.items()) + ")"
 
 
-def render(rs: Ruleset) -> str:
+def render(rs: "Ruleset") -> str:
     """The ruleset as text: variables, terms and the rule table (or the rule list)."""
     out = io.StringIO()
     out.write(f"{rs.name}: {rs.description}\n" if rs.description else f"{rs.name}\n")
@@ -196,7 +193,7 @@ def read_csv(path: Path) -> dict[str, list[float]]:
     return columns
 
 
-def _explain_rows(ctl: Controller, strengths: Any, row: int) -> list[dict[str, Any]]:
+def _explain_rows(ctl: "Controller", strengths: Any, row: int) -> list[dict[str, Any]]:
     return [
         {"rule": r + 1, "text": ctl.rule_texts[r], "strength": float(strengths[row, r])}
         for r in range(ctl.n_rules)
@@ -262,6 +259,8 @@ def eval_(
         for i in range(n)
     ]
     if as_json:
+        import json
+
         text = json.dumps(records, indent=2) + "\n"
     else:
         buffer = io.StringIO()
@@ -285,7 +284,7 @@ def eval_(
 
 
 def _print_point(
-    ctl: Controller,
+    ctl: "Controller",
     columns: dict[str, list[float]],
     outputs: dict[str, Any],
     evaluation: Any,
@@ -298,6 +297,8 @@ def _print_point(
     if evaluation is not None:
         result["fired"] = _explain_rows(ctl, evaluation.strengths, 0)
     if as_json:
+        import json
+
         typer.echo(json.dumps(result, indent=2))
         return
     for name, value in result["outputs"].items():

@@ -1,8 +1,5 @@
 """``fuzzyrled simulate``: run a scenario's closed loop, write data, figures and metrics."""
 
-from __future__ import annotations
-
-import json
 import math
 import time
 from pathlib import Path
@@ -48,7 +45,9 @@ def _format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(f"  {k:<{width}}  {fmt(v)}" for k, v in metrics.items())
 
 
-def _write_figures(result: SimResult, scenario: Scenario, out: Path, animate: bool) -> list[Path]:
+def _write_figures(
+    result: "SimResult", scenario: "Scenario", out: Path, animate: bool
+) -> list[Path]:
     from plant import figures
 
     return figures.write_all(result, scenario, out, animate=animate)
@@ -83,6 +82,8 @@ def simulate(
     """Simulate the RLED arm among obstacles; write data (.npz, .csv), figures and metrics.json."""
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         fail(f"--duration: expected a positive number of seconds, got {duration}", EXIT_USAGE)
+    import json
+
     from plant.scenario import load_scenario
     from plant.simulate import simulate as run
 

@@ -1,8 +1,5 @@
 """``fuzzyrled sweep``: Monte Carlo robustness sweeps of a scenario (see :mod:`plant.sweep`)."""
 
-from __future__ import annotations
-
-import json
 import os
 import time
 from pathlib import Path
@@ -90,7 +87,7 @@ def _plan(
     controller: str | None,
     chunk_size: int,
     duration: float | None,
-) -> SweepPlan:
+) -> "SweepPlan":
     """Load, check and draw everything (raises the package's errors)."""
     from plant.scenario import load_scenario
     from plant.sweep import SweepPlan, parse_vary
@@ -207,6 +204,8 @@ def sweep(
         written_files = write_report(result, folder, plots=plots)
     summary = summarize(result)
     if as_json:
+        import json
+
         typer.echo(json.dumps(summary, indent=2))
         return
     typer.echo(_format_summary(summary, plan.chunks))

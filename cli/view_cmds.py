@@ -5,13 +5,10 @@ start with the ruleset's name: ``<name>_variables.png``, ``<name>_surface_<outpu
 ``<name>_table.png`` (``show --plot``) and ``<name>_rules.png`` (``eval --at ... --plot``).
 """
 
-from __future__ import annotations
-
 import contextlib
 import math
 import os
 import re
-import shlex
 import shutil
 import subprocess
 import tempfile
@@ -51,18 +48,18 @@ def register(app: typer.Typer) -> None:
 # ------------------------------------------------------------------------------ figures
 
 
-def _stem(rs: Ruleset) -> str:
+def _stem(rs: "Ruleset") -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", rs.name) or "ruleset"
 
 
-def save_figure(fig: Figure, path: Path, dpi: int) -> Path:
+def save_figure(fig: "Figure", path: Path, dpi: int) -> Path:
     """Write ``fig`` as PNG to ``path`` (OS errors become exit code 1)."""
     with user_errors():
         fig.savefig(path, dpi=dpi, format="png")
     return path
 
 
-def save_rule_table(rs: Ruleset, out: Path | None, dpi: int) -> Path:
+def save_rule_table(rs: "Ruleset", out: Path | None, dpi: int) -> Path:
     """``show --plot``: the rule table as a coloured grid."""
     from fuzzyrled import plots
 
@@ -71,7 +68,9 @@ def save_rule_table(rs: Ruleset, out: Path | None, dpi: int) -> Path:
     return save_figure(ax.figure, out or Path(f"{_stem(rs)}_table.png"), dpi)  # type: ignore[arg-type]
 
 
-def save_rule_viewer(ctl: Controller, point: dict[str, float], out: Path | None, dpi: int) -> Path:
+def save_rule_viewer(
+    ctl: "Controller", point: dict[str, float], out: Path | None, dpi: int
+) -> Path:
     """``eval --at ... --plot``: the rule viewer at one point."""
     from fuzzyrled import plots
 
@@ -168,7 +167,7 @@ INFINITY_PATTERN = r"^\s*[+-]?(\.?[iI][nN][fF]|[iI][nN][fF][iI][nN][iI][tT][yY])
 """The spelled-out infinities the term parameters accept (``inf``, ``-.inf``, ``+Infinity``...)."""
 
 
-def _models_in(annotation: Any) -> Iterator[type[BaseModel]]:
+def _models_in(annotation: Any) -> "Iterator[type[BaseModel]]":
     from typing import get_args
 
     from pydantic import BaseModel
@@ -180,7 +179,7 @@ def _models_in(annotation: Any) -> Iterator[type[BaseModel]]:
         yield from _models_in(arg)
 
 
-def _model_classes(model: type[BaseModel]) -> dict[str, type[BaseModel]]:
+def _model_classes(model: "type[BaseModel]") -> "dict[str, type[BaseModel]]":
     found: dict[str, type[BaseModel]] = {}
     stack = [model]
     while stack:
@@ -224,7 +223,7 @@ def _doc_parts(cls: type) -> tuple[str, dict[str, str]]:
     return summary, {k: _plain_rst(v) for k, v in {**fallback, **entries}.items()}
 
 
-def _shorthand(cls: type[BaseModel], name: str) -> list[str]:
+def _shorthand(cls: "type[BaseModel]", name: str) -> list[str]:
     """The ``type`` names a field also accepts as a bare string, if a before-validator allows it.
 
     A field holding a model with a ``type: Literal[...]`` field and a ``mode="before"``
@@ -241,7 +240,7 @@ def _shorthand(cls: type[BaseModel], name: str) -> list[str]:
     return [v for v in get_args(sub.model_fields["type"].annotation) if isinstance(v, str)]
 
 
-def _describe(sub: dict[str, Any], cls: type[BaseModel]) -> None:
+def _describe(sub: dict[str, Any], cls: "type[BaseModel]") -> None:
     from fuzzyrled.terms import ExtendedReal
 
     summary, entries = _doc_parts(cls)
@@ -290,7 +289,7 @@ def _draft_07(node: Any) -> Any:
     return out
 
 
-def json_schema(model: type[BaseModel], *, title: str) -> dict[str, Any]:
+def json_schema(model: "type[BaseModel]", *, title: str) -> dict[str, Any]:
     """The JSON Schema (draft-07) of a pydantic model, for editors.
 
     Descriptions come from the numpydoc docstrings (class summaries, ``Attributes`` entries);
@@ -659,6 +658,8 @@ def new(
 
 def editor_command() -> list[str]:
     """The editor to run: ``$VISUAL``, else ``$EDITOR`` (split like a shell), else nano, else vi."""
+    import shlex
+
     for variable in ("VISUAL", "EDITOR"):
         value = os.environ.get(variable, "").strip()
         if not value:
@@ -680,7 +681,7 @@ def editor_command() -> list[str]:
     fail('no editor found: set $VISUAL or $EDITOR (e.g. EDITOR=nano or EDITOR="code --wait")')
 
 
-def _problems(data: bytes, file: Path, fmt: str) -> tuple[list[str], Ruleset | None]:
+def _problems(data: bytes, file: Path, fmt: str) -> "tuple[list[str], Ruleset | None]":
     """Every problem of an edited ruleset, messages naming ``file``; or the valid ruleset."""
     from fuzzyrled.errors import FuzzyError, RulesetError
     from fuzzyrled.io.formats import loads

@@ -9,18 +9,26 @@ The algorithms are fuzzylite 8's (``fuzzylite.defuzzifier``): midpoint sampling,
 the mean of the samples where the normalised cumulative area is closest to one half, maxima by
 exact equality with the row maximum (no tolerance). A row with no positive membership (or no
 weight) gives NaN; so does a row containing NaN (fuzzylite's bisector would skip the NaN).
+
+numpy is imported inside the functions, so that the ruleset model (which reads the names of the
+defuzzifiers from here) can be built and validated without importing it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Final, Literal
+from typing import TYPE_CHECKING, Final, Literal
 
-import numpy as np
-from numpy.typing import ArrayLike
-
-from fuzzyrled._types import BoolArray, FloatArray
 from fuzzyrled.errors import InputError
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from numpy.typing import ArrayLike
+
+    from fuzzyrled._types import BoolArray, FloatArray
+
+    IntegralDefuzzifier = Callable[[FloatArray, FloatArray], FloatArray]
+    WeightedDefuzzifier = Callable[[FloatArray, FloatArray], FloatArray]
 
 __all__ = [
     "DEFAULT_RESOLUTION",
@@ -48,9 +56,6 @@ DefuzzifierName = Literal[
     "centroid", "bisector", "mom", "som", "lom", "weighted_average", "weighted_sum"
 ]
 
-IntegralDefuzzifier = Callable[[FloatArray, FloatArray], FloatArray]
-WeightedDefuzzifier = Callable[[FloatArray, FloatArray], FloatArray]
-
 
 def universe(lo: float, hi: float, resolution: int = DEFAULT_RESOLUTION) -> FloatArray:
     """Return the midpoints fuzzylite's integral defuzzifiers sample ``[lo, hi]`` at.
@@ -72,6 +77,8 @@ def universe(lo: float, hi: float, resolution: int = DEFAULT_RESOLUTION) -> Floa
     >>> universe(0.0, 1.0, 4)
     array([0.125, 0.375, 0.625, 0.875])
     """
+    import numpy as np
+
     if resolution < 1:
         raise InputError(f"expected a resolution >= 1, got {resolution}")
     if not lo < hi:
@@ -82,6 +89,8 @@ def universe(lo: float, hi: float, resolution: int = DEFAULT_RESOLUTION) -> Floa
 
 def _rows(x: ArrayLike, mu: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Check shapes: ``x`` (R,), ``mu`` (..., R) (a single row becomes (1, R))."""
+    import numpy as np
+
     xs = np.asarray(x, dtype=float)
     m = np.atleast_2d(np.asarray(mu, dtype=float))
     if xs.ndim != 1 or m.shape[-1] != xs.size:
@@ -93,6 +102,8 @@ def _rows(x: ArrayLike, mu: ArrayLike) -> tuple[FloatArray, FloatArray]:
 
 def _mean_where(x: FloatArray, mask: BoolArray) -> FloatArray:
     """Mean of ``x`` over ``mask`` along the last axis; NaN where the mask is empty."""
+    import numpy as np
+
     count = mask.sum(axis=-1)
     total = np.where(mask, x, 0.0).sum(axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -117,10 +128,13 @@ def centroid(x: FloatArray, mu: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> x = universe(0.0, 4.0, 4)
     >>> centroid(x, np.array([[0.0, 1.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0]]))
     array([2. , 0.5])
     """
+    import numpy as np
+
     xs, m = _rows(x, mu)
     with np.errstate(invalid="ignore", divide="ignore"):
         out: FloatArray = (xs * m).sum(axis=-1) / m.sum(axis=-1)
@@ -147,10 +161,13 @@ def bisector(x: FloatArray, mu: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> x = universe(0.0, 4.0, 4)
     >>> bisector(x, np.array([[1.0, 1.0, 0.0, 0.0], [0.0, 1.0, 3.0, 0.0]]))
     array([0.5, 1.5])
     """
+    import numpy as np
+
     xs, m = _rows(x, mu)
     area = np.cumsum(m, axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -182,9 +199,12 @@ def mom(x: FloatArray, mu: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> mom(universe(0.0, 4.0, 4), np.array([[0.5, 1.0, 1.0, 0.2]]))
     array([2.])
     """
+    import numpy as np
+
     xs, m = _rows(x, mu)
     return _mean_where(np.broadcast_to(xs, m.shape), _maxima(m))
 
@@ -194,9 +214,12 @@ def som(x: FloatArray, mu: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> som(universe(0.0, 4.0, 4), np.array([[0.5, 1.0, 1.0, 0.2]]))
     array([1.5])
     """
+    import numpy as np
+
     xs, m = _rows(x, mu)
     top = _maxima(m)
     low = np.where(top, xs, np.inf).min(axis=-1)
@@ -209,9 +232,12 @@ def lom(x: FloatArray, mu: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> lom(universe(0.0, 4.0, 4), np.array([[0.5, 1.0, 1.0, 0.2]]))
     array([2.5])
     """
+    import numpy as np
+
     xs, m = _rows(x, mu)
     top = _maxima(m)
     high = np.where(top, xs, -np.inf).max(axis=-1)
@@ -220,6 +246,8 @@ def lom(x: FloatArray, mu: FloatArray) -> FloatArray:
 
 
 def _weights(w: ArrayLike, z: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    import numpy as np
+
     ws = np.atleast_2d(np.asarray(w, dtype=float))
     zs = np.asarray(z, dtype=float)
     try:
@@ -248,9 +276,12 @@ def weighted_average(w: FloatArray, z: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> weighted_average(np.array([[0.5, 0.25], [0.0, 0.0]]), np.array([1.0, 4.0]))
     array([ 2., nan])
     """
+    import numpy as np
+
     ws, zs = _weights(w, z)
     with np.errstate(invalid="ignore", divide="ignore"):
         out: FloatArray = (ws * zs).sum(axis=-1) / ws.sum(axis=-1)
@@ -274,9 +305,12 @@ def weighted_sum(w: FloatArray, z: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> weighted_sum(np.array([[0.5, 0.25], [0.0, 0.0]]), np.array([1.0, 4.0]))
     array([1.5, nan])
     """
+    import numpy as np
+
     ws, zs = _weights(w, z)
     out: FloatArray = np.where(ws.sum(axis=-1) != 0.0, (ws * zs).sum(axis=-1), np.nan)
     return out

@@ -26,12 +26,15 @@ from __future__ import annotations
 import string
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
-import numpy as np
-
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import RuleSyntaxError, expected_one_of
+
+if TYPE_CHECKING:
+    from fuzzyrled._types import FloatArray
+
+    Unary = Callable[[FloatArray], FloatArray]
+    Binary = Callable[[FloatArray, FloatArray], FloatArray]
 
 __all__ = ["FUNCTIONS", "Formula", "parse_formula"]
 
@@ -41,18 +44,21 @@ MAX_DEPTH: Final[int] = 40
 MAX_LENGTH: Final[int] = 10_000
 """Longest formula text accepted."""
 
-Unary = Callable[[FloatArray], FloatArray]
-Binary = Callable[[FloatArray, FloatArray], FloatArray]
 
+def _as_float(ufunc: str) -> Callable[..., FloatArray]:
+    """The numpy function ``ufunc`` (e.g. a comparison) with its result as floats (1.0 / 0.0)."""
 
-def _float(fn: Callable[..., object]) -> Callable[..., FloatArray]:
     def wrapped(*args: FloatArray) -> FloatArray:
-        return np.asarray(fn(*args), dtype=float)
+        import numpy as np
+
+        return np.asarray(getattr(np, ufunc)(*args), dtype=float)
 
     return wrapped
 
 
 def _eq(a: FloatArray, b: FloatArray) -> FloatArray:
+    import numpy as np
+
     return np.asarray(np.isclose(a, b, rtol=0.0, atol=0.0, equal_nan=True), dtype=float)
 
 
@@ -61,67 +67,85 @@ def _neq(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def _ge(a: FloatArray, b: FloatArray) -> FloatArray:
+    import numpy as np
+
     return np.maximum(np.asarray(a >= b, dtype=float), _eq(a, b))
 
 
 def _le(a: FloatArray, b: FloatArray) -> FloatArray:
+    import numpy as np
+
     return np.maximum(np.asarray(a <= b, dtype=float), _eq(a, b))
 
 
-_UNARY: Final[dict[str, Unary]] = {
-    "acos": np.arccos,
-    "asin": np.arcsin,
-    "atan": np.arctan,
-    "ceil": np.ceil,
-    "cos": np.cos,
-    "cosh": np.cosh,
-    "exp": np.exp,
-    "abs": np.fabs,
-    "fabs": np.fabs,
-    "floor": np.floor,
-    "log": np.log,
-    "log10": np.log10,
-    "log1p": np.log1p,
-    "round": np.round,
-    "sin": np.sin,
-    "sinh": np.sinh,
-    "sqrt": np.sqrt,
-    "tan": np.tan,
-    "tanh": np.tanh,
-    "acosh": np.arccosh,
-    "asinh": np.arcsinh,
-    "atanh": np.arctanh,
+# The operations by name. A string is the name of a numpy function, looked up when a formula is
+# evaluated (parsing needs only the names, and does not import numpy); a callable is our own.
+_UNARY: Final[dict[str, str]] = {
+    "acos": "arccos",
+    "asin": "arcsin",
+    "atan": "arctan",
+    "ceil": "ceil",
+    "cos": "cos",
+    "cosh": "cosh",
+    "exp": "exp",
+    "abs": "fabs",
+    "fabs": "fabs",
+    "floor": "floor",
+    "log": "log",
+    "log10": "log10",
+    "log1p": "log1p",
+    "round": "round",
+    "sin": "sin",
+    "sinh": "sinh",
+    "sqrt": "sqrt",
+    "tan": "tan",
+    "tanh": "tanh",
+    "acosh": "arccosh",
+    "asinh": "arcsinh",
+    "atanh": "arctanh",
 }
-_BINARY_FUNCTIONS: Final[dict[str, Binary]] = {
-    "gt": _float(np.greater),
+_BINARY_FUNCTIONS: Final[dict[str, str | Binary]] = {
+    "gt": _as_float("greater"),
     "ge": _ge,
     "eq": _eq,
     "neq": _neq,
     "le": _le,
-    "lt": _float(np.less),
-    "min": np.minimum,
-    "max": np.maximum,
-    "pow": np.float_power,
-    "atan2": np.arctan2,
-    "fmod": np.fmod,
+    "lt": _as_float("less"),
+    "min": "minimum",
+    "max": "maximum",
+    "pow": "float_power",
+    "atan2": "arctan2",
+    "fmod": "fmod",
 }
-_OPERATORS: Final[dict[str, Binary]] = {
-    "+": np.add,
-    "-": np.subtract,
-    "*": np.multiply,
-    "/": np.true_divide,
-    "%": np.remainder,
-    "^": np.float_power,
-    "**": np.float_power,
-    "and": _float(np.logical_and),
-    "or": _float(np.logical_or),
+_OPERATORS: Final[dict[str, str | Binary]] = {
+    "+": "add",
+    "-": "subtract",
+    "*": "multiply",
+    "/": "true_divide",
+    "%": "remainder",
+    "^": "float_power",
+    "**": "float_power",
+    "and": _as_float("logical_and"),
+    "or": _as_float("logical_or"),
 }
-_PREFIX: Final[dict[str, Unary]] = {
-    "-": np.negative,
-    "+": np.positive,
-    "~": np.negative,
-    "!": _float(np.logical_not),
+_PREFIX: Final[dict[str, str | Unary]] = {
+    "-": "negative",
+    "+": "positive",
+    "~": "negative",
+    "!": _as_float("logical_not"),
 }
+
+
+def _operation(
+    table: Mapping[str, str | Callable[..., FloatArray]], key: str
+) -> Callable[..., FloatArray]:
+    """The function ``table[key]`` (a numpy function named by a string is looked up)."""
+    import numpy as np
+
+    op = table[key]
+    fn: Callable[..., FloatArray] = getattr(np, op) if isinstance(op, str) else op
+    return fn
+
 
 FUNCTIONS: Final[tuple[str, ...]] = ("pi", *_UNARY, *_BINARY_FUNCTIONS)
 """Every function name a formula may call."""
@@ -307,6 +331,7 @@ def parse_formula(text: str) -> Formula:
 
     Examples
     --------
+    >>> import numpy as np
     >>> f = parse_formula("2 * x ^ 2 + max(x, y)")
     >>> sorted(f.variables)
     ['x', 'y']
@@ -377,25 +402,31 @@ class Formula:
         KeyError
             For a variable missing from ``env``.
         """
+        import numpy as np
+
         with np.errstate(all="ignore"):
             return np.asarray(_evaluate(self.tree, env), dtype=float)
 
 
 def _evaluate(node: Node, env: Mapping[str, FloatArray]) -> FloatArray:
+    import numpy as np
+
     kind = node[0]
     if kind == "num":
         return np.asarray(node[1], dtype=float)
     if kind == "var":
         return np.asarray(env[str(node[1])], dtype=float)
     if kind == "prefix":
-        return _PREFIX[str(node[1])](_evaluate(node[2], env))  # type: ignore[arg-type]
+        operand = _evaluate(node[2], env)  # type: ignore[arg-type]
+        return _operation(_PREFIX, str(node[1]))(operand)
     if kind == "op":
         left = _evaluate(node[2], env)  # type: ignore[arg-type]
-        return _OPERATORS[str(node[1])](left, _evaluate(node[3], env))  # type: ignore[arg-type]
+        right = _evaluate(node[3], env)  # type: ignore[arg-type]
+        return _operation(_OPERATORS, str(node[1]))(left, right)
     name = str(node[1])
     args = [_evaluate(a, env) for a in node[2]]  # type: ignore[attr-defined]
     if name == "pi":
         return np.asarray(np.pi)
     if name in _UNARY:
-        return _UNARY[name](args[0])
-    return _BINARY_FUNCTIONS[name](args[0], args[1])
+        return _operation(_UNARY, name)(args[0])
+    return _operation(_BINARY_FUNCTIONS, name)(args[0], args[1])

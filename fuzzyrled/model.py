@@ -49,7 +49,10 @@ NO_RULE = ("~", "-", "")
 WEIGHTED = tuple(WEIGHTED_DEFUZZIFIERS)
 INTEGRAL = tuple(INTEGRAL_DEFUZZIFIERS)
 
-_FROZEN = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
+_FROZEN = ConfigDict(frozen=True, extra="forbid", populate_by_name=True, defer_build=True)
+"""Shared configuration. ``defer_build``: a model's validator is built when it is first used,
+not when its class is defined; validating a :class:`Ruleset` builds one validator for the whole
+tree instead of one per model class, which keeps ``fuzzyrled validate`` quick to start."""
 
 
 def _check_name(name: str) -> str | None:
@@ -348,9 +351,7 @@ class Ruleset(BaseModel):
         For inconsistent names and rules; every issue carries its field path.
     """
 
-    model_config = ConfigDict(
-        frozen=True, extra="forbid", populate_by_name=True, ignored_types=(cached_property,)
-    )
+    model_config = ConfigDict(**_FROZEN, ignored_types=(cached_property,))
 
     name: str = Field(min_length=1)
     description: str = ""

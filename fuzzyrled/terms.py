@@ -24,19 +24,19 @@ To add a family: subclass :class:`MembershipTerm` (implement ``_shape`` and ``su
 ``piecewise_linear`` if it is piecewise linear, and ``monotonic = True`` with ``_inverse`` for
 Tsukamoto), then list the class in ``_FAMILIES`` and in :data:`Term`. The base classes live in
 :mod:`fuzzyrled.terms_base`.
+
+numpy is imported inside the methods that compute (see :mod:`fuzzyrled.terms_base`): defining
+and validating terms does not import it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Annotated, Final, Literal, TypeGuard
+from typing import TYPE_CHECKING, Annotated, Final, Literal, TypeGuard
 
-import numpy as np
-from numpy.typing import ArrayLike
 from pydantic import Field, field_validator, model_validator
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
 from fuzzyrled.terms_base import (
     SUPPORT_TOLERANCE,
@@ -63,6 +63,11 @@ from fuzzyrled.terms_extra import (
     SShape,
     ZShape,
 )
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from fuzzyrled._types import FloatArray
 
 __all__ = [
     "SUPPORT_TOLERANCE",
@@ -125,6 +130,8 @@ class Triangle(MembershipTerm):
         return self
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         a, b, c = self.a, self.b, self.c
         rising = (x - a) / (b - a)
         falling = (c - x) / (c - b)
@@ -137,6 +144,8 @@ class Triangle(MembershipTerm):
 
     def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
         """Return ``([a, b, c], [0, h, 0])``; a vertical right side ends just above ``c``."""
+        import numpy as np
+
         right = np.nextafter(self.c, np.inf) if self.b == self.c else self.c
         xs = np.array([self.a, self.b, right])
         return xs, self.height * np.array([0.0, 1.0, 0.0])
@@ -180,6 +189,8 @@ class Trapezoid(MembershipTerm):
         return self
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         a, b, c, d = self.a, self.b, self.c, self.d
         rising = (x - a) / (b - a)
         falling = (d - x) / (d - c)
@@ -193,6 +204,8 @@ class Trapezoid(MembershipTerm):
 
     def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
         """Return the finite vertices with their memberships; shoulders become flat ends."""
+        import numpy as np
+
         pts: list[tuple[float, float]] = []
         if self.a != -math.inf:
             pts += [(self.a, 0.0), (self.b, 1.0)]
@@ -226,6 +239,8 @@ class Gaussian(MembershipTerm):
         return value
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         return np.exp(-np.square(x - self.mean) / (2.0 * self.sigma**2))
 
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
@@ -256,6 +271,8 @@ class Bell(MembershipTerm):
         return value
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         return 1.0 / (1.0 + np.power(np.abs((x - self.center) / self.width), 2.0 * self.slope))
 
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
@@ -288,6 +305,8 @@ class Sigmoid(MembershipTerm):
         return value
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         z = self.slope * (x - self.center)
         e = np.exp(-np.abs(z))
         return np.where(z >= 0.0, 1.0 / (1.0 + e), e / (1.0 + e))
@@ -300,6 +319,8 @@ class Sigmoid(MembershipTerm):
     monotonic = True
 
     def _inverse(self, y: FloatArray) -> FloatArray:
+        import numpy as np
+
         out: FloatArray = self.center + np.log(self.height / y - 1.0) / -self.slope
         return out
 
@@ -339,22 +360,26 @@ class Points(MembershipTerm):
         return value
 
     def _xy(self) -> tuple[FloatArray, FloatArray]:
+        import numpy as np
+
         arr = np.array(self.points, dtype=float)
         return arr[:, 0], arr[:, 1]
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         xs, ys = self._xy()
         return np.interp(x, xs, ys)
 
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
         """Return the closure of where the membership is positive; ``(nan, nan)`` if nowhere."""
-        xs, ys = self._xy()
-        positive = np.flatnonzero(ys > 0.0)
-        if positive.size == 0:
+        # Plain Python: validating a ruleset checks supports, and should not import numpy.
+        positive = [i for i, (_, y) in enumerate(self.points) if y > 0.0]
+        if not positive:
             return (math.nan, math.nan)
-        first, last = int(positive[0]), int(positive[-1])
-        lo = -math.inf if first == 0 else float(xs[first - 1])
-        hi = math.inf if last == xs.size - 1 else float(xs[last + 1])
+        first, last = positive[0], positive[-1]
+        lo = -math.inf if first == 0 else float(self.points[first - 1][0])
+        hi = math.inf if last == len(self.points) - 1 else float(self.points[last + 1][0])
         return (lo, hi)
 
     def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
@@ -380,6 +405,8 @@ class Constant(TermBase):
 
     def membership(self, x: ArrayLike) -> FloatArray:
         """Return ``value`` with the shape of ``np.atleast_1d(x)`` (NaN where ``x`` is NaN)."""
+        import numpy as np
+
         points = _as_points(x)
         y: FloatArray = np.where(np.isnan(points), np.nan, self.value)
         return y
@@ -399,6 +426,8 @@ class Constant(TermBase):
         ndarray, shape (n,)
             ``value`` everywhere.
         """
+        import numpy as np
+
         return np.full(n, self.value)
 
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
@@ -451,6 +480,8 @@ class Linear(TermBase):
         InputError
             When an input named in ``coefficients`` is missing from ``inputs``.
         """
+        import numpy as np
+
         missing = [name for name in self.coefficients if name not in inputs]
         if missing:
             raise InputError(

@@ -6,6 +6,9 @@
 in :mod:`fuzzyrled.terms` (the classic ones and the registry) and :mod:`fuzzyrled.terms_extra`
 (fuzzylite's further families); both import from here, so neither imports the other's module
 half-built.
+
+numpy is imported inside the methods that compute, not at module level: building and validating
+terms (what ``fuzzyrled validate`` does) then never pays for importing numpy.
 """
 
 from __future__ import annotations
@@ -13,13 +16,16 @@ from __future__ import annotations
 import math
 import numbers
 from abc import abstractmethod
-from typing import Annotated, Any, ClassVar, Final
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Final
 
-import numpy as np
-from numpy.typing import ArrayLike
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, field_validator
+from pydantic import BaseModel, ConfigDict, GetCoreSchemaHandler, field_validator
+from pydantic_core import core_schema
 
-from fuzzyrled._types import FloatArray
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from fuzzyrled._types import FloatArray
 
 __all__ = [
     "SUPPORT_TOLERANCE",
@@ -61,14 +67,37 @@ def _not_nan(value: float) -> float:
     return value
 
 
-Real = Annotated[float, BeforeValidator(_number), AfterValidator(_finite)]
+class _Number:
+    """Annotation of a float field: :func:`_number` before the float validation, ``check`` after.
+
+    The same core schema as ``Annotated[float, BeforeValidator(_number), AfterValidator(check)]``
+    (same checks, same errors, same JSON Schema), built without pydantic inspecting the
+    signatures of both functions again for each of the hundred-odd such fields of a ruleset's
+    validator: that inspection was a third of the time to build it.
+    """
+
+    __slots__ = ("check",)
+
+    def __init__(self, check: Callable[[float], float]) -> None:
+        self.check = check
+
+    def __get_pydantic_core_schema__(
+        self, source: Any, handler: GetCoreSchemaHandler
+    ) -> core_schema.CoreSchema:
+        inner = core_schema.no_info_before_validator_function(_number, handler(source))
+        return core_schema.no_info_after_validator_function(self.check, inner)
+
+
+Real = Annotated[float, _Number(_finite)]
 """A finite float (bools and strings refused)."""
-ExtendedReal = Annotated[float, BeforeValidator(_number), AfterValidator(_not_nan)]
+ExtendedReal = Annotated[float, _Number(_not_nan)]
 """A float that may be infinite but not NaN."""
 
 
 def _as_points(x: ArrayLike) -> FloatArray:
     """Convert ``x`` to a float array of at least one dimension (a scalar is a batch of one)."""
+    import numpy as np
+
     return np.atleast_1d(np.asarray(x, dtype=float))
 
 
@@ -82,9 +111,13 @@ def _plain(value: Any) -> Any:
 
 
 class TermBase(BaseModel):
-    """Base of every term family: frozen, no extra fields, discriminated by ``type``."""
+    """Base of every term family: frozen, no extra fields, discriminated by ``type``.
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    The validator of a family is built when the family is first used (``defer_build``): a
+    ruleset's validator includes those of its terms, so most families never need their own.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     type: str
 
@@ -157,6 +190,8 @@ class MembershipTerm(TermBase):
         ndarray, shape of ``np.atleast_1d(x)``
             Degrees in ``[0, height]``; NaN where ``x`` is NaN.
         """
+        import numpy as np
+
         points = _as_points(x)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             shape = self._shape(points)
@@ -192,6 +227,8 @@ class MembershipTerm(TermBase):
         TypeError
             For a family that is not monotonic (``monotonic`` is False).
         """
+        import numpy as np
+
         degrees = _as_points(y)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             return self._inverse(degrees)

@@ -10,6 +10,8 @@ Monotonic families (:class:`Ramp`, :class:`SShape`, :class:`ZShape`, :class:`Con
 (:meth:`~fuzzyrled.terms_base.MembershipTerm.tsukamoto`), which is what Tsukamoto inference uses
 when such terms are the consequents of a weighted-average or weighted-sum output.
 
+As in :mod:`fuzzyrled.terms_base`, numpy is imported inside the methods that compute.
+
 Examples
 --------
 >>> Ramp(start=0, end=2).membership([-1.0, 0.5, 3.0])
@@ -22,15 +24,16 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
-import numpy as np
 from pydantic import AfterValidator, field_validator, model_validator
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
 from fuzzyrled.formula import Formula, parse_formula
 from fuzzyrled.terms_base import SUPPORT_TOLERANCE, ExtendedReal, MembershipTerm, Real
+
+if TYPE_CHECKING:
+    from fuzzyrled._types import FloatArray
 
 __all__ = [
     "Arc",
@@ -64,11 +67,15 @@ PositiveReal = Annotated[Real, AfterValidator(_positive)]
 
 
 def _sigmoid(x: FloatArray, inflection: float, slope: float) -> FloatArray:
+    import numpy as np
+
     out: FloatArray = 1.0 / (1.0 + np.exp(-slope * (x - inflection)))
     return out
 
 
 def _gaussian(x: FloatArray, mean: float, sigma: float) -> FloatArray:
+    import numpy as np
+
     out: FloatArray = np.exp(-np.square(x - mean) / (2.0 * sigma**2))
     return out
 
@@ -103,6 +110,8 @@ class Ramp(_StartEnd):
     monotonic = True
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         s, e = self.start, self.end
         if s < e:
             return np.where((x > s) & (x < e), (x - s) / (e - s), np.where(x >= e, 1.0, 0.0))
@@ -137,6 +146,8 @@ class Rectangle(MembershipTerm):
         return self
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         return np.where((x >= self.start) & (x <= self.end), 1.0, 0.0)
 
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
@@ -165,6 +176,8 @@ class SShape(_Ordered):
     monotonic = True
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         s, e = self.start, self.end
         rising = np.where(
             x <= 0.5 * (s + e),
@@ -178,6 +191,8 @@ class SShape(_Ordered):
         return (self.start, _INF)
 
     def _inverse(self, y: FloatArray) -> FloatArray:
+        import numpy as np
+
         h, s, e = self.height, self.start, self.end
         out: FloatArray = np.where(
             y <= h / 2.0,
@@ -200,6 +215,8 @@ class ZShape(_Ordered):
     monotonic = True
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         s, e = self.start, self.end
         falling = np.where(
             x < 0.5 * (s + e),
@@ -213,6 +230,8 @@ class ZShape(_Ordered):
         return (-_INF, self.end)
 
     def _inverse(self, y: FloatArray) -> FloatArray:
+        import numpy as np
+
         h, s, e = self.height, self.start, self.end
         out: FloatArray = np.where(
             y <= h / 2.0,
@@ -271,6 +290,8 @@ class Cosine(MembershipTerm):
     width: PositiveReal
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         c, w = self.center, self.width
         within = np.isfinite(x) & (x >= c - 0.5 * w) & (x <= c + 0.5 * w)
         return np.where(within, 0.5 * (1.0 + np.cos(2.0 / w * np.pi * (x - c))), 0.0)
@@ -304,6 +325,8 @@ class Concave(MembershipTerm):
         return self
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         i, e = self.inflection, self.end
         if i < e:
             return np.where(x < e, (e - i) / (2.0 * e - i - x), 1.0)
@@ -335,6 +358,8 @@ class Spike(MembershipTerm):
     width: PositiveReal
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         return np.exp(-np.abs(10.0 / self.width * (x - self.center)))
 
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
@@ -365,6 +390,8 @@ class Binary(MembershipTerm):
         return self
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         if self.direction > self.start:
             return np.where(x >= self.start, 1.0, 0.0)
         return np.where(x <= self.start, 1.0, 0.0)
@@ -390,6 +417,8 @@ class GaussianProduct(MembershipTerm):
     sigma_b: PositiveReal
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         a = np.where(x < self.mean_a, _gaussian(x, self.mean_a, self.sigma_a), 1.0)
         b = np.where(x > self.mean_b, _gaussian(x, self.mean_b, self.sigma_b), 1.0)
         return a * b
@@ -428,6 +457,8 @@ class SigmoidDifference(_TwoSigmoids):
     type: Literal["sigmoid_difference"] = "sigmoid_difference"
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         a, b = self._pair(x)
         return np.abs(a - b)
 
@@ -461,6 +492,8 @@ class Arc(_StartEnd):
     monotonic = True
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         s, e = self.start, self.end
         r = e - s
         c = s + r  # fuzzylite's centre: equal to e up to rounding, which decides x == e
@@ -474,6 +507,8 @@ class Arc(_StartEnd):
         return (self.start, _INF) if self.start < self.end else (-_INF, self.start)
 
     def _inverse(self, y: FloatArray) -> FloatArray:
+        import numpy as np
+
         r = self.end - self.start
         sign = -1.0 if self.start < self.end else 1.0
         c = self.start + r
@@ -493,6 +528,8 @@ class SemiEllipse(_Ordered):
     type: Literal["semi_ellipse"] = "semi_ellipse"
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         r = 0.5 * (self.end - self.start)
         c = self.start + r
         inside = (x >= self.start) & (x <= self.end)
@@ -542,6 +579,8 @@ class Function(MembershipTerm):
         return self.parsed.variables - {"x"}
 
     def _shape(self, x: FloatArray) -> FloatArray:
+        import numpy as np
+
         if self.variables:
             raise InputError(
                 f"formula '{self.formula}' reads {sorted(self.variables)}: evaluate it with "
