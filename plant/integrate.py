@@ -28,14 +28,16 @@ polynomial through both ends and their derivatives.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from fuzzyrled._types import BoolArray, FloatArray
 
-__all__ = ["RODAS4", "MemberRosenbrock", "Tableau"]
+__all__ = ["RODAS4", "MemberRosenbrock", "StackedRadau", "Tableau"]
 
 Rhs = Callable[[FloatArray, FloatArray], FloatArray]
 """``f(t, y)``: ``y (R, B, n)`` and ``t (R, B)`` (a time per row and member); returns ``ẏ``."""
@@ -305,3 +307,257 @@ class MemberRosenbrock:
             + (s3 - s2) * h * f1
         )
         return out
+
+
+# ------------------------------------------------------------------ Radau IIA, stages stacked
+
+_S6 = 6.0**0.5
+_RADAU_C = np.array([(4.0 - _S6) / 10.0, (4.0 + _S6) / 10.0, 1.0])
+_RADAU_A = np.array([
+    [(88.0 - 7.0 * _S6) / 360.0, (296.0 - 169.0 * _S6) / 1800.0, (-2.0 + 3.0 * _S6) / 225.0],
+    [(296.0 + 169.0 * _S6) / 1800.0, (88.0 + 7.0 * _S6) / 360.0, (-2.0 - 3.0 * _S6) / 225.0],
+    [(16.0 - _S6) / 36.0, (16.0 + _S6) / 36.0, 1.0 / 9.0],
+])  # fmt: skip
+_RADAU_E = np.array([-13.0 - 7.0 * _S6, -13.0 + 7.0 * _S6, -1.0]) / 3.0
+_MU_REAL = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)  # the real eigenvalue of A⁻¹
+_RADAU_P = np.linalg.inv(np.array([_RADAU_C, _RADAU_C**2, _RADAU_C**3]))
+"""Collocation polynomial ``y₀ + Σ_k Q_k x^k`` through the stages: ``Q = Zᵀ P``."""
+_NEWTON_MAXITER = 6
+
+
+class StackedRadau:
+    """Radau IIA of order 5 whose three stages are evaluated in one stacked call.
+
+    The scheme and its step-size control are Hairer & Wanner's RADAU5 (*Solving ODEs II*,
+    §IV.8; as in :class:`scipy.integrate.Radau`): three collocation stages at
+    ``c = ((4 − √6)/10, (4 + √6)/10, 1)`` solved by simplified Newton iterations with a frozen
+    Jacobian, an embedded third-order error estimate filtered through ``(μ/h − J)⁻¹``, and a
+    predictive step-size controller. What differs is the cost model of this package, where a call
+    costs about the same for one row or thirty: every Newton iteration evaluates the three stages
+    as three rows of one call, the derivative at the new point rides along as a fourth row of
+    the next step's first iteration, and the Jacobian of the ``B`` independent members (block
+    diagonal) is one call of ``n + 1`` stacked rows. Members share one step size; the error and
+    the Newton increments are measured per member and the worst member decides.
+
+    The interface is the part of :class:`scipy.integrate.OdeSolver` the simulator uses:
+    :meth:`step`, ``t``, ``y`` (flattened ``(B·n,)``), ``status``, ``message``, ``step_size``,
+    :meth:`dense_output`.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(t, y)`` with ``y`` of shape ``(R, B, n)`` and ``t`` of shape ``(R, 1)``.
+    t0, t_bound : float
+        Start and end [s].
+    y0 : ndarray, shape (B, n)
+    rtol, atol : float
+    first_step : float, optional
+
+    Examples
+    --------
+    >>> lam = np.array([[-1.0], [-1e4]])
+    >>> def fun(t, y):
+    ...     return lam * (y - np.cos(t)[..., None])
+    >>> ros = StackedRadau(fun, 0.0, np.ones((2, 1)), 1.0, rtol=1e-8, atol=1e-10)
+    >>> while ros.status == "running":
+    ...     ros.step()
+    >>> exact = (lam[:, 0]**2 * np.cos(1) - lam[:, 0] * np.sin(1)
+    ...          + np.exp(lam[:, 0])) / (lam[:, 0]**2 + 1)
+    >>> bool(np.all(np.abs(ros.y - exact) < 1e-8))
+    True
+    """
+
+    def __init__(
+        self,
+        fun: Rhs,
+        t0: float,
+        y0: FloatArray,
+        t_bound: float,
+        *,
+        rtol: float,
+        atol: float,
+        first_step: float | None = None,
+    ) -> None:
+        self.fun = fun
+        self.rtol, self.atol = float(rtol), float(atol)
+        self.t, self.t_bound = float(t0), float(t_bound)
+        self._y = np.array(y0, dtype=float)
+        self.batch, self.n = self._y.shape
+        self.calls = 0
+        self.status = "running"
+        self.message = ""
+        self.step_size: float | None = None
+        self.newton_tol = max(10 * np.finfo(float).eps / self.rtol, min(0.03, self.rtol**0.5))
+        self._f: FloatArray | None = None
+        self._jac = np.zeros((self.batch, self.n, self.n))
+        self._jac_current = False
+        self._linearise()
+        self.h = min(1e-5 if first_step is None else float(first_step), self.t_bound - self.t)
+        self._h_old: float | None = None
+        self._err_old: float | None = None
+        self._inverse: tuple[float, FloatArray, FloatArray] | None = None
+        self._q: FloatArray | None = None  # collocation polynomial of the last step, (3, B, n)
+        self._t_old = self.t
+        self._y_old = self._y.copy()
+
+    @property
+    def y(self) -> FloatArray:
+        """Current states, flattened ``(B·n,)``."""
+        out: FloatArray = self._y.reshape(-1)
+        return out
+
+    def _call(self, t: FloatArray, rows: FloatArray) -> FloatArray:
+        self.calls += 1
+        with np.errstate(all="ignore"):
+            return self.fun(t[:, None], rows)
+
+    def _linearise(self, f0: FloatArray | None = None) -> None:
+        """``f`` and the block-diagonal ``∂f/∂y`` at the current point, in one stacked call."""
+        n, y = self.n, self._y
+        dy = _SQRT_EPS * np.maximum(np.abs(y), 1.0)
+        rows = np.broadcast_to(y, (n + 1, *y.shape)).copy()
+        idx = np.arange(n)
+        rows[1 + idx, :, idx] += dy.T
+        out = self._call(np.full(n + 1, self.t), rows)
+        self._f = out[0] if f0 is None else f0
+        with np.errstate(all="ignore"):
+            self._jac = np.moveaxis((out[1:] - out[0]) / dy.T[:, :, None], 0, -1)
+        self._jac_current = True
+        self._inverse = None
+
+    def _matrices(self, h: float) -> tuple[FloatArray, FloatArray]:
+        """``(I − h A⊗J)⁻¹`` (B, 3n, 3n) and ``(μ/h − J)⁻¹`` (B, n, n), kept while h and J are."""
+        if self._inverse is None or self._inverse[0] != h:
+            n = self.n
+            big = np.eye(3 * n) - h * np.einsum("ij,bkl->bikjl", _RADAU_A, self._jac).reshape(
+                self.batch, 3 * n, 3 * n
+            )
+            real = (_MU_REAL / h) * np.eye(n) - self._jac
+            big_inv: FloatArray = np.linalg.inv(big)
+            real_inv: FloatArray = np.asarray(np.linalg.inv(real), dtype=float)
+            self._inverse = (h, big_inv, real_inv)
+        return self._inverse[1], self._inverse[2]
+
+    def _norm(self, v: FloatArray, scale: FloatArray) -> float:
+        """The worst member's RMS of ``v / scale`` (``v`` of shape (..., B, n))."""
+        axes = tuple(i for i in range(v.ndim) if i != v.ndim - 2)
+        per = np.sqrt(np.mean((v / scale) ** 2, axis=axes))
+        worst = float(np.max(per))
+        return worst if np.isfinite(worst) else math.inf
+
+    def _newton(
+        self, h: float, z: FloatArray, need_f: bool
+    ) -> tuple[bool, int, FloatArray, float | None]:
+        """Simplified Newton iterations for the stage increments ``z (3, B, n)``."""
+        y0, big = self._y, self._matrices(h)[0]
+        times = self.t + _RADAU_C * h
+        scale = self.atol + np.abs(y0) * self.rtol
+        rate: float | None = None
+        old: float | None = None
+        for k in range(_NEWTON_MAXITER):
+            rows = y0 + z
+            if need_f:  # the derivative at the step's start rides along
+                out = self._call(np.append(times, self.t), np.concatenate([rows, y0[None]]))
+                self._f, need_f = out[3], False
+                f = out[:3]
+            else:
+                f = self._call(times, rows)
+            if not np.all(np.isfinite(f)):
+                return False, k + 1, z, rate
+            residual = h * np.einsum("ij,jbn->ibn", _RADAU_A, f) - z  # (3, B, n)
+            flat = np.moveaxis(residual, 0, 1).reshape(self.batch, 3 * self.n)
+            step = (big * flat[:, None, :]).sum(axis=-1).reshape(self.batch, 3, self.n)
+            dz = np.moveaxis(step, 1, 0)
+            norm = self._norm(dz, scale)
+            if old is not None:
+                rate = norm / old
+                if rate >= 1 or rate ** (_NEWTON_MAXITER - k) / (1 - rate) * norm > self.newton_tol:
+                    return False, k + 1, z, rate
+            z = z + dz
+            if norm == 0 or (rate is not None and rate / (1 - rate) * norm < self.newton_tol):
+                return True, k + 1, z, rate
+            old = norm
+        return False, _NEWTON_MAXITER, z, rate
+
+    def _factor(self, h: float, err: float) -> float:
+        if self._err_old is None or self._h_old is None or err == 0:
+            multiplier = 1.0
+        else:
+            multiplier = h / self._h_old * (self._err_old / err) ** 0.25
+        return min(1.0, multiplier) * err**-0.25 if err > 0 else math.inf
+
+    def step(self) -> None:
+        """Advance by one accepted step (or set ``status`` to ``"failed"``)."""
+        t, y0 = self.t, self._y
+        h = min(self.h, self.t_bound - t)
+        need_f = self._f is None
+        rejected = False
+        while True:
+            if h < 16 * np.spacing(max(abs(t), 1.0)):
+                self.status, self.message = "failed", f"step size {h:.3g} s below round-off"
+                return
+            if self._q is None or self._h_old is None:
+                z = np.zeros((3, *y0.shape))
+            else:  # extrapolate the last step's collocation polynomial
+                x = (t + h * _RADAU_C - self._t_old) / self._h_old
+                z = np.einsum("kbn,kc->cbn", self._q, np.array([x, x**2, x**3])) + self._y_old - y0
+            converged, n_iter, z, rate = self._newton(h, z, need_f)
+            need_f = self._f is None
+            if not converged:
+                if not self._jac_current:
+                    self._linearise(self._f)
+                else:
+                    h *= 0.5
+                    self._inverse = None
+                continue
+            assert self._f is not None
+            real = self._matrices(h)[1]
+            y1 = y0 + z[2]
+            ze = np.einsum("k,kbn->bn", _RADAU_E, z) / h
+            error = np.einsum("bij,bj->bi", real, self._f + ze)
+            scale = self.atol + np.maximum(np.abs(y0), np.abs(y1)) * self.rtol
+            err = self._norm(error[None], scale)
+            safety = 0.9 * (2 * _NEWTON_MAXITER + 1) / (2 * _NEWTON_MAXITER + n_iter)
+            if rejected and err > 1:  # a second estimate, better for stiff components
+                f_e = self._call(np.array([t]), (y0 + error)[None])[0]
+                error = np.einsum("bij,bj->bi", real, f_e + ze)
+                err = self._norm(error[None], scale)
+            if err <= 1:
+                break
+            h *= max(0.2, safety * self._factor(h, err))
+            self._inverse = None
+            rejected = True
+        recompute_jac = n_iter > 2 and rate is not None and rate > 1e-3
+        factor = min(10.0, safety * self._factor(h, err))
+        if not recompute_jac and factor < 1.2:
+            factor = 1.0
+        self._h_old, self._err_old = h, err
+        self._t_old, self._y_old = t, y0
+        self._q = np.einsum("kbn,kj->jbn", z, _RADAU_P)
+        self.t = t + h if h < self.t_bound - t else self.t_bound
+        self._y = y1
+        self.step_size = h
+        self.h = h * factor
+        if recompute_jac:
+            self._linearise()
+        else:
+            self._jac_current = False
+            self._f = None  # computed with the next step's first Newton iteration
+        if self.t >= self.t_bound:
+            self.status = "finished"
+
+    def dense_output(self) -> Callable[[npt.ArrayLike], FloatArray]:
+        """The last step's collocation polynomial: ``sol(t)`` of shape (B·n,) or (B·n, K)."""
+        if self._q is None or self._h_old is None:
+            raise RuntimeError("no step taken yet")
+        q, t_old, h, y_old = self._q, self._t_old, self._h_old, self._y_old
+
+        def sol(t: npt.ArrayLike) -> FloatArray:
+            tt = np.asarray(t, dtype=float)
+            x = ((tt - t_old) / h).reshape(-1)
+            vals = np.einsum("kbn,kc->cbn", q, np.array([x, x**2, x**3])) + y_old
+            flat = vals.reshape(len(x), -1).T
+            out: FloatArray = flat[:, 0] if tt.ndim == 0 else flat
+            return out
+
+        return sol

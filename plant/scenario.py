@@ -334,11 +334,14 @@ class SimulationSpec(_Spec):
     """How the closed loop is integrated and when it stops."""
 
     duration: Positive = Field(30.0, description="simulated time [s]")
-    method: Literal["BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853", "RODAS4"] = Field(
-        "BDF",
+    method: Literal[
+        "BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853", "RODAS4", "RADAU5"
+    ] = Field(
+        "RADAU5",
         description="ODE method of the continuous mode: a scipy solver (BDF: fewest "
-        "right-hand-side calls measured on the paper's case, LSODA 1.6x, Radau 2.4x) or "
-        "RODAS4 (plant.integrate: per-member steps, 2.5x BDF's calls)",
+        "right-hand-side calls of scipy's on the paper's case, LSODA 1.6x, Radau 2.4x), or "
+        "ours (plant.integrate): RODAS4 (per-member steps) or RADAU5 (Radau IIA with the "
+        "stages stacked in one call: the fewest calls)",
     )
     batch_method: Literal["RODAS4", "method"] = Field(
         "RODAS4",

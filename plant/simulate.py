@@ -13,11 +13,14 @@ Continuous mode (``controller.rate: null``, the paper's analysis): the robust co
     ż = İ_d = (I_d − z)/τ_f                               (plant.robust)
 
 The fuzzy planner is sampled at ``planner.rate`` (zero-order hold): each planner interval is
-integrated by one of scipy's ODE solvers (``simulation.method``, LSODA by default; the
-:class:`scipy.integrate.OdeSolver` classes that :func:`scipy.integrate.solve_ivp` wraps, driven
-step by step so that each restart gets the previous interval's step size as ``first_step``). With
+integrated by the solver ``simulation.method`` — RADAU5 by default (:class:`plant.integrate.
+StackedRadau`: Radau IIA of order 5 whose three stages go through the closed loop as three rows
+of one call), RODAS4 (:class:`plant.integrate.MemberRosenbrock`), or one of scipy's
+:class:`~scipy.integrate.OdeSolver` classes (BDF, LSODA, Radau, ...) — driven step by step so
+that each restart gets the previous interval's step size as ``first_step``. With
 ``planner.rate: null`` the planner is evaluated inside the right-hand side too. The Jacobian is a
-forward difference computed for the whole batch at once (8 right-hand-side calls for any ``B``).
+forward difference whose 9 rows (the state and its 8 perturbations, for the whole batch) go
+through the closed loop in one call.
 
 Digital mode (``controller.rate`` set): the controller runs at its rate with a zero-order hold on
 ``u_e``; ``z`` is then the controller's discrete filter state, advanced by the exact
@@ -56,11 +59,14 @@ the arm's dynamics stay one vectorised evaluation through the linear parametrisa
 ``controller.kind`` (``paper``, or a baseline of :mod:`plant.baselines`).
 
 Cost: the stiff modes (current loop ``(R + K_P + ρ₂²/ε₂)/L`` ≈ 8,000 1/s, the robust damping
-``M⁻¹ρ₁²/ε₁`` up to ≈ 1,000 1/s) make an explicit method useless; BDF takes about 650
-right-hand-side calls per simulated second on the paper's case (rtol 1e-6) with the planner
-inside the right-hand side (the Jacobian is one stacked call), RODAS4 about 1,700 — but calls of
-a whole batch. A 100-Hz zero-order-held planner costs ~10x more: each sample restarts the
-solver and its force step excites the current loop, which must be resolved again.
+``M⁻¹ρ₁²/ε₁`` up to ≈ 1,000 1/s) make an explicit method useless. Right-hand-side calls per
+simulated second on the paper's case with the planner inside the right-hand side, and the
+largest joint-angle deviation from a reference run (BDF at rtol 1e-9), at ``atol = rtol/100``
+(``benchmarks/tolerance_study.py``): RADAU5 240 calls/s at rtol 1e-5 (4e-7 rad), 390 at 1e-6
+(3e-8 rad); BDF 660 at 1e-6 (1.4e-6 rad); RODAS4 840 at 1e-5 (9e-8 rad) — but for a batch they
+are calls for every member at once, each on its own steps. A 100-Hz zero-order-held planner
+costs ~10x more: each sample restarts the solver and its force step excites the current loop,
+which must be resolved again.
 """
 
 from __future__ import annotations
@@ -1111,7 +1117,7 @@ class _ContinuousRun:
         self.frozen = np.zeros(self.batch, dtype=bool)
         self.pending: list[tuple[FloatArray, FloatArray]] = []
         self.step: float | None = None
-        self.method = getattr(si, self.sim.method)
+        self.method = None if self.sim.method == "RADAU5" else getattr(si, self.sim.method)
         self.options: dict[str, Any] = {"rtol": self.sim.rtol, "atol": self.sim.atol}
         self.jac: _JacobianCache | None = None
         if self.sim.method in _SOLVERS_WITH_JAC:
@@ -1126,7 +1132,17 @@ class _ContinuousRun:
         """Flattened closed-loop derivative; stopped members are frozen."""
         return self.rhs_rows(t, y.reshape(self.batch, 8)).reshape(-1)
 
-    def rhs_rows(self, t: float, state: FloatArray) -> FloatArray:
+    def rhs_times(self, t: FloatArray, state: FloatArray) -> FloatArray:
+        """Closed-loop derivative of rows ``state (R, B, 8)`` at times ``t (R, 1)``."""
+        bad: BoolArray = ~np.all(np.isfinite(state), axis=-1)
+        if bad.any():
+            state = np.where(bad[..., None], 0.0, state)
+        dx = self.rhs_rows(t, state)
+        if bad.any():
+            dx = np.where(bad[..., None], np.nan, dx)
+        return dx
+
+    def rhs_rows(self, t: float | FloatArray, state: FloatArray) -> FloatArray:
         """Closed-loop derivative of states ``(..., B, 8)`` (rows evaluated together)."""
         self.counter.calls += 1
         if not np.all(np.isfinite(state)):
@@ -1192,7 +1208,23 @@ class _ContinuousRun:
         if self.jac is not None:
             self.jac.restart()
         first = None if self.step is None else min(self.step, tb - t0)
-        solver = self.method(self.rhs, t0, self.x.reshape(-1), tb, first_step=first, **self.options)
+        if self.sim.method == "RADAU5":
+            from plant.integrate import StackedRadau
+
+            solver: Any = StackedRadau(
+                self.rhs_times,
+                t0,
+                self.x,
+                tb,
+                rtol=self.sim.rtol,
+                atol=self.sim.atol,
+                first_step=first,
+            )
+        else:
+            assert self.method is not None  # a scipy solver class
+            solver = self.method(
+                self.rhs, t0, self.x.reshape(-1), tb, first_step=first, **self.options
+            )
         sizes: list[float] = []
         while solver.status == "running":
             solver.step()
@@ -1630,7 +1662,10 @@ def _reference_step(
     voltage: FloatArray,
     counter: _Counter,
 ) -> FloatArray:
-    """Plant over one sample with ``solve_ivp`` (``simulation.method``, rtol, atol): a reference."""
+    """Plant over one sample with ``solve_ivp`` (``simulation.method``, rtol, atol): a reference.
+
+    Our methods (RADAU5, RODAS4) are replaced by scipy's Radau here.
+    """
     from scipy.integrate import solve_ivp
 
     shape = y.shape
@@ -1640,9 +1675,8 @@ def _reference_step(
         return loop.plant_rate(tt, yy.reshape(shape), voltage).reshape(-1)
 
     sim = scenario.simulation
-    sol = solve_ivp(
-        rhs, (t, t + ts), y.reshape(-1), method=sim.method, rtol=sim.rtol, atol=sim.atol
-    )
+    method = "Radau" if sim.method in ("RADAU5", "RODAS4") else sim.method  # ours: scipy's kin
+    sol = solve_ivp(rhs, (t, t + ts), y.reshape(-1), method=method, rtol=sim.rtol, atol=sim.atol)
     out: FloatArray = np.asarray(sol.y[:, -1]).reshape(shape)
     return out
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from plant.integrate import RODAS4, MemberRosenbrock
+from plant.integrate import RODAS4, MemberRosenbrock, StackedRadau
 from plant.scenario import Scenario
 from plant.simulate import ClosedLoop, initial_state, simulate, simulate_batch
 
@@ -155,7 +155,7 @@ def _states(scenarios: list[Scenario]) -> np.ndarray:
 
 
 def test_rodas4_runs_agree_with_bdf() -> None:
-    base = near_goal()
+    base = near_goal(simulation={"method": "BDF", "stop_at_goal": False})
     rodas = simulate(near_goal(simulation={"method": "RODAS4", "stop_at_goal": False}),
                      duration=0.3)  # fmt: skip
     bdf = simulate(base, duration=0.3)
@@ -219,3 +219,55 @@ def test_a_sampled_planner_on_per_member_steps_matches_the_restarted_solver() ->
     # the force is held between planner samples and changes at them
     assert np.all(own[0].f_art[1:10] == own[0].f_art[0])
     assert np.all(own[0].f_art[10] != own[0].f_art[9])
+
+
+# ------------------------------------------------------------------------- stacked Radau IIA
+
+
+def _radau_run(fun: Any, y0: np.ndarray, t_end: float, **tol: float) -> StackedRadau:
+    solver = StackedRadau(fun, 0.0, y0, t_end, **tol)
+    while solver.status == "running":
+        solver.step()
+    assert solver.status == "finished", solver.message
+    return solver
+
+
+def test_stacked_radau_agrees_with_scipy_radau_on_a_stiff_van_der_pol() -> None:
+    mu = 100.0
+
+    def vdp(y: np.ndarray) -> np.ndarray:
+        return np.stack([y[..., 1], mu * ((1 - y[..., 0] ** 2) * y[..., 1]) - y[..., 0]], axis=-1)
+
+    ours = _radau_run(lambda t, y: vdp(y), np.array([[2.0, 0.0]]), 50.0, rtol=1e-8, atol=1e-10)
+    ref = solve_ivp(lambda t, y: vdp(y), (0, 50.0), [2.0, 0.0], method="Radau", rtol=1e-11,
+                    atol=1e-13)  # fmt: skip
+    assert abs(ours.y[0] - ref.y[0, -1]) < 1e-5
+    scipy_run = solve_ivp(lambda t, y: vdp(y), (0, 50.0), [2.0, 0.0], method="Radau", rtol=1e-8,
+                          atol=1e-10)  # fmt: skip
+    assert ours.calls < scipy_run.nfev / 2  # three stages per call
+
+
+def test_stacked_radau_error_falls_with_the_tolerance_and_dense_output_follows() -> None:
+    a = np.array([[-0.5, 20.0], [-20.0, -0.5]])
+
+    def fun(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.einsum("ij,...j->...i", a, y)
+
+    errors = []
+    for rtol in (1e-4, 1e-6, 1e-8):
+        s = _radau_run(fun, np.array([[1.0, 0.0]]), 2.0, rtol=rtol, atol=rtol * 1e-2)
+        errors.append(np.abs(s.y - expm(a * 2.0) @ [1.0, 0.0]).max())
+        t_mid = s.t - 0.5 * s.step_size
+        dense = s.dense_output()(t_mid)
+        assert np.abs(dense - expm(a * t_mid) @ [1.0, 0.0]).max() < 50 * rtol
+    assert errors[0] > 10 * errors[1] > 100 * errors[2]
+    assert errors[2] < 1e-7
+
+
+def test_stacked_radau_closed_loop_agrees_with_bdf_in_fewer_calls() -> None:
+    radau = simulate(near_goal(simulation={"method": "RADAU5", "stop_at_goal": False}),
+                     duration=0.3)  # fmt: skip
+    bdf = simulate(near_goal(simulation={"method": "BDF", "stop_at_goal": False}), duration=0.3)
+    np.testing.assert_allclose(radau.q, bdf.q, atol=1e-5)
+    np.testing.assert_allclose(radau.current, bdf.current, atol=1e-3)
+    assert radau.metrics.rhs_calls < bdf.metrics.rhs_calls

@@ -67,9 +67,9 @@ disturbances:                  # sinusoidal tau_d, u_d (ours)
   voltage_frequency: [2.0, 3.0]  # [Hz]
 simulation:
   duration: 40.0               # [s]
-  method: BDF
-  rtol: 1.0e-6
-  atol: 1.0e-8
+  method: RADAU5               # ours: Radau IIA, stages in one call (plant.integrate)
+  rtol: 1.0e-5                 # ours: q within 4e-7 rad of a rtol-1e-9 run (tolerance_study)
+  atol: 1.0e-7
   output_rate: 100             # [Hz]
   stop_on_collision: true
   stop_at_goal: true
