@@ -29,9 +29,10 @@ the paper (Wei, Mbede, Huang) fixes only ``l1 + l2 = 2.3`` m.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import NamedTuple
+from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -40,6 +41,8 @@ from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, Issue, RulesetError
 
 __all__ = ["TwoLinkArm", "as_joint_array", "matvec", "solve2"]
+
+_T = TypeVar("_T")
 
 
 def as_joint_array(x: npt.ArrayLike, name: str, *, allow_scalar: bool = False) -> FloatArray:
@@ -71,9 +74,9 @@ def as_joint_array(x: npt.ArrayLike, name: str, *, allow_scalar: bool = False) -
     array([0., 0.])
     """
     arr = np.asarray(x, dtype=np.float64)
-    if arr.ndim == 0 and allow_scalar:
-        return np.broadcast_to(arr, (2,)).copy()
-    if arr.ndim == 0 or arr.shape[-1] != 2:
+    if arr.shape[-1:] != (2,):
+        if arr.ndim == 0 and allow_scalar:
+            return np.broadcast_to(arr, (2,)).copy()
         raise InputError(
             f"{name}: expected an array of shape (..., 2) (one value per joint), "
             f"got shape {arr.shape}"
@@ -155,6 +158,60 @@ def _pack2x2(
     return out
 
 
+class ShapeCache(Generic[_T]):
+    """Per-joint constants laid out for each batch shape met, built once per shape.
+
+    On arrays of a few numbers numpy's cost is per operation, and an operation whose operands
+    all have one shape takes its fast path: a parameter of shape (2,) against states of shape
+    (N, 2) takes the slow, broadcasting one (about twice the time at N = 1, three times at
+    N = 256). So a parameter object keeps its per-joint constants spread to the shapes it is
+    called with: ``cache(shape)`` returns ``make(shape)``, computed on the first call with that
+    shape. The results must not depend on the cache (they are read-only copies of the
+    constants); at most ``size`` shapes are kept.
+
+    Examples
+    --------
+    >>> cache = ShapeCache(lambda shape: spread(np.array([1.0, 2.0]), shape))
+    >>> cache((3, 2)).shape, cache((3, 2)) is cache((3, 2))
+    ((3, 2), True)
+    """
+
+    def __init__(self, make: Callable[[tuple[int, ...]], _T], *, size: int = 16) -> None:
+        self._make = make
+        self._size = size
+        self._cache: dict[tuple[int, ...], _T] = {}
+
+    def __call__(self, shape: tuple[int, ...]) -> _T:
+        """``make(shape)``, from the cache when it was built before."""
+        out = self._cache.get(shape)
+        if out is None:
+            if len(self._cache) >= self._size:
+                self._cache.clear()
+            out = self._cache[shape] = self._make(shape)
+        return out
+
+
+def spread(x: FloatArray, shape: tuple[int, ...]) -> FloatArray:
+    """A read-only contiguous copy of ``x`` broadcast to ``shape``.
+
+    Examples
+    --------
+    >>> spread(np.array([1.0, 2.0]), (2, 2)).tolist()
+    [[1.0, 2.0], [1.0, 2.0]]
+    """
+    out: FloatArray = np.array(np.broadcast_to(x, shape), dtype=np.float64)
+    out.flags.writeable = False
+    return out
+
+
+class _PerJoint(NamedTuple):
+    """Per-joint constants spread to one batch shape (..., 2) (see :class:`ShapeCache`)."""
+
+    viscous: FloatArray
+    coulomb: FloatArray
+    gravity_pair: FloatArray
+
+
 class _Coefficients(NamedTuple):
     """Lumped constants of the equations of motion (see the module docstring)."""
 
@@ -163,6 +220,41 @@ class _Coefficients(NamedTuple):
     delta: float  # [kg m^2]
     g1: float  # [N m]
     g2: float  # [N m]
+
+
+class _Dynamics(NamedTuple):
+    """Read-only arrays the dynamics use on every call.
+
+    :meth:`TwoLinkArm.forward_dynamics` works on joint-major rows ``(2, N)``. Matrix products
+    with weights 0, ±1 and 2 give exact sums: ``angle_rows @ q = (q1, q2, q1 + q2)``,
+    ``velocity_rows @ q̇ = (q̇1, q̇2, q̇2, q̇1, 2 q̇1 + q̇2, −q̇1)``; for
+    :meth:`TwoLinkArm.gravity` on ``q (..., 2)``, ``q @ gravity_angles = (q1, q1 + q2)`` and
+    ``@ gravity_sum`` adds ``g1 cos q1`` to ``g2 cos(q1 + q2)`` for joint 1. Columns:
+    ``gravity_column (g1, 0, g2)`` [N m] against the cosines of the angles,
+    ``gravity_pair_column (g1, g2)``, ``mass_base_column`` and ``mass_cos_column`` with
+    ``(δ, M11, M12) = base + cos_coefficient · cos q2`` [kg m²], friction ``viscous_column``,
+    ``coulomb_column``; 0-d ``beta`` [kg m²] and ``coulomb_velocity`` [rad/s].
+    """
+
+    angle_rows: FloatArray
+    velocity_rows: FloatArray
+    gravity_column: FloatArray
+    mass_base_column: FloatArray
+    mass_cos_column: FloatArray
+    viscous_column: FloatArray
+    coulomb_column: FloatArray
+    gravity_angles: FloatArray
+    gravity_pair_column: FloatArray
+    gravity_sum: FloatArray
+    beta: FloatArray
+    coulomb_velocity: FloatArray
+
+
+def _constant(x: npt.ArrayLike) -> FloatArray:
+    """``x`` as a read-only float array (a 0-d array for a number: a cheap operand)."""
+    out: FloatArray = np.array(x, dtype=np.float64)
+    out.flags.writeable = False
+    return out
 
 
 def _pair_issues(
@@ -441,15 +533,18 @@ class TwoLinkArm:
         >>> TwoLinkArm(lengths=(1.0, 1.0), masses=(1.0, 1.0), g=10.0).gravity([0.0, 0.0])
         array([30., 10.])
         """
-        q = as_joint_array(q, "q")
-        k = self._k
-        out = np.empty(q.shape)
-        second = out[..., 1]
-        np.cos(q[..., 0] + q[..., 1], out=second)
-        second *= k.g2
-        np.cos(q[..., 0], out=out[..., 0])
-        out[..., 0] *= k.g1
-        out[..., 0] += second
+        return self._gravity(as_joint_array(q, "q"))
+
+    def _gravity(self, q: FloatArray) -> FloatArray:
+        """:meth:`gravity` of a checked ``q (..., 2)``.
+
+        ``(g1 cos q1 + g2 cos(q1 + q2), g2 cos(q1 + q2))``: the cosines of ``(q1, q1 + q2)``,
+        weighed by ``(g1, g2)`` and summed per joint by exact 0/1 matrix products.
+        """
+        c = self._dynamics
+        terms = np.cos(np.matmul(q, c.gravity_angles))
+        terms *= self._per_joint(q.shape).gravity_pair
+        out: FloatArray = np.matmul(terms, c.gravity_sum)
         return out
 
     def friction(self, qd: npt.ArrayLike) -> FloatArray:
@@ -473,18 +568,52 @@ class TwoLinkArm:
         return self._friction(as_joint_array(qd, "qd"))
 
     @cached_property
-    def _friction_constants(self) -> tuple[FloatArray, FloatArray, float]:
-        fv = np.asarray(self.viscous, dtype=np.float64)
-        fc = np.asarray(self.coulomb, dtype=np.float64)
-        fv.flags.writeable = fc.flags.writeable = False
-        return fv, fc, float(self.coulomb_velocity)
+    def _dynamics(self) -> _Dynamics:
+        k = self._k
+        return _Dynamics(
+            angle_rows=_constant([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
+            velocity_rows=_constant(
+                [[1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0], [2.0, 1.0], [-1.0, 0.0]]
+            ),
+            gravity_column=_constant([[k.g1], [0.0], [k.g2]]),
+            mass_base_column=_constant([[k.delta], [k.alpha], [k.delta]]),
+            mass_cos_column=_constant([[0.0], [2.0 * k.beta], [k.beta]]),
+            viscous_column=_constant(np.reshape(self.viscous, (2, 1))),
+            coulomb_column=_constant(np.reshape(self.coulomb, (2, 1))),
+            gravity_angles=_constant([[1.0, 1.0], [0.0, 1.0]]),
+            gravity_pair_column=_constant([[k.g1], [k.g2]]),
+            gravity_sum=_constant([[1.0, 0.0], [1.0, 1.0]]),
+            beta=_constant(k.beta),
+            coulomb_velocity=_constant(float(self.coulomb_velocity)),
+        )
+
+    @cached_property
+    def _per_joint(self) -> ShapeCache[_PerJoint]:
+        c = self._dynamics
+
+        def make(shape: tuple[int, ...]) -> _PerJoint:
+            return _PerJoint(
+                viscous=spread(c.viscous_column[:, 0], shape),
+                coulomb=spread(c.coulomb_column[:, 0], shape),
+                gravity_pair=spread(c.gravity_pair_column[:, 0], shape),
+            )
+
+        return ShapeCache(make)
 
     def _friction(self, qd: FloatArray) -> FloatArray:
         """:meth:`friction` of a checked ``qd (..., 2)`` (a new array)."""
-        fv, fc, v = self._friction_constants
-        out: FloatArray = np.tanh(qd / v)
-        out *= fc
-        out += fv * qd
+        c, k = self._dynamics, self._per_joint(qd.shape)
+        out: FloatArray = np.tanh(qd / c.coulomb_velocity)
+        out *= k.coulomb
+        out += k.viscous * qd
+        return out
+
+    def _friction_rows(self, qd: FloatArray) -> FloatArray:
+        """:meth:`friction` of joint-major velocities ``qd (2, N)``, as rows ``(2, N)``."""
+        c = self._dynamics
+        out: FloatArray = np.tanh(qd / c.coulomb_velocity)
+        out *= c.coulomb_column
+        out += c.viscous_column * qd
         return out
 
     def forward_kinematics(self, q: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -664,19 +793,42 @@ class TwoLinkArm:
         qd = as_joint_array(qd, "qd")
         tau = as_joint_array(tau, "tau")
         tau_d = as_joint_array(tau_d, "tau_d", allow_scalar=True)
-        # The terms of mass_matrix, coriolis and gravity inlined (this is the simulator's hot path).
-        k = self._k
-        c2 = np.cos(q[..., 1])
-        h = k.beta * np.sin(q[..., 1])
-        qd1, qd2 = qd[..., 0], qd[..., 1]
-        gravity2 = k.g2 * np.cos(q[..., 0] + q[..., 1])
-        rest = tau - self._friction(qd) - tau_d
-        r1 = rest[..., 0] + h * qd2 * (2.0 * qd1 + qd2) - k.g1 * np.cos(q[..., 0]) - gravity2
-        r2 = rest[..., 1] - h * qd1 * qd1 - gravity2
-        m11 = k.alpha + 2.0 * k.beta * c2
-        m12 = k.delta + k.beta * c2
-        det = m11 * k.delta - m12 * m12
-        out = np.empty(np.broadcast_shapes(r1.shape, r2.shape, det.shape) + (2,))
-        out[..., 0] = (k.delta * r1 - m12 * r2) / det
-        out[..., 1] = (m11 * r2 - m12 * r1) / det
-        return out
+        shape = q.shape
+        if not (shape == qd.shape == tau.shape and tau_d.shape in (shape, (2,))):
+            shape = np.broadcast_shapes(q.shape, qd.shape, tau.shape, tau_d.shape)
+        batch = math.prod(shape[:-1])
+        # M, C q̇ and G inlined, both joints at once (the simulator's hot path), joint-major
+        # (2, N) so that every step is one operation on contiguous rows:
+        #   r = τ − F − τ_d + h (q̇2 (2 q̇1 + q̇2), −q̇1²) − (g1 cos q1, 0) − g2 cos(q1 + q2),
+        #   h = β sin q2, and the 2×2 solve of M q̈ = r by Cramer's rule.
+        c = self._dynamics
+        angles = np.matmul(c.angle_rows, _rows(q, shape, batch))  # q1, q2, q1 + q2
+        trig = np.cos(angles)
+        h = np.sin(angles[1:2])
+        h *= c.beta
+        rows = np.matmul(c.velocity_rows, _rows(qd, shape, batch))
+        # rows: (q̇1, q̇2), then (q̇2, q̇1) and (2 q̇1 + q̇2, −q̇1)
+        rest = _rows(tau, shape, batch) - self._friction_rows(rows[0:2])
+        rest -= _rows(tau_d, shape, batch) if tau_d.shape != (2,) else tau_d.reshape(2, 1)
+        r = h * rows[2:4]
+        r *= rows[4:6]  # (h q̇2 (2 q̇1 + q̇2), −(h q̇1) q̇1)
+        r += rest
+        trig_g = trig * c.gravity_column  # (g1 cos q1, 0, g2 cos(q1 + q2))
+        r -= trig_g[0:2]
+        r -= trig_g[2]
+        mass = c.mass_cos_column * trig[1]
+        mass += c.mass_base_column  # (δ, M11, M12) = (δ, α + 2β cos q2, δ + β cos q2)
+        det = mass[1] * mass[0]
+        det -= mass[2] * mass[2]
+        out: FloatArray = r * mass[0:2]
+        out -= mass[2] * r[::-1]  # (δ r1 − M12 r2, M11 r2 − M12 r1)
+        out /= det
+        return out.T.reshape(shape)
+
+
+def _rows(x: FloatArray, shape: tuple[int, ...], batch: int) -> FloatArray:
+    """``x`` broadcast to ``shape (..., 2)`` as joint-major rows ``(2, N)`` (a view if it can)."""
+    if x.shape != shape:
+        x = np.broadcast_to(x, shape)
+    out: FloatArray = x.reshape(batch, 2).T
+    return out

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -25,7 +26,7 @@ import numpy.typing as npt
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import Issue
 
-from .arm import _pair_issues, _scalar_issues, as_joint_array, check_parameters
+from .arm import ShapeCache, _pair_issues, _scalar_issues, as_joint_array, check_parameters, spread
 
 __all__ = ["Motors"]
 
@@ -103,7 +104,7 @@ class Motors:
         array([10., -5.])
         """
         current = as_joint_array(current, "current")
-        out: FloatArray = self.torque_constant * current
+        out: FloatArray = self._per_joint(current.shape).torque_constant * current
         return out
 
     def current_rate(
@@ -144,9 +145,21 @@ class Motors:
         qd = as_joint_array(qd, "qd")
         voltage = as_joint_array(voltage, "voltage")
         u_d = as_joint_array(u_d, "u_d", allow_scalar=True)
-        r, ell = self._resistance, self._inductance
-        out: FloatArray = (voltage - u_d - r * current - self.emf_constant * qd) / ell
+        k = self._per_joint(current.shape)
+        out: FloatArray = (voltage - u_d - k.resistance * current - k.emf_constant * qd)
+        out /= k.inductance
         return out
+
+    @cached_property
+    def _per_joint(self) -> ShapeCache[_PerJoint]:
+        """The per-joint constants spread to batch shapes (see :class:`plant.arm.ShapeCache`)."""
+
+        def make(shape: tuple[int, ...]) -> _PerJoint:
+            return _PerJoint(*(spread(x, shape) for x in (
+                self.torque_constant, self.emf_constant, self._resistance, self._inductance
+            )))
+
+        return ShapeCache(make)
 
     @cached_property
     def _resistance(self) -> FloatArray:
@@ -281,6 +294,15 @@ class Motors:
         out: FloatArray = _constant(self.gear) * _constant(self.ke)
         out.flags.writeable = False
         return out
+
+
+class _PerJoint(NamedTuple):
+    """``N K_T``, ``N K_e``, ``R``, ``L`` spread to one batch shape (..., 2)."""
+
+    torque_constant: FloatArray
+    emf_constant: FloatArray
+    resistance: FloatArray
+    inductance: FloatArray
 
 
 def _constant(pair: tuple[float, float]) -> FloatArray:

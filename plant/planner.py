@@ -32,6 +32,8 @@ import numpy.typing as npt
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, expected_one_of
 
+from .arm import ShapeCache, spread
+
 if TYPE_CHECKING:
     from fuzzyrled.kernels import FactorisedRuleset
     from fuzzyrled.model import Ruleset
@@ -143,9 +145,11 @@ class FuzzyPlanner:
         object.__setattr__(self, "controllers", tuple(self.controllers))
         for ctl in self.controllers[: 1 if self.shared else 2]:
             _check_names(ctl, (self.d_input, self.e_input), self.output)
-        object.__setattr__(self, "_scale", np.asarray(scale))
+        f_max = np.asarray(scale)
+        object.__setattr__(self, "_scale", ShapeCache(lambda shape: spread(f_max, shape)))
         lean = [_lean(c, self.d_input, self.e_input, self.output) for c in self.controllers]
         object.__setattr__(self, "_lean", tuple(lean))
+        object.__setattr__(self, "_lean_shared", lean[0] if self.shared else None)
 
     @property
     def shared(self) -> bool:
@@ -184,36 +188,48 @@ class FuzzyPlanner:
         """
         dist = np.asarray(d, dtype=float)
         err = np.asarray(e, dtype=float)
-        if dist.ndim == 0 or err.ndim == 0 or dist.shape[-1] != 2 or err.shape[-1] != 2:
+        if dist.shape[-1:] != (2,) or err.shape[-1:] != (2,):
             raise InputError(
                 f"planner: expected d and e of shape (..., 2), got {dist.shape} and {err.shape}"
             )
-        try:
-            if dist.shape != err.shape:
+        if dist.shape != err.shape:
+            try:
                 dist, err = np.broadcast_arrays(dist, err)
-        except ValueError:
-            raise InputError(
-                f"planner: shapes of d {dist.shape} and e {err.shape} do not broadcast"
-            ) from None
-        batch = dist.shape[:-1]
-        flat_d = dist.reshape(-1, 2)
-        flat_e = err.reshape(-1, 2)
-        n = flat_d.shape[0]
-        if self.shared:
-            values = self._evaluate(0, flat_d.T.reshape(-1), flat_e.T.reshape(-1))
-            raw = values.reshape(2, n).T
+            except ValueError:
+                raise InputError(
+                    f"planner: shapes of d {dist.shape} and e {err.shape} do not broadcast"
+                ) from None
+        shape = dist.shape
+        lean: _Lean | None = self._lean_shared  # type: ignore[attr-defined]
+        flat_d, flat_e = dist.reshape(-1), err.reshape(-1)
+        size = flat_d.shape[0]
+        finite = np.count_nonzero(np.isfinite(flat_d)) + np.count_nonzero(np.isfinite(flat_e))
+        if lean is not None and finite == 2 * size:
+            # the kernel is evaluated point by point: one call on all 2 N points in the batch's
+            # own (point, joint) order, no copies
+            row, col = (flat_d, flat_e) if lean.d_is_row else (flat_e, flat_d)
+            raw = lean.kernel(row, col)[lean.output].reshape(shape)
+        elif self.shared:  # joint 1's points, then joint 2's (a controller may hold values)
+            pairs_d, pairs_e = dist.reshape(-1, 2), err.reshape(-1, 2)
+            n = pairs_d.shape[0]
+            values = self._evaluate(0, pairs_d.T.reshape(-1), pairs_e.T.reshape(-1))
+            raw = values.reshape(2, n).T.reshape(shape)
         else:
-            raw = np.stack([self._evaluate(j, flat_d[:, j], flat_e[:, j]) for j in (0, 1)], axis=-1)
-        force: FloatArray = raw * self._scale  # type: ignore[attr-defined]
-        return force.reshape(*batch, 2)
+            pairs_d, pairs_e = dist.reshape(-1, 2), err.reshape(-1, 2)
+            raw = np.stack(
+                [self._evaluate(j, pairs_d[:, j], pairs_e[:, j]) for j in (0, 1)], axis=-1
+            ).reshape(shape)
+        force: FloatArray = raw * self._scale(shape)  # type: ignore[attr-defined]
+        return force
 
     def _evaluate(self, joint: int, d: FloatArray, e: FloatArray) -> FloatArray:
         lean: _Lean | None = self._lean[joint]  # type: ignore[attr-defined]
-        if lean is not None and bool(np.isfinite(d).all() and np.isfinite(e).all()):
+        if lean is not None and np.isfinite(d).all() and np.isfinite(e).all():
             row, col = (d, e) if lean.d_is_row else (e, d)
-            return lean.kernel(row, col)[lean.output]
-        out = self.controllers[joint]({self.d_input: d, self.e_input: e})
-        values = np.asarray(out[self.output], dtype=float).reshape(-1)
+            fast: FloatArray = lean.kernel(row, col)[lean.output]
+            return fast
+        outputs = self.controllers[joint]({self.d_input: d, self.e_input: e})
+        values: FloatArray = np.asarray(outputs[self.output], dtype=np.float64).reshape(-1)
         if values.shape[0] != d.shape[0]:
             raise InputError(
                 f"planner: controller of joint {joint + 1} returned {values.shape[0]} values "

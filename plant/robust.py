@@ -26,8 +26,10 @@ the ellipsoid ``‖Δ_1 / ρ_1‖ ≤ 1`` the robust term gives ``aᵀ Δ_1 − 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -36,16 +38,26 @@ from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, Issue
 
 from .arm import (
+    ShapeCache,
     TwoLinkArm,
     _pair_issues,
     _scalar_issues,
     as_joint_array,
     check_parameters,
     matvec,
+    spread,
 )
 from .motor import Motors
 
-__all__ = ["ControlOutput", "NominalModel", "RobustGains", "control", "lyapunov", "robust_term"]
+__all__ = [
+    "ControlOutput",
+    "NominalModel",
+    "RobustController",
+    "RobustGains",
+    "control",
+    "lyapunov",
+    "robust_term",
+]
 
 
 @dataclass(frozen=True)
@@ -239,14 +251,16 @@ def robust_term(x: npt.ArrayLike, rho: npt.ArrayLike, eps: float) -> FloatArray:
     return _robust_term(x, rho_arr, float(eps))
 
 
-def _robust_term(x: FloatArray, rho: FloatArray | float, eps: float) -> FloatArray:
-    """:func:`robust_term` of checked arguments (a new array)."""
+def _robust_term(
+    x: FloatArray, rho: FloatArray | float, eps: FloatArray | float, out: FloatArray | None = None
+) -> FloatArray:
+    """:func:`robust_term` of checked arguments (into ``out``, a new array by default)."""
     w = rho * x
-    norm = np.sqrt(np.vecdot(w, w))[..., np.newaxis]
+    norm = np.sqrt(np.vecdot(w, w))
     norm += eps
     w *= rho
-    w /= norm
-    return w
+    result: FloatArray = np.divide(w, norm[..., np.newaxis], out=out)
+    return result
 
 
 @dataclass(frozen=True)
@@ -340,68 +354,163 @@ def control(
     >>> bool(np.allclose(motors.torque(out.i_d), arm.gravity(q)))
     True
     """
-    q = as_joint_array(q, "q")
-    qd = as_joint_array(qd, "qd")
-    current = as_joint_array(current, "current")
-    z = as_joint_array(i_d_filter_state, "i_d_filter_state")
-    f_art = as_joint_array(f_art, "f_art")
-    shape = q.shape
-    if not shape == qd.shape == current.shape == z.shape == f_art.shape:
-        shape = np.broadcast_shapes(q.shape, qd.shape, current.shape, z.shape, f_art.shape)
-    arm, motors = nominal.arm, nominal.motors
-    kd, kp, rho1, lam = gains._arrays
-    if lam is None:
-        # a = −q̇, q̇_r = q̈_r = 0: f̂_1 = Ĝ + F̂(q̇) (the inertia terms vanish)
-        a = np.negative(qd)
-        f1_hat = arm.gravity(q) + arm._friction(qd)
-    else:
-        if q_goal is None:
-            raise InputError(
-                "control: gains.tracking is set, so q_goal (the goal joint angles [rad]) is "
-                "required; pass q_goal=... or set tracking=None"
-            )
-        qd_r = lam * (as_joint_array(q_goal, "q_goal") - q)
-        a = qd_r - qd
-        qdd_r = -lam * qd
-        f1_hat = (
-            matvec(arm.mass_matrix(q), qdd_r)
-            + matvec(arm.coriolis(q, qd), qd_r)
-            + arm.gravity(q)
-            + arm._friction(qd)
+    return _controller(nominal, gains)(
+        q, qd, current, i_d_filter_state, f_art, q_goal=q_goal
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _controller(nominal: NominalModel, gains: RobustGains) -> RobustController:
+    return RobustController(nominal, gains)
+
+
+@dataclass(frozen=True, eq=False)
+class RobustController:
+    """The robust controller of one nominal model and set of gains, its constants laid out once.
+
+    ``controller(q, qd, current, i_d_filter_state, f_art)`` is :func:`control` with this
+    ``nominal`` and ``gains`` (the same numbers, to the bit); a simulator that evaluates the
+    controller many times holds one instead of calling :func:`control`, which looks one up.
+
+    Parameters
+    ----------
+    nominal : NominalModel
+        The controller's model of the plant.
+    gains : RobustGains
+        Gains.
+
+    Examples
+    --------
+    >>> arm, motors = TwoLinkArm(), Motors()
+    >>> controller = RobustController(NominalModel(arm, motors), RobustGains())
+    >>> out = controller([0.3, 0.2], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    >>> bool(np.allclose(motors.torque(out.i_d), arm.gravity([0.3, 0.2])))
+    True
+    """
+
+    nominal: NominalModel
+    gains: RobustGains
+
+    def __post_init__(self) -> None:
+        motors, gains = self.nominal.motors, self.gains
+        kd, kp, rho1, lam = gains._arrays
+        per_joint = (
+            kd,
+            motors.torque_constant,
+            rho1,
+            motors._resistance,
+            motors._inductance,
+            motors.emf_constant,
+            kp,
         )
-    k1 = motors.torque_constant
-    gamma1 = _robust_term(a, rho1, float(gains.eps1))
-    i_d = (f1_hat + kd * a + f_art + gamma1) / k1
-    if motors.current_limit is not None:
-        i_d = motors.clip_current(i_d)
-    i_d_rate = (i_d - z) / float(gains.id_filter)
-    eta = i_d - current
-    gamma2 = _robust_term(eta, float(gains.rho2), float(gains.eps2))
-    u = (
-        motors._resistance * current
-        + motors._inductance * i_d_rate
-        + motors.emf_constant * qd
-        + kp * eta
-        + gamma2
-    )
-    if gains.coupling:
-        u = u + k1 * a
-    if motors.voltage_limit is not None:
-        u = motors.saturate(u)
-    return ControlOutput(
-        a=_full(a, shape),
-        i_d=_full(i_d, shape),
-        i_d_rate=_full(i_d_rate, shape),
-        eta=_full(eta, shape),
-        voltage=_full(u, shape),
-        gamma1=_full(gamma1, shape),
-        gamma2=_full(gamma2, shape),
-    )
+
+        def make(shape: tuple[int, ...]) -> _PerJoint:
+            return _PerJoint(*(spread(x, shape) for x in per_joint))
+
+        object.__setattr__(self, "_per_joint", ShapeCache(make))
+        constants = {
+            "lam": lam,
+            "eps1": _zero_d(gains.eps1),
+            "rho2": _zero_d(gains.rho2),
+            "eps2": _zero_d(gains.eps2),
+            "id_filter": _zero_d(gains.id_filter),
+        }
+        object.__setattr__(self, "_c", constants)
+
+    def __call__(
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        current: npt.ArrayLike,
+        i_d_filter_state: npt.ArrayLike,
+        f_art: npt.ArrayLike,
+        *,
+        q_goal: npt.ArrayLike | None = None,
+    ) -> ControlOutput:
+        """Evaluate the controller; arguments and result as :func:`control`."""
+        q = as_joint_array(q, "q")
+        qd = np.ascontiguousarray(as_joint_array(qd, "qd"))  # used thrice: once contiguous
+        current = np.ascontiguousarray(as_joint_array(current, "current"))
+        z = as_joint_array(i_d_filter_state, "i_d_filter_state")
+        f_art = as_joint_array(f_art, "f_art")
+        shape = q.shape
+        if not shape == qd.shape == current.shape == z.shape == f_art.shape:
+            shape = np.broadcast_shapes(q.shape, qd.shape, current.shape, z.shape, f_art.shape)
+        c = self._c  # type: ignore[attr-defined]
+        k: _PerJoint = self._per_joint(shape)  # type: ignore[attr-defined]
+        arm, motors = self.nominal.arm, self.nominal.motors
+        out = np.empty((4, *shape))  # a, I_d, İ_d, γ_1
+        a = out[0]
+        if c["lam"] is None:
+            # a = −q̇, q̇_r = q̈_r = 0: f̂_1 = Ĝ + F̂(q̇) (the inertia terms vanish)
+            np.negative(qd, out=a)
+            f1_hat = arm._gravity(q) + arm._friction(qd)
+        else:
+            if q_goal is None:
+                raise InputError(
+                    "control: gains.tracking is set, so q_goal (the goal joint angles [rad]) is "
+                    "required; pass q_goal=... or set tracking=None"
+                )
+            lam = c["lam"]
+            qd_r = lam * (as_joint_array(q_goal, "q_goal") - q)
+            np.subtract(qd_r, qd, out=a)
+            qdd_r = -lam * qd
+            f1_hat = (
+                matvec(arm.mass_matrix(q), qdd_r)
+                + matvec(arm.coriolis(q, qd), qd_r)
+                + arm._gravity(q)
+                + arm._friction(qd)
+            )
+        gamma1 = _robust_term(a, k.rho1, c["eps1"], out=out[3])
+        i_d = f1_hat + k.kd * a  # a has the batch's full shape, and so has i_d
+        i_d += f_art
+        i_d += gamma1
+        i_d = np.divide(i_d, k.k1, out=out[1])
+        if motors.current_limit is not None:
+            limit = float(motors.current_limit)
+            np.clip(i_d, -limit, limit, out=i_d)
+        i_d_rate = np.subtract(i_d, z, out=out[2])
+        i_d_rate /= c["id_filter"]
+        eta = i_d - current
+        # u_e = R̂ I + L̂ İ_d + N K̂_e q̇ + K_P η + γ_2 [+ K_1 a], its terms summed in this order
+        terms = np.empty((6 if self.gains.coupling else 5, *shape))
+        np.multiply(k.resistance, current, out=terms[0])
+        np.multiply(k.inductance, i_d_rate, out=terms[1])
+        np.multiply(k.emf, qd, out=terms[2])
+        np.multiply(k.kp, eta, out=terms[3])
+        gamma2 = _robust_term(eta, c["rho2"], c["eps2"], out=terms[4])
+        if self.gains.coupling:
+            np.multiply(k.k1, a, out=terms[5])
+        u = np.add.reduce(terms, axis=0)
+        if motors.voltage_limit is not None:
+            u = motors.saturate(u)
+        return ControlOutput(
+            a=a, i_d=i_d, i_d_rate=i_d_rate, eta=eta, voltage=u, gamma1=gamma1, gamma2=gamma2
+        )
 
 
-def _full(x: FloatArray, shape: tuple[int, ...]) -> FloatArray:
-    """``x`` with the batch's broadcast shape (a copy only when it lacks some axes)."""
-    return x if x.shape == shape else np.broadcast_to(x, shape).copy()
+class _PerJoint(NamedTuple):
+    """Per-joint gains and nominal motor constants spread to one batch shape (..., 2)."""
+
+    kd: FloatArray
+    k1: FloatArray
+    rho1: FloatArray
+    resistance: FloatArray
+    inductance: FloatArray
+    emf: FloatArray
+    kp: FloatArray
+
+
+def _zero_d(x: float) -> FloatArray:
+    out: FloatArray = np.array(float(x))
+    out.flags.writeable = False
+    return out
+
+
+def _readonly(x: npt.ArrayLike) -> FloatArray:
+    out: FloatArray = np.array(x, dtype=np.float64)
+    out.flags.writeable = False
+    return out
 
 
 def lyapunov(

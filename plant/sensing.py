@@ -44,7 +44,7 @@ import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -329,12 +329,31 @@ def _divide(num: FloatArray, den: FloatArray) -> FloatArray:
     return out
 
 
-def _point_segment(p: FloatArray, a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Closest point of segment ``[a, b]`` to ``p`` and the distance; all shapes broadcast."""
-    ab = b - a
-    s = np.minimum(np.maximum(_divide(_dot(p - a, ab), _dot(ab, ab)), 0.0), 1.0)
+def _dot_rows(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Dot products of x, y-first vectors ``(2, ...)``: ``a[0] b[0] + a[1] b[1]``, shape (...)."""
+    out: FloatArray = np.vecdot(a, b, axis=0)  # type: ignore[call-overload]
+    return out
+
+
+def _safe_square(v: FloatArray) -> FloatArray:
+    """``|v|²`` with ``inf`` where it is 0, so that ``x / _safe_square(v)`` is 0 there."""
+    square = np.vecdot(v, v)
+    out: FloatArray = np.where(square == 0.0, np.inf, square)
+    return out
+
+
+def _point_segment(
+    p: FloatArray, a: FloatArray, ab: FloatArray, ab_square: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closest point of the segment ``a + s ab`` (``s`` in [0, 1]) to ``p``; shapes broadcast.
+
+    ``ab_square`` is :func:`_safe_square` of ``ab``. Returns the closest point, the offset
+    ``p - closest`` and its length (the distance).
+    """
+    s = np.minimum(np.maximum(np.vecdot(p - a, ab) / ab_square, 0.0), 1.0)
     closest: FloatArray = a + s[..., None] * ab
-    return closest, _norm(p - closest)
+    offset: FloatArray = p - closest
+    return closest, offset, np.sqrt(np.vecdot(offset, offset))
 
 
 def _segment_segment(
@@ -346,17 +365,18 @@ def _segment_segment(
     distance is the least of four point--segment distances; a proper crossing gives 0 at the
     intersection point (touching and collinear overlaps are already 0 among the four).
     """
-    on_a0, dist0 = _point_segment(b0, a0, a1)
-    on_a1, dist1 = _point_segment(b1, a0, a1)
-    on_b0, dist2 = _point_segment(a0, b0, b1)
-    on_b1, dist3 = _point_segment(a1, b0, b1)
+    da, db = a1 - a0, b1 - b0
+    da_square, db_square = _safe_square(da), _safe_square(db)
+    on_a0, _, dist0 = _point_segment(b0, a0, da, da_square)
+    on_a1, _, dist1 = _point_segment(b1, a0, da, da_square)
+    on_b0, _, dist2 = _point_segment(a0, b0, db, db_square)
+    on_b1, _, dist3 = _point_segment(a1, b0, db, db_square)
     dists = (dist0, dist1, dist2, dist3)
     k = np.argmin(np.stack(dists), axis=0)
     dist = np.choose(k, dists)
     pa = np.choose(k[..., None], (on_a0, on_a1, a0, a1))
     pb = np.choose(k[..., None], (b0, b1, on_b0, on_b1))
 
-    da, db = a1 - a0, b1 - b0
     crossing = (_cross(da, b0 - a0) * _cross(da, b1 - a0) < 0.0) & (
         _cross(db, a0 - b0) * _cross(db, a1 - b0) < 0.0
     )
@@ -403,6 +423,7 @@ def _box_inside_depth(
     return np.take_along_axis(g, k, axis=-1)[..., 0], np.take_along_axis(s, k, axis=-1)[..., 0]
 
 
+
 # ----------------------------------------------------------------------------------------------
 # Obstacles as arrays, one group per kind
 # ----------------------------------------------------------------------------------------------
@@ -432,13 +453,35 @@ class _Group:
         out: FloatArray = self.ref + self.velocity * (t[..., None] - self.appear_at)[..., None]
         return out
 
+    @functools.cached_property
+    def _per_link(self) -> tuple[FloatArray, FloatArray, FloatArray, bool]:
+        """``ref``, ``velocity`` and ``appear_at`` shaped (1, n_k, 2), (1, n_k, 2), (1, n_k, 1)."""
+        static = not bool(np.any(self.velocity))
+        return (
+            _readonly(self.ref[None]),
+            _readonly(self.velocity[None]),
+            _readonly(self.appear_at[None, :, None]),
+            static,
+        )
+
+    def at_links(self, t: FloatArray) -> FloatArray:
+        """:meth:`at` with an axis for the links: ``(..., 1, n_k, 2)`` [m] at times ``t (...)``.
+
+        A group that does not move gives its reference points, shape (1, n_k, 2): ``ref + 0``.
+        """
+        ref, velocity, appear_at, static = self._per_link
+        if static:
+            return ref
+        out: FloatArray = ref + velocity * (t[..., None, None, None] - appear_at)
+        return out
+
 
 @dataclass(frozen=True, eq=False)
 class _Packed:
     """A sequence of obstacles as arrays: all of them in order, and one :class:`_Group` per kind.
 
-    ``kinds`` pairs each non-empty group with its core function; ``appearing`` says whether some
-    obstacle appears after ``t = -inf`` (then a time mask is needed).
+    ``kinds`` pairs each non-empty group with its core function; ``last_appearance`` is the
+    latest ``appear_at`` [s] (before it, a time mask is needed).
     """
 
     everything: _Group
@@ -456,8 +499,8 @@ class _Packed:
         )
 
     @functools.cached_property
-    def appearing(self) -> bool:
-        return bool(np.any(self.everything.appear_at > -np.inf))
+    def last_appearance(self) -> float:
+        return float(np.max(self.everything.appear_at, initial=-np.inf))
 
 
 def _readonly(x: npt.ArrayLike) -> FloatArray:
@@ -481,7 +524,8 @@ def _group(members: Sequence[tuple[int, Obstacle]]) -> _Group:
     index.flags.writeable = False
     return _Group(
         index=index,
-        ref=_readonly([r[0] for r in rows]).reshape(-1, 2),
+        # + 0.0 turns a -0.0 coordinate into +0.0, so a static point is exactly ``ref + 0 v``
+        ref=_readonly(np.array([r[0] for r in rows], dtype=float).reshape(-1, 2) + 0.0),
         velocity=_readonly([o.velocity for _, o in members]).reshape(-1, 2),
         appear_at=_readonly([o.appear_at for _, o in members]),
         inflation=_readonly([r[1] for r in rows]),
@@ -512,57 +556,87 @@ def _pack(obstacles: Sequence[Obstacle]) -> _Packed:
     return _pack_cached(tuple(obstacles))
 
 
-_CoreFunction = Callable[["_Group", FloatArray, FloatArray, FloatArray], "_Core"]
+class _Frame(NamedTuple):
+    """The links of a batch of configurations, shaped to broadcast against ``n`` obstacles.
+
+    ``links (..., 2, 2, 2)`` as :func:`link_segments`; ``start``, ``end`` and ``span = end -
+    start`` of shape ``(..., 2, 1, 2)`` [m]; ``span_square`` its :func:`_safe_square`
+    ``(..., 2, 1)`` [m²].
+    """
+
+    links: FloatArray
+    start: FloatArray
+    end: FloatArray
+    span: FloatArray
+    span_square: FloatArray
 
 
-@dataclass(frozen=True)
-class _Core:
+class _Core(NamedTuple):
     """Core distance and closest points of the links to one kind of obstacle.
 
-    ``dist (..., 2, n_k)`` [m] (negative inside a box), ``on_link`` ``(..., 2, n_k, 2)`` and
-    ``on_obstacle`` broadcastable to it [m] (the latter: the point used for the side).
+    ``dist (..., 2, n_k)`` [m] (negative inside a box); ``on_link (..., 2, n_k, 2)`` the closest
+    link point; ``towards`` the vector from it to the obstacle point used for the side, and
+    ``reach`` its length ``(..., 2, n_k)`` [m].
     """
 
     dist: FloatArray
     on_link: FloatArray
-    on_obstacle: FloatArray
+    towards: FloatArray
+    reach: FloatArray
 
 
-def _disc_core(group: _Group, a: FloatArray, b: FloatArray, t: FloatArray) -> _Core:
-    centre = group.at(t)[..., None, :, :]
-    on_link, dist = _point_segment(centre, a, b)
-    return _Core(dist, on_link, centre)
+_CoreFunction = Callable[[_Group, _Frame, FloatArray], _Core]
 
 
-def _segment_core(group: _Group, a: FloatArray, b: FloatArray, t: FloatArray) -> _Core:
-    s0 = group.at(t)[..., None, :, :]
-    on_link, on_obstacle, dist = _segment_segment(a, b, s0, s0 + group.extent)
+def _core(dist: FloatArray, on_link: FloatArray, on_obstacle: FloatArray) -> _Core:
+    towards = on_obstacle - on_link
+    return _Core(dist, on_link, towards, _norm(towards))
+
+
+def _disc_core(group: _Group, frame: _Frame, t: FloatArray) -> _Core:
+    # the offset from the closest link point to the centre is the vector the side is taken on
+    on_link, towards, dist = _point_segment(
+        group.at_links(t), frame.start, frame.span, frame.span_square
+    )
+    return _Core(dist, on_link, towards, dist)
+
+
+def _segment_core(group: _Group, frame: _Frame, t: FloatArray) -> _Core:
+    s0 = group.at_links(t)
+    # near-parallel lines give huge (even inf) line parameters: every one is clipped to [0, 1]
+    # or discarded by a mask, so the overflow is harmless
+    with np.errstate(over="ignore", invalid="ignore"):
+        on_link, on_obstacle, dist = _segment_segment(
+            frame.start, frame.end, s0, s0 + group.extent
+        )
     touching = (dist <= _CONTACT)[..., None]
     on_obstacle = np.where(touching, s0 + 0.5 * group.extent, on_obstacle)
-    return _Core(dist, on_link, on_obstacle)
+    return _core(dist, on_link, on_obstacle)
 
 
-def _box_core(group: _Group, a: FloatArray, b: FloatArray, t: FloatArray) -> _Core:
-    centre = group.at(t)[..., None, :, :]  # (..., 1, n, 2)
+def _box_core(group: _Group, frame: _Frame, t: FloatArray) -> _Core:
+    a, b = frame.start, frame.end
+    centre = group.at_links(t)  # (..., 1, n, 2)
     half, cos, sin = group.extent, np.cos(group.angle), np.sin(group.angle)
     signs = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
     corners = centre[..., None, :] + _rotate(signs * half[:, None, :], cos[:, None], sin[:, None])
-    on_link, on_box, dists = _segment_segment(  # one row per edge: (..., 2, n, 4)
-        a[..., None, :], b[..., None, :], corners, np.roll(corners, -1, axis=-2)
-    )
-    k = np.argmin(dists, axis=-1)
-    dist = np.min(dists, axis=-1)
-    on_link = np.choose(k[..., None], [on_link[..., e, :] for e in range(4)])
-    on_box = np.choose(k[..., None], [on_box[..., e, :] for e in range(4)])
+    with np.errstate(over="ignore", invalid="ignore"):  # see _segment_core
+        on_link, on_box, dists = _segment_segment(  # one row per edge: (..., 2, n, 4)
+            a[..., None, :], b[..., None, :], corners, np.roll(corners, -1, axis=-2)
+        )
+        k = np.argmin(dists, axis=-1)
+        dist = np.min(dists, axis=-1)
+        on_link = np.choose(k[..., None], [on_link[..., e, :] for e in range(4)])
+        on_box = np.choose(k[..., None], [on_box[..., e, :] for e in range(4)])
 
-    local_start = _rotate(a - centre, cos, -sin)
-    local_delta = _rotate(b - a, cos, -sin)
-    depth, s = _box_inside_depth(local_start, local_delta, half)
+        local_start = _rotate(a - centre, cos, -sin)
+        local_delta = _rotate(frame.span, cos, -sin)
+        depth, s = _box_inside_depth(local_start, local_delta, half)
     inside = depth < 0.0
     dist = np.where(inside, depth, dist)
-    on_link = np.where(inside[..., None], a + s[..., None] * (b - a), on_link)
+    on_link = np.where(inside[..., None], a + s[..., None] * frame.span, on_link)
     on_box = np.where(inside[..., None], centre, on_box)
-    return _Core(dist, on_link, on_box)
+    return _core(dist, on_link, on_box)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -574,14 +648,14 @@ def _as_q(q: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(q, dtype=float)
     if arr.ndim == 0 or arr.shape[-1] != 2:
         raise InputError(f"q: expected joint angles of shape (..., 2) [rad], got shape {arr.shape}")
-    if not bool(np.isfinite(arr).all()):
+    if not np.isfinite(arr).all():
         raise InputError(f"q: expected finite joint angles [rad], got {arr[~np.isfinite(arr)][0]}")
     return arr
 
 
 def _as_t(t: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(t, dtype=float)
-    if not bool(np.isfinite(arr).all()):
+    if not np.isfinite(arr).all():
         raise InputError(f"t: expected finite times [s], got {arr[~np.isfinite(arr)][0]}")
     return arr
 
@@ -610,6 +684,11 @@ def obstacle_positions(obstacles: Sequence[Obstacle], t: npt.ArrayLike) -> Float
     return _pack(obstacles).everything.at(_as_t(t))
 
 
+def _column_lengths(arm: ArmLike) -> FloatArray:
+    """The link lengths ``(l1, l2)`` [m] as a read-only column, shape (2, 1)."""
+    return _readonly([[float(x)] for x in arm.lengths])
+
+
 def link_segments(arm: ArmLike, q: npt.ArrayLike) -> FloatArray:
     """End points of the two links' centre lines.
 
@@ -636,31 +715,42 @@ def link_segments(arm: ArmLike, q: npt.ArrayLike) -> FloatArray:
     >>> link_segments(arm, [0.0, 0.0]).tolist()
     [[[0.0, 0.0], [1.2, 0.0]], [[1.2, 0.0], [2.3, 0.0]]]
     """
-    l1, l2 = (float(x) for x in arm.lengths)
-    return _links(np.array([l1, l2]), _as_q(q))
+    return _links(_column_lengths(arm), _as_q(q))
 
 
 def _links(lengths: FloatArray, q: FloatArray) -> FloatArray:
-    """:func:`link_segments` of checked angles ``q (..., 2)``; ``lengths (2,)`` [m]."""
+    """:func:`link_segments` of checked angles ``q (..., 2)``; ``lengths (2, 1)`` [m]."""
     angles = np.cumsum(q, axis=-1)  # (q1, q1 + q2): the links' absolute directions
-    out = np.empty((*q.shape[:-1], 2, 2, 2))
-    base = out[..., 0, 0, :]
-    base.fill(0.0)
+    out = np.zeros((*q.shape[:-1], 2, 2, 2))  # the base stays at the origin
     span = out[..., :, 1, :]  # (..., link, xy): each link's vector, then its end point
     np.cos(angles, out=span[..., 0])
     np.sin(angles, out=span[..., 1])
-    span *= lengths[:, None]
-    out[..., 1, 1, :] += span[..., 0, :]
-    out[..., 1, 0, :] = out[..., 0, 1, :]
+    span *= lengths
+    elbow, tip = out[..., 0, 1, :], out[..., 1, 1, :]
+    np.add(tip, elbow, out=tip)
+    out[..., 1, 0, :] = elbow
     return out
 
 
-@dataclass(frozen=True)
-class _Geometry:
-    links: FloatArray  # (..., 2, 2, 2)
-    clearance: FloatArray  # (..., 2, n)
-    on_link: FloatArray  # (..., 2, n, 2)
-    on_obstacle: FloatArray  # broadcastable to (..., 2, n, 2)
+class _Geometry(NamedTuple):
+    """:class:`_Core` fields of all obstacles (in the caller's order) and the clearance.
+
+    ``clearance (..., 2, n)`` [m] (``+inf`` before an obstacle appears); ``on_link``,
+    ``towards (..., 2, n, 2)``; ``reach (..., 2, n)``; ``links (..., 2, 2, 2)``.
+    """
+
+    links: FloatArray
+    clearance: FloatArray
+    on_link: FloatArray
+    towards: FloatArray
+    reach: FloatArray
+
+
+def _frame(lengths: FloatArray, angles: FloatArray) -> _Frame:
+    links = _links(lengths, angles)
+    start, end = links[..., :, None, 0, :], links[..., :, None, 1, :]  # (..., 2, 1, 2)
+    span = end - start
+    return _Frame(links, start, end, span, _safe_square(span))
 
 
 def _geometry(
@@ -676,33 +766,29 @@ def _geometry(
         batch = np.broadcast_shapes(batch, times.shape)
         angles = np.broadcast_to(angles, (*batch, 2))
         times = np.broadcast_to(times, batch)
-    links = _links(lengths, angles)
-    a, b = links[..., :, None, 0, :], links[..., :, None, 1, :]  # (..., 2, 1, 2)
+    frame = _frame(lengths, angles)
     groups = packed.kinds
-    everything = packed.everything
-    n = everything.index.shape[0]
-    # near-parallel lines give huge (even inf) line parameters: every one is clipped to [0, 1]
-    # or discarded by a mask, so the overflow is harmless
-    with np.errstate(over="ignore", invalid="ignore"):
-        if len(groups) == 1:  # one kind: its core is already in the caller's order
-            group, core_of = groups[0]
-            core = core_of(group, a, b, times)
-            dist, on_link, on_obstacle = core.dist, core.on_link, core.on_obstacle
-        else:
-            dist = np.empty((*batch, 2, n))
-            on_link = np.empty((*batch, 2, n, 2))
-            on_obstacle = np.empty((*batch, 2, n, 2))
-            for group, core_of in groups:
-                core = core_of(group, a, b, times)
-                dist[..., group.index] = core.dist
-                on_link[..., group.index, :] = core.on_link
-                on_obstacle[..., group.index, :] = core.on_obstacle
-    dist = dist - everything.inflation
-    dist -= hw
-    if packed.appearing:
-        appeared = (times[..., None] >= everything.appear_at)[..., None, :]
-        dist = np.where(appeared, dist, np.inf)
-    return _Geometry(links, dist, on_link, on_obstacle)
+    if len(groups) == 1:  # one kind: its core is already in the caller's order
+        group, core_of = groups[0]
+        dist, on_link, towards, reach = core_of(group, frame, times)
+    else:
+        n = packed.everything.index.shape[0]
+        dist = np.empty((*batch, 2, n))
+        reach = np.empty((*batch, 2, n))
+        on_link = np.empty((*batch, 2, n, 2))
+        towards = np.empty((*batch, 2, n, 2))
+        for group, core_of in groups:
+            core = core_of(group, frame, times)
+            dist[..., group.index] = core.dist
+            reach[..., group.index] = core.reach
+            on_link[..., group.index, :] = core.on_link
+            towards[..., group.index, :] = core.towards
+    clearance = dist - packed.everything.inflation
+    clearance -= hw
+    if packed.last_appearance > np.minimum.reduce(times, axis=None, initial=np.inf):
+        appeared = (times[..., None] >= packed.everything.appear_at)[..., None, :]
+        clearance = np.where(appeared, clearance, np.inf)
+    return _Geometry(frame.links, clearance, on_link, towards, reach)
 
 
 def clearances(
@@ -748,71 +834,251 @@ def clearances(
     hw = _number("sensing", "half_width", half_width, lower=0.0, strict=False)
     angles, times = _as_q(q), _as_t(t)
     packed = _pack(obstacles)
-    lengths = np.array([float(x) for x in arm.lengths])
     if not packed.kinds:
         batch = np.broadcast_shapes(angles.shape[:-1], times.shape)
         return np.empty((*batch, 2, 0))
-    return _geometry(lengths, angles, packed, times, hw).clearance
+    return _geometry(_column_lengths(arm), angles, packed, times, hw).clearance
 
 
-def _side(
-    on_link: FloatArray, on_obstacle: FloatArray, joint: FloatArray, direction: FloatArray
-) -> FloatArray:
-    """Cosine between the link point's motion ``z x lever`` and the direction to the obstacle.
+# ----------------------------------------------------------------------------------------------
+# The sonar: per-probe geometry of a flat batch, then one side and one nearest pass
+# ----------------------------------------------------------------------------------------------
+#
+# A probe is a (joint, link, obstacle) triple. For n obstacles the P = 4 n probes are laid out in
+# four blocks of n: (joint 1, link 1), (joint 1, link 2), (joint 2, link 1), (joint 2, link 2);
+# joint 2 does not move link 1, so its block is a placeholder whose clearance is +inf (its
+# inflation is -inf). The first 2 n probes are every (link, obstacle) pair once, link-major as
+# the ``(2, n)`` of :func:`clearances`. Vectors are stored x, y first: (2, N, P). Every array of
+# a call has one shape, so each step is one numpy operation on the whole batch, and the numbers
+# are those of the point--segment geometry above, operation by operation.
 
-    Its sign is that of ``cross(lever, p - x_c)``: > 0 when the obstacle lies on the left of the
-    moving link. Where the link touches the obstacle (no direction) it is ``±1`` by the side the
-    obstacle's core lies on, or 0 on a tie.
+
+class _Probes(NamedTuple):
+    """Geometry of ``N`` configurations at their ``P`` probes.
+
+    ``clearance (N, P)`` [m] (``+inf`` before an obstacle appears and for placeholders);
+    ``lever (2, N, P)`` the closest link point's offset from the probe's joint [m]; ``towards
+    (2, N, P)`` the vector from that point to the obstacle point used for the side and ``reach
+    (N, P)`` its length [m]; ``span (2, N, P)`` the link's vector [m] and ``span_square (N, P)``
+    its squared length [m²].
     """
-    lever = on_link - joint
-    lever = np.where((_norm(lever) <= _CONTACT)[..., None], direction, lever)
-    towards = on_obstacle - on_link
-    cross = _cross(lever, towards)
-    scale = _norm(lever)
-    scale *= _norm(towards)
-    positive = scale > _CONTACT
-    cosine = np.divide(cross, scale, out=np.sign(cross), where=positive)
-    return cosine
+
+    clearance: FloatArray
+    lever: FloatArray
+    towards: FloatArray
+    reach: FloatArray
+    span: FloatArray
+    span_square: FloatArray
 
 
-def _nearest(
-    clearance: FloatArray,
-    side: FloatArray,
-    index: IntArray,
-    sonar_range: float,
-    *,
-    sweep: bool,
-) -> tuple[FloatArray, IntArray]:
-    """Signed distance and obstacle index of the nearest of ``clearance (..., m)``, ``m >= 1``.
+def _zero_d(x: float) -> FloatArray:
+    """A read-only 0-d array: as an operand, cheaper than a Python float on small arrays."""
+    return _readonly(x)
 
-    With ``sweep`` the distance of each obstacle is its clearance divided by the cosine between
-    the link's motion and the direction to the obstacle (``side``): the distance along the way
-    the link sweeps. An obstacle straight ahead of the lever, which rotation neither approaches
-    nor leaves, is then "far" (``±sonar_range``) on both sides, so ``d`` does not jump when it
-    crosses from one side to the other. Ties go to the first candidate.
+
+_ZERO = _zero_d(0.0)
+_ONE = _zero_d(1.0)
+_INF = _zero_d(np.inf)
+_CONTACT_0D = _zero_d(_CONTACT)
+
+
+def _probe_blocks(n: int) -> tuple[IntArray, IntArray]:
+    """Per probe: its obstacle and its (joint, link) block (0..3), shape (4 n,) each."""
+    return np.tile(np.arange(n, dtype=np.intp), 4), np.repeat(np.arange(4, dtype=np.intp), n)
+
+
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """Everything a reading needs that does not depend on the state, as ready-shaped arrays.
+
+    ``lengths (2, 1, 2)`` ``[xy, ., link]`` [m]; ``ends (2, 3 P)``: with ``u (2, N, 2)`` the
+    links' vectors, ``u @ ends`` is each probe's link start, link end and joint position (sums
+    of ``u`` with weights 0 and 1: exact); ``ref``, ``velocity (2, 1, P)``, ``appear_at``,
+    ``inflation (1, P)`` of each probe's obstacle (discs only; ``static``: none moves;
+    ``appearing``: some ``appear_at`` is not 0); ``guard``: link spans may round to zero
+    length (absurdly short links), so their squared length needs the zero guard of
+    :func:`_safe_square`.
     """
+
+    n: int
+    lengths: FloatArray
+    ends: FloatArray
+    discs: bool
+    static: bool
+    appearing: bool
+    guard: bool
+    ref: FloatArray
+    velocity: FloatArray
+    appear_at: FloatArray
+    inflation: FloatArray
+    last_appearance: float
+    half_width: FloatArray
+    sonar_range: FloatArray
+    obstacle_count: IntArray
+
+    @classmethod
+    def build(cls, lengths: tuple[float, float], packed: _Packed, hw: float, delta: float) -> _Plan:
+        everything = packed.everything
+        n = everything.index.shape[0]
+        obstacle, block = _probe_blocks(n)
+        link = block % 2
+        ends = np.zeros((2, 3, 4 * n))  # [link, (start, end, joint), probe]
+        ends[0, 0] = link  # link 2 starts at the elbow, the end of link 1
+        ends[0, 1] = 1.0  # every link's end: link 1's at u1, link 2's at u1 + u2
+        ends[1, 1] = link
+        ends[0, 2] = block >= 2  # joint 2 sits at the elbow
+        inflation = everything.inflation[None, obstacle].copy()
+        inflation[:, 2 * n : 3 * n] = -np.inf  # placeholders: clearance +inf
+        l1, l2 = lengths
+        return cls(
+            n=n,
+            lengths=_readonly(np.broadcast_to(np.array(lengths), (2, 1, 2))),
+            ends=_readonly(ends.reshape(2, 12 * n)),
+            discs=len(packed.kinds) == 1 and packed.discs is not None,
+            static=not bool(np.any(everything.velocity)),
+            appearing=bool(np.any(everything.appear_at)),
+            # (elbow + u2) - elbow and |u|^2 cannot round to 0 for links of these proportions
+            guard=not (min(l1, l2) >= 1e-140 and l2 >= l1 * 2.0**-50),
+            ref=_readonly(everything.ref.T[:, None, obstacle]),
+            velocity=_readonly(everything.velocity.T[:, None, obstacle]),
+            appear_at=_readonly(everything.appear_at[None, obstacle]),
+            inflation=_readonly(inflation),
+            last_appearance=packed.last_appearance,
+            half_width=_zero_d(hw),
+            sonar_range=_zero_d(delta),
+            obstacle_count=np.asarray(n, dtype=np.intp),
+        )
+
+    def disc_probes(self, q: FloatArray, t: FloatArray) -> _Probes:
+        """Probes of angles ``q (N, 2)`` at times ``t`` (0-d or ``(N,)``) among discs only."""
+        probes = 4 * self.n
+        u = np.empty((2, q.shape[0], 2))  # [xy, state, link]: each link's vector l (cos, sin)
+        angles = np.add.accumulate(q, 1)  # (q1, q1 + q2)
+        np.cos(angles, out=u[0])
+        np.sin(angles, out=u[1])
+        u *= self.lengths
+        ends = np.matmul(u, self.ends)
+        start, joint = ends[:, :, :probes], ends[:, :, 2 * probes :]
+        span = ends[:, :, probes : 2 * probes] - start
+        square = _dot_rows(span, span)
+        safe_square = np.where(square == 0.0, np.inf, square) if self.guard else square
+        times = t.reshape(-1, 1) if t.ndim else t  # (N, 1) against (1, P), or one time
+        centre = self.ref
+        if not self.static:
+            elapsed = times - self.appear_at if self.appearing else times  # t - 0 is t
+            centre = centre + self.velocity * elapsed
+        s = _dot_rows(centre - start, span)
+        s /= safe_square
+        np.maximum(s, _ZERO, out=s)
+        np.minimum(s, _ONE, out=s)
+        on_link = start + s * span
+        towards = centre - on_link
+        reach = np.sqrt(_dot_rows(towards, towards))
+        clearance = reach - self.inflation
+        clearance -= self.half_width
+        if self.last_appearance > times.ravel()[times.argmin()]:
+            np.copyto(clearance, _INF, where=times < self.appear_at)
+        on_link -= joint  # the lever
+        return _Probes(clearance, on_link, towards, reach, span, square)
+
+    def general_probes(
+        self, lengths: FloatArray, packed: _Packed, q: FloatArray, t: FloatArray
+    ) -> _Probes:
+        """:meth:`disc_probes` for any obstacles, from the cores of :func:`_geometry`."""
+        n, batch = self.n, q.shape[0]
+        geo = _geometry(lengths, q, packed, t, float(self.half_width))
+        obstacle, block = _probe_blocks(n)
+        pair = (block % 2) * n + obstacle  # (link, obstacle) pair of each probe
+
+        def scalars(x: FloatArray) -> FloatArray:  # (N, 2, n) -> (N, P)
+            out: FloatArray = x.reshape(batch, 2 * n).take(pair, axis=1)
+            return out
+
+        def vectors(x: FloatArray) -> FloatArray:  # (N, 2, n, 2) -> (2, N, P)
+            out: FloatArray = x.reshape(batch, 2 * n, 2).transpose(2, 0, 1).take(pair, axis=2)
+            return out
+
+        links = geo.links  # (N, link, end, xy)
+        span = (links[:, :, 1, :] - links[:, :, 0, :]).transpose(2, 0, 1).take(block % 2, axis=2)
+        joint = np.zeros((2, batch, 4 * n))
+        joint[:, :, 2 * n :] = links[:, 1, 0, :].T[:, :, None]
+        clearance = scalars(geo.clearance)
+        clearance[:, 2 * n : 3 * n] = np.inf
+        lever = vectors(geo.on_link) - joint
+        square = _dot_rows(span, span)
+        return _Probes(clearance, lever, vectors(geo.towards), scalars(geo.reach), span, square)
+
+
+@functools.lru_cache(maxsize=32)
+def _offsets(batch: int, probes: int) -> IntArray:
+    """Flat index offsets ``(N, 2)`` of state ``r``'s joint-1 and joint-2 blocks in ``(N, P)``."""
+    out: IntArray = np.arange(batch, dtype=np.intp)[:, None] * probes + np.array([0, probes // 2])
+    out.flags.writeable = False
+    return out
+
+
+_NONE = np.asarray(-1, dtype=np.intp)
+
+
+class _Readout(NamedTuple):
+    d: FloatArray  # (N, 2)
+    nearest: IntArray  # (N, 2)
+    clearance: FloatArray  # (N,)
+
+
+def _probe_reading(p: _Probes, plan: _Plan, sweep: bool) -> _Readout:
+    """Both joints' signed distances, nearest obstacles and the clearance from the probes.
+
+    The side of a probe is the cosine between the closest point's motion ``z x lever`` and the
+    direction to the obstacle, ``cross(lever, towards) / (|lever| |towards|)``: > 0 when the
+    obstacle lies on the left of the moving link; where the closest point is the joint itself
+    the lever is the link's direction; where the link touches the obstacle it is ``±1`` by the
+    side the obstacle's core lies on, or 0 on a tie. With ``sweep`` each obstacle's distance is
+    its clearance divided by ``|cosine|`` (the distance along the way the link sweeps: one
+    straight ahead of the lever is out of range on both sides, so ``d`` does not jump when it
+    crosses from one side to the other). Each joint's nearest is the least of its block of
+    2 n candidates (ties to the first); ``d`` is its distance, negative on the left.
+    """
+    clearance, lever, towards, reach, span, span_square = p
+    batch, probes = clearance.shape
+    length = np.sqrt(_dot_rows(lever, lever))
+    joint = length <= _CONTACT_0D  # the closest point is the joint: the lever is the link
+    np.copyto(lever, span, where=joint)
+    np.copyto(length, np.sqrt(span_square), where=joint)
+    cross = lever[0] * towards[1]
+    cross -= lever[1] * towards[0]
+    scale = length * reach
+    side = np.divide(cross, scale, out=np.sign(cross), where=scale > _CONTACT_0D)
     if sweep:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            along = np.where(clearance > 0.0, clearance / np.abs(side), clearance)
-        clearance = np.where(np.isnan(along), np.inf, along)
-    m = clearance.shape[-1]
-    k = np.argmin(clearance, axis=-1)
-    flat = k.reshape(-1) + np.arange(0, k.size * m, m)
-    c_min = clearance.reshape(-1)[flat].reshape(k.shape)
-    left = side.reshape(-1)[flat].reshape(k.shape) > 0.0
-    within = c_min <= sonar_range
-    magnitude = np.maximum(c_min, 0.0)  # <= sonar_range where it is used
-    d = np.where(within, np.where(left, -magnitude, magnitude), sonar_range)
-    nearest: IntArray = np.where(within, index[k], -1)
-    return d, nearest
+        cosine = np.abs(side)
+        # clearance / |cos|: +inf where the cosine is 0; the clearance itself where it is <= 0
+        along = np.empty((batch, probes))
+        along.fill(np.inf)
+        np.divide(clearance, cosine, out=along, where=cosine > _ZERO)
+        np.copyto(along, clearance, where=clearance <= _ZERO)
+    else:
+        along = clearance
+    k = along.reshape(batch, 2, probes // 2).argmin(axis=2)
+    k += _offsets(batch, probes)
+    c_min = along.take(k)
+    d = np.maximum(c_min, _ZERO)
+    d = np.copysign(d, _ZERO - side.take(k), out=d)  # negative on the left (side > 0)
+    beyond = c_min > plan.sonar_range
+    np.copyto(d, plan.sonar_range, where=beyond)  # nothing sensed: +sonar_range
+    nearest: IntArray = k % plan.obstacle_count
+    np.copyto(nearest, _NONE, where=beyond)
+    return _Readout(d, nearest, np.minimum.reduce(clearance, 1))
 
 
 @dataclass(frozen=True, eq=False)
 class Sonar:
-    """The arm's sonar for fixed link lengths and obstacles, checked once: :meth:`read` is lean.
+    """The arm's sonar for fixed link lengths, obstacles and options, checked once.
 
-    :func:`sense` checks its arguments and uses one of these (memoised); a simulator that reads
-    the sonar many times builds one and calls :meth:`read` directly.
+    Built once (:meth:`from_arm`), then called per state: ``sonar(t, q)`` gives the
+    :class:`SensorReading` of :func:`sense` -- the same numbers, to the bit -- without re-checking
+    the obstacles and options or re-packing them into arrays: every per-obstacle parameter is laid
+    out once in the shape the reading uses. :func:`sense` builds one (memoised) per call; a
+    simulator that reads the sonar many times holds one.
 
     Parameters
     ----------
@@ -834,9 +1100,13 @@ class Sonar:
 
     Examples
     --------
-    >>> sonar = Sonar((1.2, 1.1), (Disc(center=(0.6, 0.5), radius=0.1),), sweep=False)
-    >>> sonar.read(np.array([0.0, 0.0]), np.array(0.0)).d.round(4).tolist()
+    >>> from types import SimpleNamespace
+    >>> arm = SimpleNamespace(lengths=(1.2, 1.1))
+    >>> sonar = Sonar.from_arm(arm, [Disc(center=(0.6, 0.5), radius=0.1)], sweep=False)
+    >>> sonar(0.0, [0.0, 0.0]).d.round(4).tolist()
     [-0.38, -0.661]
+    >>> sonar(0.0, [[0.0, 0.0], [0.5, 0.0]]).nearest.tolist()
+    [[0, 0], [0, 0]]
     """
 
     lengths: tuple[float, float]
@@ -853,70 +1123,98 @@ class Sonar:
         )
         if len(lengths) != 2:
             raise InputError(f"sense: lengths: expected two link lengths [m], got {self.lengths!r}")
+        object.__setattr__(self, "sweep", bool(self.sweep))
         object.__setattr__(self, "sonar_range", delta)
         object.__setattr__(self, "half_width", hw)
         object.__setattr__(self, "lengths", lengths)
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        object.__setattr__(self, "_packed", _pack(self.obstacles))
-        object.__setattr__(self, "_lengths", _readonly(lengths))
-        n = len(self.obstacles)
-        object.__setattr__(self, "_index", np.tile(np.arange(n, dtype=np.intp), 2))
+        packed = _pack(self.obstacles)
+        object.__setattr__(self, "_packed", packed)
+        object.__setattr__(self, "_lengths", _readonly([[v] for v in lengths]))
+        object.__setattr__(self, "_plan", _Plan.build((lengths[0], lengths[1]), packed, hw, delta))
+
+    @classmethod
+    def from_arm(
+        cls,
+        arm: ArmLike,
+        obstacles: Sequence[Obstacle],
+        *,
+        sonar_range: float = 2.8,
+        half_width: float = 0.02,
+        sweep: bool = True,
+    ) -> Sonar:
+        """The sonar of ``arm`` (its link lengths) among ``obstacles``; options as :func:`sense`.
+
+        Examples
+        --------
+        >>> from types import SimpleNamespace
+        >>> Sonar.from_arm(SimpleNamespace(lengths=(1.2, 1.1)), []).sonar_range
+        2.8
+        """
+        return cls(
+            (arm.lengths[0], arm.lengths[1]),
+            tuple(obstacles),
+            sonar_range=sonar_range,
+            half_width=half_width,
+            sweep=sweep,
+        )
+
+    def __call__(self, t: npt.ArrayLike, q: npt.ArrayLike) -> SensorReading:
+        """The reading at times ``t`` and joint angles ``q`` (see :func:`sense` for the fields).
+
+        Parameters
+        ----------
+        t : array_like, shape (...)
+            Times [s], finite; broadcasts with ``q``'s leading axes.
+        q : array_like, shape (..., 2)
+            Joint angles [rad], finite.
+
+        Returns
+        -------
+        SensorReading
+
+        Raises
+        ------
+        fuzzyrled.errors.InputError
+            ``q`` not of shape (..., 2), or a non-finite angle or time.
+        """
+        return self.read(_as_q(q), _as_t(t))
 
     def read(self, q: FloatArray, t: FloatArray) -> SensorReading:
         """The reading at finite angles ``q (..., 2)`` [rad] and times ``t`` (broadcasting) [s].
 
-        Unchecked: :func:`sense` is the checked entry point. See it for the meaning of the
-        fields.
+        Unchecked: ``sonar(t, q)`` is the checked entry point. See :func:`sense` for the
+        meaning of the fields.
         """
-        packed: _Packed = self._packed  # type: ignore[attr-defined]
-        if not packed.kinds:
-            batch = np.broadcast_shapes(q.shape[:-1], np.shape(t))
+        batch = q.shape[:-1]
+        if t.ndim and t.shape != batch:  # a single time broadcasts by itself
+            batch = np.broadcast_shapes(batch, t.shape)
+            q = np.broadcast_to(q, (*batch, 2))
+            t = np.broadcast_to(t, batch)
+        size = math.prod(batch)
+        plan: _Plan = self._plan  # type: ignore[attr-defined]
+        if plan.n == 0 or size == 0:
             return SensorReading(
                 d=np.full((*batch, 2), self.sonar_range),
                 clearance=np.full(batch, np.inf),
                 nearest=np.full((*batch, 2), -1, dtype=np.intp),
                 collided=np.zeros(batch, dtype=bool),
             )
-        geo = _geometry(self._lengths, q, packed, t, self.half_width)  # type: ignore[attr-defined]
-        return _reading(geo, self._index, self.sonar_range, self.sweep)  # type: ignore[attr-defined]
+        flat_q = q.reshape(size, 2)
+        flat_t = t.reshape(size) if t.ndim else t
+        if plan.discs:
+            probes = plan.disc_probes(flat_q, flat_t)
+        else:
+            probes = plan.general_probes(self._lengths, self._packed, flat_q, flat_t)  # type: ignore[attr-defined]
+        d, nearest, clearance = _probe_reading(probes, plan, self.sweep)
+        collided = clearance <= _ZERO
+        return SensorReading(
+            d=d.reshape(*batch, 2),
+            clearance=clearance.reshape(batch),
+            nearest=nearest.reshape(*batch, 2),
+            collided=collided.reshape(batch),
+        )
 
-
-def _reading(geo: _Geometry, index: IntArray, sonar_range: float, sweep: bool) -> SensorReading:
-    """Both joints' signed distances from one geometry (one side and one nearest pass)."""
-    links, c, on_link = geo.links, geo.clearance, geo.on_link
-    batch, n = c.shape[:-2], c.shape[-1]
-    # joint axis j: joint 1 (base, both links) and joint 2 (elbow, link 2 only); the lever of a
-    # link point is its offset from the joint, the link direction where it is the joint itself
-    lever = np.empty((*batch, 2, 2, n, 2))
-    lever[..., 0, :, :, :] = on_link
-    np.subtract(on_link, links[..., 1, None, None, 0, :], out=lever[..., 1, :, :, :])
-    contact = _norm(lever) <= _CONTACT
-    if contact.any():
-        direction = links[..., 1, :] - links[..., 0, :]  # (..., link, xy)
-        joint_dir = np.empty((*batch, 2, 2, 1, 2))
-        joint_dir[..., 0, :, 0, :] = direction
-        joint_dir[..., 1, :, 0, :] = direction[..., 1:2, :]
-        lever = np.where(contact[..., None], joint_dir, lever)
-    towards = geo.on_obstacle - on_link  # (..., link, n, xy), the same for both joints
-    cross = _cross(lever, towards[..., None, :, :, :])
-    scale = _norm(lever)
-    scale *= _norm(towards)[..., None, :, :]
-    side = np.divide(cross, scale, out=np.sign(cross), where=scale > _CONTACT)
-    candidates = np.empty((*batch, 2, 2, n))
-    candidates[..., 0, :, :] = c
-    candidates[..., 1, 0, :] = np.inf  # joint 2 does not move link 1
-    candidates[..., 1, 1, :] = c[..., 1, :]
-    d, nearest = _nearest(
-        candidates.reshape(*batch, 2, 2 * n),
-        side.reshape(*batch, 2, 2 * n),
-        index,
-        sonar_range,
-        sweep=sweep,
-    )
-    clearance = np.asarray(np.min(c, axis=(-2, -1)))
-    return SensorReading(
-        d=d, clearance=clearance, nearest=nearest, collided=np.asarray(clearance <= 0.0)
-    )
 
 
 @functools.lru_cache(maxsize=64)

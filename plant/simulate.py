@@ -91,9 +91,9 @@ if TYPE_CHECKING:
     from plant.baselines import PotentialField
     from plant.motor import Motors
     from plant.planner import FuzzyPlanner
-    from plant.robust import ControlOutput, NominalModel, RobustGains
+    from plant.robust import ControlOutput, NominalModel, RobustController, RobustGains
     from plant.scenario import Scenario
-    from plant.sensing import Obstacle, SensorReading
+    from plant.sensing import Obstacle, SensorReading, Sonar
 
 __all__ = [
     "ClosedLoop",
@@ -423,6 +423,9 @@ class ClosedLoop:
     kind: str = "paper"
     potential: PotentialField | None = None
     members: Members | None = None
+    _sonars: tuple[Sonar, ...] = field(init=False, repr=False, compare=False)
+    _controller: RobustController = field(init=False, repr=False, compare=False)
+    _goal: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in _CONTROLLER_KINDS:
@@ -432,6 +435,25 @@ class ClosedLoop:
             )
         if self.kind == "apf" and self.potential is None:
             raise SimulationConfigError("controller kind 'apf' needs a potential field")
+        from plant.robust import RobustController
+        from plant.sensing import Sonar
+
+        # built once: the sonar of each obstacle set, the controller, the goal as an array
+        sonars = tuple(
+            Sonar.from_arm(
+                self.arm,
+                obstacles,
+                sonar_range=self.sonar_range,
+                half_width=self.half_width,
+                sweep=self.sweep,
+            )
+            for obstacles, _ in self._obstacle_groups()
+        )
+        object.__setattr__(self, "_sonars", sonars)
+        object.__setattr__(self, "_controller", RobustController(self.nominal, self.gains))
+        goal = np.array(self.q_goal, dtype=float)
+        goal.flags.writeable = False
+        object.__setattr__(self, "_goal", goal)
 
     @classmethod
     def from_scenario(
@@ -543,20 +565,18 @@ class ClosedLoop:
 
     def sense(self, t: npt.ArrayLike, x: FloatArray) -> SensorReading:
         """Sensor reading at state ``x`` (..., 8) and time ``t`` [s]."""
-        from plant.sensing import SensorReading, sense
+        from plant.sensing import SensorReading
 
         groups = self._obstacle_groups()
+        sonars = self._sonars
         q = x[..., 0:2]
-        options = {"sonar_range": self.sonar_range, "half_width": self.half_width}
         if len(groups) == 1:
-            return sense(self.arm, q, groups[0][0], t, sweep=self.sweep, **options)
+            return sonars[0](t, q)
         times = np.broadcast_to(np.asarray(t, dtype=float), q.shape[:-1])
         d, nearest = np.empty(q.shape), np.empty(q.shape, dtype=np.intp)
         clearance, collided = np.empty(q.shape[:-1]), np.empty(q.shape[:-1], dtype=bool)
-        for obstacles, rows in groups:
-            part = sense(
-                self.arm, q[..., rows, :], obstacles, times[..., rows], sweep=self.sweep, **options
-            )
+        for (_, rows), sonar in zip(groups, sonars, strict=True):
+            part = sonar(times[..., rows], q[..., rows, :])
             d[..., rows, :], nearest[..., rows, :] = part.d, part.nearest
             clearance[..., rows], collided[..., rows] = part.clearance, part.collided
         return SensorReading(d=d, clearance=clearance, nearest=nearest, collided=collided)
@@ -594,24 +614,20 @@ class ClosedLoop:
 
     def planner_force(self, reading: SensorReading, x: FloatArray) -> FloatArray:
         """The fuzzy planner's ``F_art`` (..., 2) [N m] for a reading already taken at ``x``."""
-        return self.planner(reading.d, x[..., 0:2] - np.asarray(self.q_goal))
+        return self.planner(reading.d, x[..., 0:2] - self._goal)
 
     def control(self, x: FloatArray, f_art: FloatArray) -> ControlOutput:
         """Controller output at state ``x`` (..., 8) with artificial force ``f_art``."""
+        goal = self._goal
         if self.kind == "torque_only":
-            from plant.baselines import torque_only_control as law
-        else:
-            from plant.robust import control as law
+            from plant.baselines import torque_only_control
 
-        return law(
-            x[..., 0:2],
-            x[..., 2:4],
-            x[..., 4:6],
-            x[..., 6:8],
-            f_art,
-            nominal=self.nominal,
-            gains=self.gains,
-            q_goal=np.asarray(self.q_goal),
+            return torque_only_control(
+                x[..., 0:2], x[..., 2:4], x[..., 4:6], x[..., 6:8], f_art,
+                nominal=self.nominal, gains=self.gains, q_goal=goal,
+            )
+        return self._controller(
+            x[..., 0:2], x[..., 2:4], x[..., 4:6], x[..., 6:8], f_art, q_goal=goal
         )
 
     def plant_rate(self, t: npt.ArrayLike, y: FloatArray, voltage: FloatArray) -> FloatArray:

@@ -369,3 +369,68 @@ def test_a_joint_array_of_the_wrong_shape_is_rejected() -> None:
         TwoLinkArm().mass_matrix([0.1, 0.2, 0.3])
     with pytest.raises(InputError, match="tau"):
         TwoLinkArm().forward_dynamics([0.1, 0.2], [0.0, 0.0], 1.0)
+
+
+# --------------------------------------------------------------------------- lean hot paths
+
+
+def test_forward_dynamics_of_a_batch_equals_each_state_alone_to_the_bit() -> None:
+    arm = TwoLinkArm(payload=0.5, viscous=(2.0, 1.0), coulomb=(1.0, 0.5))
+    rng = np.random.default_rng(3)
+    q, qd, tau, tau_d = rng.uniform(-3.0, 3.0, (4, 64, 2))
+    batch = arm.forward_dynamics(q, qd, tau, tau_d=tau_d)
+    for b in range(0, 64, 9):
+        np.testing.assert_array_equal(
+            arm.forward_dynamics(q[b], qd[b], tau[b], tau_d=tau_d[b]), batch[b]
+        )
+    # the state slices a simulator passes (views of one (N, 8) array) give the same numbers
+    x = np.concatenate([q, qd, tau, tau_d], axis=-1)
+    sliced = arm.forward_dynamics(x[:, 0:2], x[:, 2:4], x[:, 4:6], tau_d=x[:, 6:8])
+    np.testing.assert_array_equal(sliced, batch)
+
+
+@pytest.mark.parametrize(
+    ("q_shape", "qd_shape", "tau_d"),
+    [((5, 2), (2,), 0.3), ((2,), (5, 2), [0.3, -0.1]), ((3, 1, 2), (4, 2), 0.0)],
+)
+def test_forward_dynamics_broadcasts_its_arguments_like_the_assembled_equation(
+    q_shape: tuple[int, ...], qd_shape: tuple[int, ...], tau_d: object
+) -> None:
+    arm = ARMS["general"]
+    rng = np.random.default_rng(4)
+    q, qd = rng.uniform(-2.0, 2.0, q_shape), rng.uniform(-2.0, 2.0, qd_shape)
+    tau = np.array([3.0, -1.0])
+    got = arm.forward_dynamics(q, qd, tau, tau_d=tau_d)
+    qb, qdb = np.broadcast_arrays(q, qd)
+    rhs = tau - np.asarray(tau_d) - arm.gravity(qb) - arm.friction(qdb)
+    rhs = rhs - np.einsum("...ij,...j->...i", arm.coriolis(qb, qdb), qdb)
+    np.testing.assert_allclose(got, solve2(arm.mass_matrix(qb), rhs), rtol=1e-12, atol=1e-12)
+
+
+def test_gravity_and_friction_of_any_batch_shape_match_single_states() -> None:
+    arm = ARMS["general"]
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-3.0, 3.0, (3, 4, 2))
+    gravity, friction = arm.gravity(q), TwoLinkArm(viscous=(2.0, 1.0), coulomb=(1.0, 0.5))
+    for index in [(0, 0), (2, 3), (1, 2)]:
+        np.testing.assert_array_equal(arm.gravity(q[index]), gravity[index])
+        np.testing.assert_array_equal(friction.friction(q[index]), friction.friction(q)[index])
+
+
+def test_shape_cache_builds_once_per_shape_and_stays_bounded() -> None:
+    from plant.arm import ShapeCache, spread
+
+    built: list[tuple[int, ...]] = []
+
+    def make(shape: tuple[int, ...]) -> np.ndarray:
+        built.append(shape)
+        return spread(np.array([1.0, 2.0]), shape)
+
+    cache = ShapeCache(make, size=2)
+    first = cache((3, 2))
+    assert cache((3, 2)) is first and built == [(3, 2)]
+    assert not first.flags.writeable and first.tolist() == [[1.0, 2.0]] * 3
+    cache((1, 2))
+    cache((4, 2))  # a third shape: the cache starts over rather than grow
+    cache((3, 2))
+    assert built == [(3, 2), (1, 2), (4, 2), (3, 2)]

@@ -186,3 +186,17 @@ def test_back_emf_constant_different_from_torque_constant_breaks_the_balance_by_
     scale = np.abs(supplied) + np.abs(mismatch) + np.sum(np.abs(_voltage(t) * x[:, 4:6]), -1)
     np.testing.assert_array_less(np.abs(de_dt - supplied - mismatch), 1e-6 * scale)
     assert np.max(np.abs(mismatch)) > 1.0  # the term is not negligible
+
+
+def test_current_rate_of_differently_shaped_arguments_broadcasts_elementwise() -> None:
+    m = Motors(resistance=(1.5, 1.7), inductance=(4e-3, 5e-3))
+    rng = np.random.default_rng(0)
+    current, voltage = rng.normal(size=(6, 2)), rng.normal(size=(2,))
+    qd = rng.normal(size=(3, 1, 2))
+    got = m.current_rate(current, qd, voltage, u_d=0.25)
+    assert got.shape == (3, 6, 2)
+    r, ell = np.array([1.5, 1.7]), np.array([4e-3, 5e-3])
+    want = (voltage - 0.25 - r * current - np.asarray(m.emf_constant) * qd) / ell
+    np.testing.assert_allclose(got, want, rtol=1e-13)
+    # and the torque of a batch is that of each state, whatever shapes came before
+    np.testing.assert_array_equal(m.torque(current)[4], m.torque(current[4]))

@@ -147,3 +147,41 @@ def test_mirroring_the_scene_flips_the_force(
     # the paper's table is antisymmetric: obstacle and goal on the other side -> opposite force
     dd, ee = np.array(d), np.array(e)
     np.testing.assert_allclose(paper(-dd, -ee), -paper(dd, ee), atol=1e-12)
+
+
+# ------------------------------------------------------------------ the direct kernel call
+
+
+def test_direct_kernel_call_gives_each_joint_the_controllers_own_value(
+    paper: FuzzyPlanner,
+) -> None:
+    import fuzzyrled
+
+    ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
+    rng = np.random.default_rng(0)
+    d, e = rng.uniform(-3.0, 3.0, (3, 5, 2)), rng.uniform(-3.5, 3.5, (3, 5, 2))
+    got = paper(d, e)
+    assert got.shape == (3, 5, 2)
+    want = ctl({"d": d.reshape(-1), "e": e.reshape(-1)})["F"].reshape(3, 5, 2)
+    np.testing.assert_allclose(got, want * np.array([150.0, 60.0]), rtol=0, atol=1e-10)
+
+
+def test_huge_but_finite_inputs_take_the_kernel_and_are_clamped(paper: FuzzyPlanner) -> None:
+    np.testing.assert_array_equal(
+        paper([1e300, -1e300], [1e300, -1e300]), paper([2.8, -2.8], [3.3, -3.3])
+    )
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_a_non_finite_input_anywhere_in_a_batch_is_refused(
+    paper: FuzzyPlanner, bad: float
+) -> None:
+    d = np.zeros((4, 2))
+    e = np.zeros((4, 2))
+    e[2, 1] = bad
+    with pytest.raises(InputError, match="finite"):
+        paper(d, e)
+
+
+def test_an_empty_batch_gives_an_empty_force(paper: FuzzyPlanner) -> None:
+    assert paper(np.zeros((0, 2)), np.zeros((0, 2))).shape == (0, 2)

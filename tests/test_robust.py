@@ -12,7 +12,15 @@ from scipy.integrate import solve_ivp
 from fuzzyrled.errors import InputError, RulesetError
 from plant.arm import TwoLinkArm
 from plant.motor import Motors
-from plant.robust import ControlOutput, NominalModel, RobustGains, control, lyapunov, robust_term
+from plant.robust import (
+    ControlOutput,
+    NominalModel,
+    RobustController,
+    RobustGains,
+    control,
+    lyapunov,
+    robust_term,
+)
 
 ARM = TwoLinkArm(payload=0.5, viscous=(0.6, 0.3), coulomb=(0.4, 0.2), coulomb_velocity=0.05)
 MOTORS = Motors(ke=(0.24, 0.28))  # K_e ≠ K_T on purpose: the identities here do not need K_e = K_T
@@ -58,9 +66,12 @@ def test_robust_term_is_bounded_by_rho_and_points_along_x(
     x: np.ndarray, rho: np.ndarray, eps: float
 ) -> None:
     gamma = robust_term(x, rho, eps)
-    w_norm = np.linalg.norm(rho * x)
-    assert np.linalg.norm(gamma) <= rho.max() * w_norm / (w_norm + eps) * (1 + 1e-12) + 1e-300
-    assert np.linalg.norm(gamma) < rho.max() or rho.max() == 0.0
+    # hypot, not linalg.norm: the squares of tiny vectors underflow (regression: x = (3e-162, 0)
+    # made the oracle's norm 3 % short of the true one)
+    w_norm = float(np.hypot(*(rho * x)))
+    gamma_norm = float(np.hypot(*gamma))
+    assert gamma_norm <= rho.max() * w_norm / (w_norm + eps) * (1 + 1e-12) + 1e-300
+    assert gamma_norm < rho.max() or rho.max() == 0.0
     assert float(gamma @ x) >= 0.0
     # worst-case uncertainty in the ellipsoid ‖Δ/ρ‖ ≤ 1 gains less than ε:
     if w_norm > 0:
@@ -393,3 +404,65 @@ def test_closed_loop_with_exact_model_and_no_force_brings_the_arm_to_rest() -> N
     v = lyapunov(q, -qd, i_d - current, arm=ARM, motors=MOTORS)
     assert v[-1] < 1e-3 * v[0]
     assert np.linalg.norm(qd[-1]) < 0.05
+
+
+# --------------------------------------------------------------------------- the lean controller
+
+FIELDS = ("a", "i_d", "i_d_rate", "eta", "voltage", "gamma1", "gamma2")
+GAIN_SETS = {
+    "default": RobustGains(),
+    "no coupling": RobustGains(coupling=False, rho1=(0.0, 4.0), rho2=0.0),
+    "tracking": RobustGains(tracking=(2.0, 1.5), eps1=2.0),
+}
+
+
+@pytest.mark.parametrize("limits", [False, True])
+@pytest.mark.parametrize("name", sorted(GAIN_SETS))
+def test_controller_object_equals_the_control_function_to_the_bit(name: str, limits: bool) -> None:
+    motors = Motors(voltage_limit=40.0, current_limit=8.0) if limits else MOTORS
+    nominal = NominalModel.from_plant(ARM, motors, mass_factor=0.9, resistance=1.1, ke=1.05)
+    controller = RobustController(nominal, GAIN_SETS[name])
+    q, qd, current, f_art = states(40, seed=5)
+    z = current[::-1].copy()
+    for index in (slice(None), 7, slice(3, 4)):
+        got = controller(q[index], qd[index], current[index], z[index], f_art[index], q_goal=GOAL)
+        want = control(
+            q[index], qd[index], current[index], z[index], f_art[index],
+            nominal=nominal, gains=GAIN_SETS[name], q_goal=GOAL,
+        )
+        for field in FIELDS:
+            np.testing.assert_array_equal(getattr(got, field), getattr(want, field), field)
+
+
+@pytest.mark.parametrize("name", sorted(GAIN_SETS))
+def test_each_state_of_a_batch_gets_the_numbers_it_gets_alone(name: str) -> None:
+    q, qd, current, f_art = states(24, seed=6)
+    z = 0.5 * current
+    shaped = [x.reshape(2, 3, 4, 2) for x in (q, qd, current, z, f_art)]
+    batch = control(*shaped, nominal=EXACT, gains=GAIN_SETS[name], q_goal=GOAL)
+    for b in (0, 5, 23):
+        one = control(
+            q[b], qd[b], current[b], z[b], f_art[b], nominal=EXACT, gains=GAIN_SETS[name],
+            q_goal=GOAL,
+        )
+        for field in FIELDS:
+            got = getattr(batch, field).reshape(24, 2)[b]
+            np.testing.assert_array_equal(got, getattr(one, field), field)
+
+
+def test_voltage_is_the_sum_of_its_terms_with_and_without_coupling() -> None:
+    q, qd, current, f_art = states(30, seed=7)
+    z = np.zeros_like(current)
+    for coupling in (True, False):
+        gains = RobustGains(coupling=coupling)
+        out = control(q, qd, current, z, f_art, nominal=EXACT, gains=gains)
+        k1 = np.asarray(MOTORS.torque_constant)
+        want = (
+            np.asarray(MOTORS.resistance) * current
+            + np.asarray(MOTORS.inductance) * out.i_d_rate
+            + np.asarray(MOTORS.emf_constant) * qd
+            + np.asarray(gains.kp) * out.eta
+            + robust_term(out.eta, gains.rho2, gains.eps2)
+            + (k1 * out.a if coupling else 0.0)
+        )
+        np.testing.assert_allclose(out.voltage, want, rtol=1e-12, atol=1e-12)

@@ -22,6 +22,8 @@ from plant.sensing import (
     Disc,
     Obstacle,
     Segment,
+    SensorReading,
+    Sonar,
     clearances,
     link_segments,
     obstacle_positions,
@@ -627,3 +629,190 @@ def test_sweep_distance_is_continuous_as_an_obstacle_crosses_the_link_line() -> 
     force = ctl({"d": swept_d, "e": 0.0})["F"]
     assert np.abs(np.diff(force)).max() < 0.05
     assert np.abs(np.diff(ctl({"d": literal_d, "e": 0.0})["F"])).max() > 0.5
+
+
+# ---------------------------------------------------------------------- the Sonar fast path
+
+SONAR_SETS: dict[str, tuple[Obstacle, ...]] = {
+    "paper": (
+        Disc(center=(1.9, 1.4), radius=0.15, velocity=(0.0, -0.3)),
+        Disc(center=(3.4, 0.2), radius=0.15),
+    ),
+    "discs appearing": (
+        Disc(center=(0.6, 0.5), radius=0.1),
+        Disc(center=(-0.5, 0.8), radius=0.3, appear_at=1.0),
+        Disc(center=(0.0, -1.5), radius=0.2, velocity=(0.3, 0.3), appear_at=-0.5),
+    ),
+    "static discs": (Disc(center=(1.0, 1.0), radius=0.2), Disc(center=(-1.0, 0.5), radius=0.1)),
+    "mixed": (
+        Disc(center=(0.6, 0.5), radius=0.1),
+        Segment(start=(1.5, -2.0), end=(2.0, 2.0), thickness=0.1),
+        Box(center=(-1.2, 1.2), size=(0.6, 0.3), angle=-0.3, appear_at=2.0),
+    ),
+}
+
+
+def _assert_same_reading(got: SensorReading, want: SensorReading) -> None:
+    for name in ("d", "clearance", "nearest", "collided"):
+        a, b = getattr(got, name), getattr(want, name)
+        assert a.shape == b.shape and a.dtype == b.dtype, name
+        np.testing.assert_array_equal(a, b, err_msg=name)
+
+
+@pytest.mark.parametrize("sweep", [True, False])
+@pytest.mark.parametrize("kind", sorted(SONAR_SETS))
+def test_sonar_call_equals_sense_to_the_bit(kind: str, sweep: bool) -> None:
+    obstacles = SONAR_SETS[kind]
+    sonar = Sonar.from_arm(ARM, obstacles, sonar_range=2.5, half_width=0.03, sweep=sweep)
+    rng = np.random.default_rng(0)
+    cases = [
+        (rng.uniform(-math.pi, math.pi, 2), 0.7),
+        (rng.uniform(-math.pi, math.pi, (1, 2)), 2.5),
+        (rng.uniform(-math.pi, math.pi, (37, 2)), rng.uniform(0.0, 3.0, 37)),
+        (rng.uniform(-math.pi, math.pi, (3, 4, 2)), 1.5),
+        (rng.uniform(-math.pi, math.pi, (4, 2)), rng.uniform(0.0, 3.0, (5, 4))),  # t broadcasts
+    ]
+    for q, t in cases:
+        want = sense(ARM, q, obstacles, t, sonar_range=2.5, half_width=0.03, sweep=sweep)
+        _assert_same_reading(sonar(t, q), want)
+        _assert_same_reading(sonar.read(np.asarray(q), np.asarray(t, dtype=float)), want)
+
+
+@pytest.mark.parametrize("sweep", [True, False])
+@pytest.mark.parametrize("kind", ["paper", "discs appearing", "static discs"])
+def test_disc_fast_path_equals_the_general_path_to_the_bit(kind: str, sweep: bool) -> None:
+    from plant.sensing import _probe_reading
+
+    sonar = Sonar.from_arm(ARM, SONAR_SETS[kind], sweep=sweep)
+    plan = sonar._plan  # type: ignore[attr-defined]
+    assert plan.discs
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-math.pi, math.pi, (200, 2))
+    q[:4] = [[0.0, 0.0], [math.pi, 0.0], [0.7, math.pi], [1.6, 0.1]]  # folded, straight
+    for t in (np.asarray(0.0), np.asarray(1.7), rng.uniform(-1.0, 3.0, 200)):
+        fast = _probe_reading(plan.disc_probes(q, t), plan, sweep)
+        general = _probe_reading(
+            plan.general_probes(sonar._lengths, sonar._packed, q, t),  # type: ignore[attr-defined]
+            plan,
+            sweep,
+        )
+        for a, b in zip(fast, general, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def _reference_reading(
+    q: tuple[float, float], discs: tuple[Disc, ...], t: float, *, sweep: bool
+) -> tuple[list[float], list[int], float]:
+    """The documented reading of one state among discs, in plain Python (module docstring)."""
+    l1, l2 = ARM.lengths
+    elbow = (l1 * math.cos(q[0]), l1 * math.sin(q[0]))
+    tip = (elbow[0] + l2 * math.cos(q[0] + q[1]), elbow[1] + l2 * math.sin(q[0] + q[1]))
+    links = [((0.0, 0.0), elbow), (elbow, tip)]
+    joints = [(0.0, 0.0), elbow]
+    clear_min = math.inf
+    d_out, nearest_out = [], []
+    for j in (0, 1):
+        best: tuple[float, float, int] | None = None  # (along, side, obstacle)
+        for link in (0, 1) if j == 0 else (1,):
+            a, b = links[link]
+            for k, disc in enumerate(discs):
+                c = (
+                    disc.center[0] + disc.velocity[0] * (t - disc.appear_at),
+                    disc.center[1] + disc.velocity[1] * (t - disc.appear_at),
+                )
+                ab = (b[0] - a[0], b[1] - a[1])
+                s = ((c[0] - a[0]) * ab[0] + (c[1] - a[1]) * ab[1]) / (ab[0] ** 2 + ab[1] ** 2)
+                s = min(max(s, 0.0), 1.0)
+                p = (a[0] + s * ab[0], a[1] + s * ab[1])
+                towards = (c[0] - p[0], c[1] - p[1])
+                dist = math.hypot(*towards)
+                clearance = dist - disc.radius - HW if t >= disc.appear_at else math.inf
+                clear_min = min(clear_min, clearance)
+                lever = (p[0] - joints[j][0], p[1] - joints[j][1])
+                if math.hypot(*lever) <= 1e-12:
+                    lever = ab
+                cross = lever[0] * towards[1] - lever[1] * towards[0]
+                scale = math.hypot(*lever) * dist
+                side = cross / scale if scale > 1e-12 else float(np.sign(cross))
+                along = clearance
+                if sweep and clearance > 0.0:
+                    along = clearance / abs(side) if side != 0.0 else math.inf
+                if best is None or along < best[0]:
+                    best = (along, side, k)
+        assert best is not None
+        along, side, k = best
+        if along <= 2.8:
+            d_out.append(-max(along, 0.0) if side > 0.0 else max(along, 0.0))
+            nearest_out.append(k)
+        else:
+            d_out.append(2.8)
+            nearest_out.append(-1)
+    return d_out, nearest_out, clear_min
+
+
+@pytest.mark.parametrize("sweep", [True, False])
+def test_sonar_matches_a_per_state_reference_of_the_documented_rule(sweep: bool) -> None:
+    discs = SONAR_SETS["discs appearing"] + SONAR_SETS["paper"]
+    sonar = Sonar.from_arm(ARM, discs, sweep=sweep)
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-math.pi, math.pi, (150, 2))
+    q[:3] = [[0.0, 0.0], [0.0, math.pi / 2], [math.pi, -math.pi / 2]]
+    t = rng.uniform(0.0, 3.0, 150)
+    reading = sonar(t, q)
+    for b in range(150):
+        d, nearest, clearance = _reference_reading(
+            (float(q[b, 0]), float(q[b, 1])), discs, float(t[b]), sweep=sweep
+        )
+        np.testing.assert_allclose(reading.d[b], d, rtol=1e-12, atol=1e-12)
+        assert reading.nearest[b].tolist() == nearest
+        assert reading.clearance[b] == pytest.approx(clearance, rel=1e-12, abs=1e-12)
+
+
+def test_disc_behind_the_base_is_sided_by_the_direction_of_link_1() -> None:
+    # closest point of link 1 is the base itself: the lever is link 1's direction (+x), and the
+    # disc above that line is on the left of joint 1
+    sonar = Sonar.from_arm(ARM, [Disc(center=(-0.5, 0.3), radius=0.1)], sweep=False)
+    reading = sonar(0.0, STRAIGHT)
+    assert reading.d[0] == pytest.approx(-(math.hypot(0.5, 0.3) - 0.1 - HW))
+    assert reading.d[1] == pytest.approx(-(math.hypot(1.7, 0.3) - 0.1 - HW))
+
+
+def test_sonar_of_an_empty_batch_keeps_the_shapes() -> None:
+    reading = Sonar.from_arm(ARM, SONAR_SETS["paper"])(0.0, np.zeros((0, 2)))
+    assert reading.d.shape == (0, 2) and reading.nearest.shape == (0, 2)
+    assert reading.clearance.shape == (0,) and reading.collided.shape == (0,)
+
+
+def test_sonar_from_arm_takes_the_link_lengths_and_options() -> None:
+    sonar = Sonar.from_arm(_Arm(lengths=(1.0, 2.0)), [], sonar_range=1.5, sweep=False)
+    assert (sonar.lengths, sonar.sonar_range, sonar.half_width, sonar.sweep) == (
+        (1.0, 2.0), 1.5, 0.02, False
+    )
+    assert sonar(0.0, STRAIGHT).d.tolist() == [1.5, 1.5]
+
+
+@pytest.mark.parametrize(
+    ("t", "q", "match"),
+    [
+        (0.0, [0.0, math.nan], "finite joint angles"),
+        (0.0, [0.0, 0.0, 0.0], r"shape \(\.\.\., 2\)"),
+        (math.inf, [0.0, 0.0], "finite times"),
+    ],
+)
+def test_sonar_call_refuses_bad_angles_and_times(t: float, q: list[float], match: str) -> None:
+    with pytest.raises(InputError, match=match):
+        Sonar.from_arm(ARM, SONAR_SETS["paper"])(t, q)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"sonar_range": 0.0}, "sonar_range"),
+        ({"half_width": -0.1}, "half_width"),
+    ],
+)
+def test_sonar_checks_its_options_once_at_construction(
+    kwargs: dict[str, float], match: str
+) -> None:
+    with pytest.raises(InputError, match=match):
+        Sonar.from_arm(ARM, SONAR_SETS["paper"], **kwargs)  # type: ignore[arg-type]
