@@ -1149,22 +1149,30 @@ class _ContinuousRun:
         return self.rhs_rows(t, y.reshape(self.batch, 8)).reshape(-1)
 
     def rhs_times(self, t: FloatArray, state: FloatArray) -> FloatArray:
-        """Closed-loop derivative of rows ``state (R, B, 8)`` at times ``t (R, 1)``."""
-        bad: BoolArray = ~np.all(np.isfinite(state), axis=-1)
-        if bad.any():
-            state = np.where(bad[..., None], 0.0, state)
-        dx = self.rhs_rows(t, state)
-        if bad.any():
-            dx = np.where(bad[..., None], np.nan, dx)
-        return dx
+        """Closed-loop derivative of rows ``state (R, B, 8)`` at times ``t (R, 1)``.
+
+        Rows with a non-finite state get NaN derivatives; the others are evaluated as usual.
+        """
+        self.counter.calls += 1
+        finite = np.isfinite(state)
+        if finite.all():
+            return self._rate(t, state)
+        bad: BoolArray = ~np.all(finite, axis=-1)
+        dx = self._rate(t, np.where(bad[..., None], 0.0, state))
+        return np.where(bad[..., None], np.nan, dx)
 
     def rhs_rows(self, t: float | FloatArray, state: FloatArray) -> FloatArray:
         """Closed-loop derivative of states ``(..., B, 8)`` (rows evaluated together)."""
         self.counter.calls += 1
-        if not np.all(np.isfinite(state)):
+        if not np.isfinite(state).all():
             return np.full_like(state, np.nan)
+        return self._rate(t, state)
+
+    def _rate(self, t: float | FloatArray, state: FloatArray) -> FloatArray:
         f = self.held if self.planner_rate is not None else self.loop.forces(t, state)
-        dx: FloatArray = np.where(self.frozen[:, None], 0.0, self.loop.rate(t, state, f))
+        dx: FloatArray = self.loop.rate(t, state, f)
+        if self.frozen.any():
+            dx = np.where(self.frozen[:, None], 0.0, dx)
         return dx
 
     def record(self, times: FloatArray, states: FloatArray) -> None:
