@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_engine.py [--quick] [--conformance] [--out FILE.json]
+    python benchmarks/bench_engine.py [--quick] [--conformance] [--general-all] [--out FILE.json]
 
 Measured in one run, repetitions interleaved (case A, B, C, A, B, C, ...), medians with the
 spread (min and max) of the repetitions:
@@ -13,10 +13,14 @@ spread (min and max) of the repetitions:
   here, of pyfuzzylite 8.0.6 vectorised, of simpful (point by point: it has no batch call) and
   of scikit-fuzzy's control API (point by point; Mamdani only, so the nearest it offers: output
   terms as narrow triangles at the levels, product conjunction, centroid);
-- single-point calls of each (µs);
+- single-point calls of each (µs), and the kernel on two points (the planner's call: both
+  joints at once), with the ratio of pyfuzzylite's scalar call to ours;
 - the general path on conformance-like engines: the Mamdani tipper (built-in ruleset) against
   pyfuzzylite on the same engine, and with ``--conformance`` every example engine of
-  pyfuzzylite against pyfuzzylite vectorised;
+  pyfuzzylite against pyfuzzylite vectorised (random points over the input ranges);
+- with ``--general-all``, every example engine on the rows of its own ``.fld`` file (the inputs
+  the conformance suite uses, ``benchmarks/conformance.py``), ours and pyfuzzylite vectorised
+  interleaved, medians, and the smallest ratio over the engines;
 - memory of a batch of 10 M points (tracemalloc peak, in a subprocess);
 - start-up time of ``fuzzyrled --help`` and ``fuzzyrled validate`` (subprocess, median of N).
 
@@ -277,10 +281,12 @@ def single_section(
     reference: Callable[[np.ndarray, np.ndarray], np.ndarray], missing: dict[str, str],
 ) -> dict[str, Any]:
     d1, e1 = np.array([0.3]), np.array([-0.2])
+    d2, e2 = np.array([0.3, -1.2]), np.array([-0.2, 0.5])
     k = {"fast": 2000, "slow": 30}
     cases: dict[str, tuple[int, Case]] = {
         "ours: factorised kernel": (k["fast"], lambda: kernel(d1, e1)),
-        "ours: controller call": (k["fast"] // 4, lambda: ctl({"d": 0.3, "e": -0.2})),
+        "ours: factorised kernel, 2 points": (k["fast"], lambda: kernel(d2, e2)),
+        "ours: controller call": (k["fast"], lambda: ctl({"d": 0.3, "e": -0.2})),
         "numpy outer-product reference": (k["fast"] // 4, lambda: reference(d1, e1)),
     }
     if "pyfuzzylite" not in missing:
@@ -320,14 +326,15 @@ def general_section(reps: int, n: int, conformance: bool) -> dict[str, Any]:
         import fuzzylite as fl
 
         sys.path.insert(0, str(HERE))
-        from conformance import example_files
+        from conformance import example_files, examples_root
 
         from fuzzyrled.io import fll
 
-        for path in example_files():
+        for path in example_files():  # named by their path: several share a file name
+            name = str(path.relative_to(examples_root()).with_suffix(""))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                engines.append((path.stem, fll.load(path), fl.FllImporter().from_file(path)))
+                engines.append((name, fll.load(path), fl.FllImporter().from_file(path)))
     rng = np.random.default_rng(0)
     for name, ruleset, engine in engines:
         ctl = fuzzyrled.compile(ruleset)
@@ -354,6 +361,51 @@ def general_section(reps: int, n: int, conformance: bool) -> dict[str, Any]:
         out[name] = {"points": n, "ours_points_per_s": n / o, "pyfuzzylite_points_per_s": n / t,
                      "speedup": t / o}
     return out
+
+
+def general_all_section(reps: int) -> dict[str, Any]:
+    """Every example engine on the rows of its ``.fld``: ours against pyfuzzylite vectorised.
+
+    Ours is the call the conformance suite makes (rows as a sequence, NaN let through); the two
+    are timed interleaved, ``reps`` times each, and compared by their medians.
+    """
+    try:
+        import fuzzylite as fl
+    except ImportError as exc:
+        return {"missing": str(exc)}
+    sys.path.insert(0, str(HERE))
+    from conformance import exact_inputs, example_files, examples_root
+
+    from fuzzyrled.io import fld, fll
+
+    rows: dict[str, Any] = {}
+    for path in example_files():
+        name = str(path.relative_to(examples_root()).with_suffix(""))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ctl = fuzzyrled.compile(fll.load(path))
+            engine = fl.FllImporter().from_file(path)
+        data = fld.load(path.with_suffix(".fld"))
+        x = exact_inputs(data.values[:, [data.names.index(i) for i in ctl.inputs]])
+        inputs = {k: x[:, i] for i, k in enumerate(ctl.inputs)}
+
+        def ours(ctl: Any = ctl, inputs: dict[str, np.ndarray] = inputs) -> None:
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ctl(inputs, allow_nan=True, sequence=True)
+
+        def theirs(engine: Any = engine, x: np.ndarray = x) -> None:
+            engine.input_values = x
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                engine.process()
+
+        times = interleaved({"ours": ours, "pyfuzzylite": theirs}, reps)
+        o, t = statistics.median(times["ours"]), statistics.median(times["pyfuzzylite"])
+        rows[name] = {"points": len(x), "ours_ms": 1e3 * o, "pyfuzzylite_ms": 1e3 * t,
+                      "speedup": t / o}
+    slowest = min(rows, key=lambda k: rows[k]["speedup"])
+    return {"engines": rows, "min_speedup": rows[slowest]["speedup"], "min_engine": slowest}
 
 
 # ------------------------------------------------------------------ memory and start-up
@@ -444,6 +496,11 @@ def print_report(report: dict[str, Any]) -> None:
               f"{row['median_abs_difference_vs_kernel']:>8.1e}")
     for name, why in report["paper"]["missing"].items():
         print(f"{name:<32} missing: {why}")
+    fl_single = single.get("pyfuzzylite 8 vectorised", {}).get("median")
+    print(f"\n{'single calls':<36} {'us (median)':>12} {'pyfuzzylite / ours':>19}")
+    for name, row in single.items():
+        ratio = f"{fl_single / row['median']:>18.0f}x" if fl_single else ""
+        print(f"{name:<36} {row['median']:>12.1f} {ratio}")
     general = report["general"]
     if general:
         print(f"\n{'general path (ours vs pyfuzzylite)':<44} {'ours pts/s':>12} "
@@ -454,6 +511,16 @@ def print_report(report: dict[str, Any]) -> None:
                       f"{row['pyfuzzylite_points_per_s']:>16.3g} {row['speedup']:>8.1f}x")
             else:
                 print(f"{name:<44} {row}")
+    every = report.get("general_all", {})
+    if "engines" in every:
+        print(f"\n{'every example engine, .fld rows':<44} {'rows':>5} {'ours ms':>9} "
+              f"{'fuzzylite ms':>12} {'speed-up':>9}")
+        for name, row in sorted(every["engines"].items(), key=lambda kv: kv[1]["speedup"]):
+            print(f"{name:<44} {row['points']:>5} {row['ours_ms']:>9.2f} "
+                  f"{row['pyfuzzylite_ms']:>12.2f} {row['speedup']:>8.2f}x")
+        print(f"smallest speed-up {every['min_speedup']:.2f}x ({every['min_engine']})")
+    elif every:
+        print(f"\nevery example engine: {every}")
     mem = report["memory"]
     for which in ("kernel", "controller"):
         row = mem.get(which, {})
@@ -473,6 +540,8 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer points and repetitions")
     parser.add_argument("--conformance", action="store_true",
                         help="also time every pyfuzzylite example engine")
+    parser.add_argument("--general-all", action="store_true",
+                        help="also time every example engine on the rows of its .fld file")
     parser.add_argument("--out", default=str(HERE / "results" / "engine.json"))
     args = parser.parse_args()
     reps = 3 if args.quick else 7
@@ -481,6 +550,7 @@ def main() -> None:
         "machine": _machine(),
         "paper": batch_section(reps, n, n_slow=n // 10, n_point=100 if args.quick else 300),
         "general": general_section(reps, 2_000 if args.quick else 10_000, args.conformance),
+        "general_all": general_all_section(5 if args.quick else 15) if args.general_all else {},
         "memory": memory_section(1_000_000 if args.quick else 10_000_000),
         "startup_s": startup_section(3 if args.quick else 9),
     }

@@ -5,12 +5,17 @@ rule antecedents become index arrays over a table of propositions, consequents b
 rule and term indices, Mamdani output terms are sampled once on their universe. Evaluation touches
 only those arrays and is vectorised over the batch: the Python loops run over terms, rule groups
 and output assignments, never over samples (the kernels are in :mod:`fuzzyrled.inference`).
+Inputs are checked once per call (names, finite values, the range policy), cheaply for Python
+floats and for arrays of one shape.
 
 A zero-order Takagi–Sugeno rule base whose rules are all un-hedged product conjunctions of one
 term of each of two inputs (the paper's 6 × 5 table) is evaluated in factorised form: with
 membership vectors ``μ_r`` and ``μ_c`` of the two inputs, per-cell weight sums ``W`` and weighted
 consequents ``F``, the weighted average is ``(μ_rᵀ F μ_c) / (μ_rᵀ W μ_c)``: no rule-strength
-matrix at all. The general path computes the same numbers and is used for explanations.
+matrix at all. The general path computes the same numbers and is used for explanations. A call
+on a few points (a scalar is a batch of one) runs the kernel's few-point form: the same
+operations on Python floats, hence the same bits as that point inside any batch
+(:mod:`fuzzyrled.kernels`).
 
 Outputs are finished one after the other, in declaration order: a formula term of a weighted
 output may read the final value of an output declared before it (fuzzylite's semantics).
@@ -60,6 +65,10 @@ __all__ = ["CHUNK", "Aggregate", "Controller", "Evaluation", "compile"]
 
 CHUNK = 32_768
 """Rows evaluated at a time: bounds memory (N × rules temporaries) and stays in cache."""
+
+MAMDANI_CHUNK = 131_072
+"""Rows × resolution samples of a Mamdani output evaluated at a time (1 MiB per scratch array:
+measured the quickest of 32 Ki .. 1 Mi on the conformance engines)."""
 
 
 @dataclass(frozen=True)
@@ -147,6 +156,27 @@ class Controller:
     _tables: Tables = field(repr=False)
     _bilinear_inputs: tuple[int, int] | None = field(repr=False)
     _kernel: FactorisedRuleset | None = field(repr=False, default=None)
+    _clamp: tuple[FloatArray, FloatArray] | None = field(init=False, repr=False)  # (n_in, 1)
+    _strict: tuple[int, ...] = field(init=False, repr=False)
+    _lean: tuple[FactorisedRuleset, int, int] | None = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # the kernel gives the whole call (clamp, no-fire default / NaN, clip) when lean
+        lean = None
+        if self._bilinear_inputs is not None and self._kernel is not None:
+            if self._kernel.policy_lean:
+                lean = (self._kernel, *self._bilinear_inputs)
+        object.__setattr__(self, "_lean", lean)
+        in_vars = self._tables.in_vars
+        clamped = [v.out_of_range == "clamp" for v in in_vars]
+        bounds = None
+        if any(clamped):  # -inf / inf: the column is left as it is
+            lo = [v.range[0] if c else -math.inf for v, c in zip(in_vars, clamped, strict=True)]
+            hi = [v.range[1] if c else math.inf for v, c in zip(in_vars, clamped, strict=True)]
+            bounds = (np.array(lo, dtype=float)[:, None], np.array(hi, dtype=float)[:, None])
+        object.__setattr__(self, "_clamp", bounds)
+        strict = tuple(i for i, v in enumerate(in_vars) if v.out_of_range == "error")
+        object.__setattr__(self, "_strict", strict)
 
     @property
     def n_rules(self) -> int:
@@ -200,6 +230,16 @@ class Controller:
         fuzzyrled.errors.NoRuleFiredError
             No rule fired for an output whose policy is ``error``.
         """
+        if self._lean is not None:  # the kernel clamps and applies the no-fire policies itself
+            kernel, r, c = self._lean
+            values = self._values(inputs)
+            if all(isinstance(v, float) and math.isfinite(v) for v in values):  # a scalar call
+                row, col = float(values[r]), float(values[c])  # type: ignore[arg-type]
+                few = kernel.few_outputs([row], [col])
+                return {name: np.array(v) for name, v in zip(self.outputs, few, strict=True)}
+            x, shape = self._checked(values, allow_nan, clamp=True)  # in place: no copies
+            lean = kernel.with_policies(x[r], x[c])
+            return {name: lean[o].reshape(shape) for o, name in enumerate(self.outputs)}
         x, shape = self._prepare(inputs, allow_nan)
         if self._bilinear_inputs is None:
             return self._general(x, shape, previous, sequence)[0]
@@ -224,12 +264,12 @@ class Controller:
         """
         x, shape = self._prepare(inputs, allow_nan)
         outputs, s, fired = self._general(x, shape, previous, sequence)
-        return Evaluation(outputs, s, fired)
+        return Evaluation(outputs, s.T, fired)
 
     def firing_strengths(self, inputs: Mapping[str, ArrayLike]) -> FloatArray:
         """Activation degree of every rule, shape (N, n_rules), N = broadcast input size."""
         x, _ = self._prepare(inputs)
-        return self._strengths(x)
+        return self._strengths(x).T
 
     def aggregate(self, inputs: Mapping[str, ArrayLike]) -> dict[str, Aggregate]:
         """Per output, each rule's consequent and their aggregate at every point.
@@ -260,17 +300,17 @@ class Controller:
         result = {}
         for out in self._outs:
             deg = consequent_degrees(out, s)
-            n, a, r = len(x), len(out.term), out.x.size
+            n, a, r = x.shape[1], len(out.term), out.x.size
             implied: list[FloatArray] = []
             if out.kind == "mamdani":
                 level, mu = np.full((n, a), np.nan), aggregate(out, deg, implied)
             else:
-                level, mu = levels(out, x, out.term, deg, env), np.empty((n, 0))
+                level, mu = levels(out, x, out.term, deg, env).T, np.empty((n, 0))
             env[out.name] = values[out.name].reshape(-1)
             result[out.name] = Aggregate(
                 rule=out.rule,
                 term=out.term,
-                degree=deg,
+                degree=deg.T,
                 level=level,
                 x=out.x,
                 implied=np.stack(implied, axis=1) if implied else np.empty((n, a, r)),
@@ -282,8 +322,52 @@ class Controller:
     # ---------------------------------------------------------------- input and output policy
 
     def _prepare(
-        self, inputs: Mapping[str, ArrayLike], allow_nan: bool = False
+        self, inputs: Mapping[str, ArrayLike], allow_nan: bool = False, *, clamp: bool = True
     ) -> tuple[FloatArray, tuple[int, ...]]:
+        """Checked inputs, one row per input ``(n_inputs, N)``, and their broadcast shape.
+
+        Python floats take a short way (no broadcasting, ``math.isfinite``); arrays of one
+        shape are stacked in one call. Any problem found is reported by the column-by-column
+        check, so the message is the same whichever way the values came in. With ``clamp``,
+        inputs whose policy is ``clamp`` are clamped to their range.
+        """
+        return self._checked(self._values(inputs), allow_nan, clamp=clamp)
+
+    def _checked(
+        self, values: list[ArrayLike], allow_nan: bool, *, clamp: bool
+    ) -> tuple[FloatArray, tuple[int, ...]]:
+        """:meth:`_prepare` after the names are checked: ``values`` in input order."""
+        names = self.inputs
+        if all(isinstance(v, float) for v in values):
+            x = np.array(values, dtype=np.float64).reshape(len(values), 1)
+            shape: tuple[int, ...] = (1,)
+            clean = all(math.isfinite(v) for v in values)  # type: ignore[arg-type]
+        else:
+            x, shape = self._matrix(values)
+            clean = math.isfinite(np.add.reduce(x, axis=None))  # NaN or inf poisons the sum
+        in_vars = self._tables.in_vars
+        if not clean:  # find the first problem, input by input (or let NaN through)
+            for i, (name, var) in enumerate(zip(names, in_vars, strict=True)):
+                _check_column(name, var, x[i], allow_nan)
+        else:
+            for i in self._strict:
+                _check_column(names[i], in_vars[i], x[i], allow_nan)
+        if clamp and self._clamp is not None:
+            np.maximum(x, self._clamp[0], out=x)
+            np.minimum(x, self._clamp[1], out=x)
+        return x, shape
+
+    def _values(self, inputs: Mapping[str, ArrayLike]) -> list[ArrayLike]:
+        """The input values in input order; an error for an unknown or a missing name."""
+        try:
+            values = [inputs[name] for name in self.inputs]
+        except KeyError:
+            values = []
+        if len(values) != len(self.inputs) or len(inputs) != len(self.inputs):
+            self._raise_for_names(inputs)
+        return values
+
+    def _raise_for_names(self, inputs: Mapping[str, ArrayLike]) -> None:
         unknown = [name for name in inputs if name not in self.inputs]
         if unknown:
             raise InputError(
@@ -291,45 +375,51 @@ class Controller:
                 f"{suggest(str(unknown[0]), self.inputs)})"
             )
         missing = [name for name in self.inputs if name not in inputs]
-        if missing:
-            raise InputError(
-                f"missing input(s) {', '.join(repr(m) for m in missing)} "
-                f"(expected {', '.join(self.inputs)})"
-            )
+        raise InputError(
+            f"missing input(s) {', '.join(repr(m) for m in missing)} "
+            f"(expected {', '.join(self.inputs)})"
+        )
+
+    def _matrix(self, values: list[ArrayLike]) -> tuple[FloatArray, tuple[int, ...]]:
+        """The inputs as rows of a new ``(n_inputs, N)`` array, and their broadcast shape."""
+        try:  # inputs of one shape: one call
+            stacked = np.array(values, dtype=np.float64)
+        except (TypeError, ValueError):  # different shapes, or not numbers: see below
+            stacked = None
+        if stacked is not None and stacked.ndim >= 1 and stacked.shape[0] == len(values) > 0:
+            return stacked.reshape(len(values), -1), stacked.shape[1:] or (1,)
         arrays = []
-        for name in self.inputs:
+        for name, value in zip(self.inputs, values, strict=True):
             try:
-                arrays.append(np.asarray(inputs[name], dtype=float))
+                arrays.append(np.asarray(value, dtype=float))
             except (TypeError, ValueError) as exc:
-                raise InputError(f"input '{name}': expected numbers, got {inputs[name]!r}") from exc
-        broadcast = arrays
-        if any(a.shape != arrays[0].shape for a in arrays):
-            try:
-                broadcast = list(np.broadcast_arrays(*arrays))
-            except ValueError as exc:
-                shapes = ", ".join(
-                    f"{n}: {a.shape}" for n, a in zip(self.inputs, arrays, strict=True)
-                )
-                raise InputError(f"input shapes do not broadcast ({shapes})") from exc
+                raise InputError(f"input '{name}': expected numbers, got {value!r}") from exc
+        try:
+            broadcast = np.broadcast_arrays(*arrays)
+        except ValueError as exc:
+            shapes = ", ".join(f"{n}: {a.shape}" for n, a in zip(self.inputs, arrays, strict=True))
+            raise InputError(f"input shapes do not broadcast ({shapes})") from exc
         shape = broadcast[0].shape or (1,)
-        x = np.empty((math.prod(shape), len(self.inputs)))
-        for i, (name, var, arr) in enumerate(
-            zip(self.inputs, self._tables.in_vars, broadcast, strict=True)
-        ):
-            x[:, i] = _checked_column(name, var, arr.reshape(-1), allow_nan)
+        x = np.empty((len(arrays), math.prod(shape)))
+        for i, arr in enumerate(broadcast):
+            x[i] = arr.reshape(-1)
         return x, shape
 
     # ---------------------------------------------------------------- evaluation paths
 
     def _strengths(self, x: FloatArray) -> FloatArray:
-        out = np.empty((len(x), self.n_rules))
-        for start in range(0, len(x), CHUNK):
+        """Rule strengths, one row per rule: (n_rules, N)."""
+        n = x.shape[1]
+        if n <= CHUNK:
+            return strengths(self._tables, x)
+        out = np.empty((self.n_rules, n))
+        for start in range(0, n, CHUNK):
             rows = slice(start, start + CHUNK)
-            out[rows] = strengths(self._tables, x[rows])
+            out[:, rows] = strengths(self._tables, x[:, rows])
         return out
 
     def _env(self, x: FloatArray) -> dict[str, FloatArray]:
-        return {name: x[:, i] for i, name in enumerate(self.inputs)}
+        return {name: x[i] for i, name in enumerate(self.inputs)}
 
     def _general(
         self,
@@ -340,17 +430,27 @@ class Controller:
     ) -> tuple[dict[str, FloatArray], FloatArray, dict[str, BoolArray]]:
         s = self._strengths(x)
         env = self._env(x)
+        n = x.shape[1]
         result: dict[str, FloatArray] = {}
         fired: dict[str, BoolArray] = {}
         for out in self._outs:
-            value = np.empty(len(x))
-            alive = np.empty(len(x), dtype=bool)
-            # a Mamdani output holds rows × resolution temporaries: keep them near 2 MB
-            step = CHUNK if out.kind != "mamdani" else max(64, 262_144 // max(out.x.size, 1))
-            for start in range(0, len(x), step):
-                rows = slice(start, start + step)
-                chunk_env = {k: v[rows] for k, v in env.items()}
-                value[rows], alive[rows] = defuzzify(out, x[rows], s[rows], chunk_env)
+            work = None
+            # a Mamdani output holds rows × resolution temporaries: keep them near 1 MiB
+            step = CHUNK if out.kind != "mamdani" else max(8, MAMDANI_CHUNK // max(out.x.size, 1))
+            if out.kind == "mamdani":  # scratch reused by every chunk
+                size = (min(n, step), out.x.size)
+                work = (np.empty(size), np.empty(size), np.empty(size))
+            if n <= step:
+                value, alive = defuzzify(out, x, s, env, work)
+            else:
+                value = np.empty(n)
+                alive = np.empty(n, dtype=bool)
+                for start in range(0, n, step):
+                    rows = slice(start, start + step)
+                    chunk_env = {k: v[rows] for k, v in env.items()}
+                    value[rows], alive[rows] = defuzzify(
+                        out, x[:, rows], s[:, rows], chunk_env, work
+                    )
             final = finish_output(out, value, alive, shape, previous, sequence)
             env[out.name] = final
             result[out.name], fired[out.name] = final.reshape(shape), alive
@@ -360,15 +460,15 @@ class Controller:
         assert self._bilinear_inputs is not None  # guarded by the caller
         r, c = self._bilinear_inputs
         if self._kernel is not None:  # piecewise-linear terms: cell look-up, no memberships
-            value, alive = self._kernel.evaluate(x[:, r], x[:, c])
+            value, alive = self._kernel.evaluate(x[r], x[c])
             names = self._kernel.outputs
             return (
                 {name: value[o] for o, name in enumerate(names)},
                 {name: alive[o] for o, name in enumerate(names)},
             )
         in_vars = self._tables.in_vars
-        mu_r = memberships(in_vars[r], x[:, r])
-        mu_c = memberships(in_vars[c], x[:, c])
+        mu_r = memberships(in_vars[r], x[r])
+        mu_c = memberships(in_vars[c], x[c])
         raw: dict[str, FloatArray] = {}
         fired: dict[str, BoolArray] = {}
         for out in self._outs:
@@ -386,24 +486,25 @@ class Controller:
         return raw, fired
 
 
-def _checked_column(name: str, var: InputVariable, col: FloatArray, allow_nan: bool) -> FloatArray:
+def _check_column(name: str, var: InputVariable, col: FloatArray, allow_nan: bool) -> None:
+    """Raise for the first non-finite value, then for the first value out of its range.
+
+    NaN passes with ``allow_nan``; the range is checked under the ``error`` policy only.
+    """
     finite = np.isfinite(col)
     if not finite.all():
         bad = ~finite & ~(allow_nan & np.isnan(col))
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise InputError(f"input '{name}' row {row}: expected a finite number, got {col[row]}")
-    lo, hi = var.range
-    if var.out_of_range == "clamp":
-        return np.minimum(np.maximum(col, lo), hi)
     if var.out_of_range == "error":
+        lo, hi = var.range
         out = (col < lo) | (col > hi)
         if out.any():
             row = int(np.flatnonzero(out)[0])
             raise InputError(
                 f"input '{name}' row {row}: {col[row]:g} is outside its range [{lo:g}, {hi:g}]"
             )
-    return col
 
 
 # -------------------------------------------------------------------- compilation

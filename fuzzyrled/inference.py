@@ -4,6 +4,19 @@
 the proposition / program tables used here; every function takes a batch of N rows and works on
 whole arrays (loops run over rules, terms and assignments, never over rows).
 
+**Layout.** Everything is kept one row per input, proposition, rule, assignment or level, with
+the batch along the last axis: inputs ``x`` (n_inputs, N), propositions (P, N), rule strengths
+(R, N), consequent degrees (A, N), levels (A, N). Every operation then runs over N contiguous
+numbers (numpy's cost for an (N, few) array is per row, a few times more), gathers copy whole
+rows, and a sum over rules or assignments is a left-to-right loop of row additions: never a
+numpy reduction along the short axis, whose order (pairwise or not) could change with N. So a
+row gives the same bits alone as inside any batch. The public shapes of
+:class:`~fuzzyrled.engine.Evaluation` and :class:`~fuzzyrled.engine.Aggregate` stay (N, ...).
+
+Per call the work is a few numpy operations per term, rule group and assignment: what can be
+decided once (which terms are read, which assignments are hedged, the term groups of an
+aggregated weighted output, whether weights are all 1) is decided when compiling.
+
 Semantics are fuzzylite 8's where fuzzylite defines them:
 
 - activation degrees of consequents are ``strength * weight``, hedged, then NaN and ``-inf`` taken
@@ -19,9 +32,10 @@ Semantics are fuzzylite 8's where fuzzylite defines them:
 
 from __future__ import annotations
 
+import math
 import operator
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -30,6 +44,7 @@ from numpy.typing import ArrayLike
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
 from fuzzyrled.errors import NoRuleFiredError
+from fuzzyrled.kernels import PiecewiseLinearTable
 from fuzzyrled.model import Activation, InputVariable, OutputVariable
 from fuzzyrled.norms import HEDGES, SNORMS, TNORMS, reduce_snorm, reduce_tnorm
 from fuzzyrled.terms import Function, MembershipTerm
@@ -70,6 +85,32 @@ class CompiledOutput:
     x: FloatArray  # (res,) Mamdani universe (empty for weighted outputs)
     term_mu: FloatArray  # (T, res) Mamdani term memberships on x
     bilinear: tuple[FloatArray, FloatArray] | None  # (W, F), shapes (T_rows, T_cols)
+    # derived in __post_init__
+    unit_weight: bool = field(init=False)  # every assignment weight is 1
+    hedged: tuple[int, ...] = field(init=False)  # assignments with hedges
+    group_terms: IntArray = field(init=False)  # (G,) distinct assignment terms, sorted
+    group_cols: tuple[IntArray, ...] = field(init=False)  # assignments of each of those terms
+    distinct_terms: bool = field(init=False)  # no two assignments share a term: nothing to group
+    linear_inputs: tuple[int, ...] = field(init=False)  # inputs some linear term reads
+    constant_levels: bool = field(init=False)  # Sugeno output whose terms are all constants
+    unit_mu: bool = field(init=False)  # Mamdani term memberships all in [0, 1] (not NaN)
+
+    def __post_init__(self) -> None:
+        derived: dict[str, Any] = {
+            "unit_weight": bool(np.all(self.weight == 1.0)),
+            "hedged": tuple(a for a, h in enumerate(self.hedges) if h),
+            "linear_inputs": tuple(int(i) for i in np.flatnonzero(np.any(self.z_coef != 0, 0))),
+            "constant_levels": self.kind == "sugeno"
+            and not self.functions
+            and bool(np.all(np.isfinite(self.z_const[self.term]))),
+            "unit_mu": bool(np.all((self.term_mu >= 0.0) & (self.term_mu <= 1.0))),
+        }
+        terms = np.unique(self.term)
+        derived["group_terms"] = terms
+        derived["group_cols"] = tuple(np.flatnonzero(self.term == t) for t in terms)
+        derived["distinct_terms"] = len(terms) == len(self.term)
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
 
     @property
     def read_aggregation(self) -> str:
@@ -93,6 +134,51 @@ class Tables:
     or_: str
     activation: Activation
     outs: tuple[CompiledOutput, ...]
+    # derived in __post_init__
+    plans: tuple[InputPlan, ...] = field(init=False)
+    unit_weights: bool = field(init=False)  # every rule weight is 1
+    single_group: bool = field(init=False)  # one flat group holds every rule, in order
+
+    def __post_init__(self) -> None:
+        by_input: list[list[tuple[int, int, tuple[str, ...]]]] = [[] for _ in self.in_vars]
+        for k, (source, i, t, hedges) in enumerate(self.props):
+            if source == 0:
+                by_input[i].append((k, t, hedges))
+        plans = tuple(_plan(var, props) for var, props in zip(self.in_vars, by_input, strict=True))
+        n_rules = len(self.weights)
+        single = (
+            len(self.groups) == 1
+            and not self.others
+            and not self.chained
+            and np.array_equal(self.groups[0][0], np.arange(n_rules))
+        )
+        object.__setattr__(self, "plans", plans)
+        object.__setattr__(self, "unit_weights", bool(np.all(self.weights == 1.0)))
+        object.__setattr__(self, "single_group", single)
+
+
+@dataclass(frozen=True, eq=False)
+class InputPlan:
+    """How the strength kernel evaluates the propositions on one input variable.
+
+    ``props`` lists ``(proposition, term, hedges)`` (term ``-1``: the ``any`` hedge). ``table``
+    is the variable's :class:`~fuzzyrled.kernels.PiecewiseLinearTable` when every term of it is
+    piecewise linear and at least two are read: one cell look-up then gives all memberships
+    (equal to the terms' formulas to a few ulps); otherwise each term read is evaluated once.
+    """
+
+    terms: tuple[MembershipTerm | Any, ...]
+    props: tuple[tuple[int, int, tuple[str, ...]], ...]
+    table: PiecewiseLinearTable | None
+
+
+def _plan(
+    var: InputVariable, props: list[tuple[int, int, tuple[str, ...]]]
+) -> InputPlan:
+    terms = tuple(var.terms.values())
+    read = {t for _, t, _ in props if t >= 0}
+    table = PiecewiseLinearTable.from_terms(terms) if len(read) >= 2 else None
+    return InputPlan(terms=terms, props=tuple(props), table=table)
 
 
 def memberships(var: InputVariable | OutputVariable, column: FloatArray) -> FloatArray:
@@ -109,45 +195,79 @@ def _hedged(column: FloatArray, hedges: tuple[str, ...]) -> FloatArray:
 
 
 def strengths(tab: Tables, x: FloatArray) -> FloatArray:
-    """Activation degree of every rule (strength times rule weight), shape (N, n_rules)."""
-    n = len(x)
-    mus = [memberships(var, x[:, i]) for i, var in enumerate(tab.in_vars)]
-    props = np.zeros((n, len(tab.props)))
-    for k, (source, i, t, hedges) in enumerate(tab.props):
-        if source == 0:
-            col = mus[i][:, t] if t >= 0 else np.ones(n)
-            props[:, k] = _hedged(col, hedges)
-    out = np.zeros((n, len(tab.weights)))
-    for rules, index in tab.groups:
-        out[:, rules] = reduce_tnorm(tab.and_, props[:, index], axis=-1)
-    for rule, program in tab.others:
-        out[:, rule] = _run(program, props, tab.and_, tab.or_)
-    out *= tab.weights
+    """Activation degree of every rule (strength times rule weight), shape (R, N).
+
+    ``x`` holds the inputs, shape (n_inputs, N).
+    """
+    n = x.shape[1]
+    props = np.empty((len(tab.props), n))  # output propositions are set by the chained rules
+    for i, plan in enumerate(tab.plans):
+        if not plan.props:
+            continue
+        column = x[i]
+        table = plan.table.term_memberships(column) if plan.table is not None else None
+        cache: dict[int, FloatArray] = {}
+        for k, t, hedges in plan.props:
+            if t < 0:
+                mu = np.ones(n)
+            elif table is not None:
+                mu = table[t]
+            else:
+                if t not in cache:
+                    cache[t] = plan.terms[t].membership(column)
+                mu = cache[t]
+            props[k] = _hedged(mu, hedges) if hedges else mu
+    if tab.single_group:  # every rule a flat conjunction, in order: no scatter
+        out = _conjunction(tab.and_, props, tab.groups[0][1])
+    else:
+        out = np.zeros((len(tab.weights), n)) if tab.chained else np.empty((len(tab.weights), n))
+        for rules, index in tab.groups:
+            out[rules] = _conjunction(tab.and_, props, index)
+        for rule, program in tab.others:
+            out[rule] = _run(program, props, tab.and_, tab.or_)
+    if not tab.unit_weights:
+        out *= tab.weights[:, None]
     for rule, program, reads in tab.chained:
         for k in reads:
             _, o, t, hedges = tab.props[k]
-            props[:, k] = _hedged(_output_degree(tab.outs[o], t, out, rule), hedges)
-        out[:, rule] = _run(program, props, tab.and_, tab.or_) * tab.weights[rule]
-    return activate(tab.activation, out)
+            props[k] = _hedged(_output_degree(tab.outs[o], t, out, rule), hedges)
+        out[rule] = _run(program, props, tab.and_, tab.or_) * tab.weights[rule]
+    if tab.activation.type == "general":
+        return out
+    # the activation methods work along the rules of each row: on (N, R), C-ordered as always
+    active = activate(tab.activation, np.ascontiguousarray(out.T))
+    return np.ascontiguousarray(active.T)
+
+
+def _conjunction(and_: str, props: FloatArray, index: IntArray) -> FloatArray:
+    """``and`` of the propositions ``index`` (R, K) of each rule: (R, N); folded left to right."""
+    k = index.shape[1]
+    if k == 1:
+        single: FloatArray = props[index[:, 0]]
+        return single
+    if k == 2:  # what the fold does for two operands, without stacking them
+        return TNORMS[and_](props[index[:, 0]], props[index[:, 1]])
+    return reduce_tnorm(and_, props[index], axis=1)
 
 
 def _output_degree(out: CompiledOutput, term: int, s: FloatArray, before: int) -> FloatArray:
-    """Aggregated degree of ``out`` is ``term`` over the rules before rule ``before``."""
+    """Aggregated degree of ``out`` is ``term`` over the rules before rule ``before``: (N,)."""
     picked = np.flatnonzero((out.rule < before) & (out.term == term))
     deg = consequent_degrees(out, s, picked)
-    return reduce_snorm(out.read_aggregation, deg, axis=-1)
+    return reduce_snorm(out.read_aggregation, deg, axis=0)
 
 
 def _run(program: Program, props: FloatArray, and_: str, or_: str) -> FloatArray:
     kind = program[0]
     if kind == "p":
-        return props[:, program[1]]
+        return props[program[1]]
     if kind == "not":
         return 1.0 - _run(program[1], props, and_, or_)
-    values = np.stack([_run(p, props, and_, or_) for p in program[1]], axis=-1)
-    if kind == "and":
-        return reduce_tnorm(and_, values, axis=-1)
-    return reduce_snorm(or_, values, axis=-1)
+    norm = TNORMS[and_] if kind == "and" else SNORMS[or_]
+    first, *rest = (_run(p, props, and_, or_) for p in program[1])
+    for value in rest:  # left to right, as reduce_tnorm / reduce_snorm fold
+        first = norm(first, value)
+    return first
 
 
 def activate(method: Activation, s: FloatArray) -> FloatArray:
@@ -189,28 +309,35 @@ def activate(method: Activation, s: FloatArray) -> FloatArray:
 def consequent_degrees(
     out: CompiledOutput, s: FloatArray, picked: IntArray | None = None
 ) -> FloatArray:
-    """Activation degree of the (picked) assignments of an output, shape (N, A).
+    """Activation degree of the (picked) assignments of an output, shape (A, N).
 
-    ``strength * weight``, hedged, then NaN and ``-inf`` as 0, ``+inf`` as 1 (fuzzylite).
+    ``s`` the rule strengths (R, N). ``strength * weight``, hedged, then NaN and ``-inf`` as 0,
+    ``+inf`` as 1 (fuzzylite).
     """
-    index = np.arange(len(out.rule)) if picked is None else picked
-    deg = s[:, out.rule[index]] * out.weight[index]
-    for col, a in enumerate(index):
-        if out.hedges[a]:
-            deg[:, col] = _hedged(deg[:, col], out.hedges[a])
-    out_deg: FloatArray = np.nan_to_num(deg, nan=0.0, neginf=0.0, posinf=1.0)
-    return out_deg
+    if picked is None:
+        deg: FloatArray = s[out.rule]
+        if not out.unit_weight:
+            deg *= out.weight[:, None]
+        for a in out.hedged:
+            deg[a] = _hedged(deg[a], out.hedges[a])
+    else:
+        deg = s[out.rule[picked]] * out.weight[picked][:, None]
+        for row, a in enumerate(picked):
+            if out.hedges[a]:
+                deg[row] = _hedged(deg[row], out.hedges[a])
+    if not math.isfinite(np.add.reduce(deg, axis=None)):  # NaN or inf poisons the sum
+        np.nan_to_num(deg, copy=False, nan=0.0, neginf=0.0, posinf=1.0)
+    return deg
 
 
 def group_by_term(
     out: CompiledOutput, deg: FloatArray, aggregation: str
 ) -> tuple[FloatArray, IntArray]:
-    """Fuzzylite's weighted aggregation: one degree per distinct consequent term, (N, G), (G,)."""
-    terms = np.unique(out.term)
-    w = np.stack(
-        [reduce_snorm(aggregation, deg[:, out.term == t], axis=-1) for t in terms], axis=-1
-    )
-    return w.reshape(len(deg), len(terms)), terms
+    """Fuzzylite's weighted aggregation: one degree per distinct consequent term, (G, N), (G,)."""
+    w = np.empty((len(out.group_cols), deg.shape[1]))
+    for j, rows in enumerate(out.group_cols):
+        w[j] = deg[rows[0]] if rows.size == 1 else reduce_snorm(aggregation, deg[rows], axis=0)
+    return w, out.group_terms
 
 
 def levels(
@@ -220,34 +347,116 @@ def levels(
     w: FloatArray,
     env: Mapping[str, FloatArray],
 ) -> FloatArray:
-    """Output level of each consequent column, (N, C), for the column terms ``cols``.
+    """Output level of each consequent row, (C, N), for the terms ``cols`` (C,).
 
-    Constants and linear terms from the inputs ``x``; formula terms from ``env`` (inputs and
-    earlier outputs, (N,) each) with ``x`` bound to the column's degree ``w``; Tsukamoto terms
-    by inverting the term at ``w``.
+    Constants and linear terms from the inputs ``x`` (n_inputs, N): ``sum_i c_i x_i +
+    constant``, summed in input order; formula terms from ``env`` (inputs and earlier outputs,
+    (N,) each) with ``x`` bound to the row's degree ``w`` (C, N); Tsukamoto terms by inverting
+    the term at ``w``.
     """
     if out.kind == "tsukamoto":
         z = np.empty_like(w)
         for j, t in enumerate(cols):
-            z[:, j] = out.terms[t].tsukamoto(w[:, j])
+            z[j] = out.terms[t].tsukamoto(w[j])
         return z
-    z = out.z_intercept[cols] + x @ out.z_coef[cols].T
+    intercept = out.z_intercept[cols][:, None]
+    if out.linear_inputs:
+        coef = out.z_coef[cols]
+        first, *rest = out.linear_inputs
+        z = coef[:, first][:, None] * x[first]
+        for i in rest:
+            z += coef[:, i][:, None] * x[i]
+        z += intercept
+    else:
+        z = np.empty(w.shape)
+        z[...] = intercept
     for t, term in out.functions:
         mask = cols == t
         if mask.any():
-            bound = {k: v[:, None] for k, v in env.items()}
-            bound["x"] = w[:, mask]
-            z[:, mask] = np.broadcast_to(term.evaluate(bound), w[:, mask].shape)
+            bound = dict(env)
+            bound["x"] = w[mask]
+            z[mask] = np.broadcast_to(term.evaluate(bound), w[mask].shape)
     return z
 
 
-def aggregate(out: CompiledOutput, deg: FloatArray, keep: list[FloatArray] | None = None) -> Any:
-    """Aggregated implied sets of a Mamdani output, (N, R); ``keep`` collects each (N, R)."""
-    implication = TNORMS[out.implication]
+_IMPLICATIONS: dict[str, np.ufunc] = {"min": np.minimum, "product": np.multiply}
+"""Implication t-norms that are single ufuncs (``TNORMS`` gives the same functions)."""
+
+Work = tuple[FloatArray, FloatArray, FloatArray]
+"""Three scratch arrays of (rows, resolution) for :func:`aggregate`."""
+
+
+def _max_into(total: FloatArray, implied: FloatArray, spare: FloatArray) -> None:
+    np.maximum(total, implied, out=total)
+
+
+def _probabilistic_into(total: FloatArray, implied: FloatArray, spare: FloatArray) -> None:
+    np.multiply(total, implied, out=spare)  # (a + b) - a b, as norms.algebraic_sum
+    total += implied
+    total -= spare
+
+
+def _bounded_into(total: FloatArray, implied: FloatArray, spare: FloatArray) -> None:
+    total += implied  # min(1, a + b), as norms.bounded_sum
+    np.minimum(total, 1.0, out=total)
+
+
+def _sum_into(total: FloatArray, implied: FloatArray, spare: FloatArray) -> None:
+    total += implied
+
+
+_AGGREGATE_INTO: dict[str, Callable[[FloatArray, FloatArray, FloatArray], None]] = {
+    "max": _max_into,
+    "probabilistic_sum": _probabilistic_into,
+    "bounded_sum": _bounded_into,
+    "unbounded_sum": _sum_into,
+}
+"""S-norms computed in place: the same operations as :data:`~fuzzyrled.norms.SNORMS`, in the
+same order, into the accumulator (no temporaries of rows × resolution)."""
+
+
+def aggregate(
+    out: CompiledOutput,
+    deg: FloatArray,
+    keep: list[FloatArray] | None = None,
+    work: Work | None = None,
+) -> Any:
+    """Aggregated implied sets of a Mamdani output, (N, R); ``keep`` collects each (N, R).
+
+    ``deg`` the consequent degrees (A, N). ``work``: scratch arrays of at least (N, R), reused
+    across chunks; with the min or product implication and the max, probabilistic, bounded or
+    unbounded sum, nothing else is allocated (the result is then ``work[0]``). Each of those
+    s-norms gives ``S(0, v) = v`` for a degree ``v`` in [0, 1], so when every implied set is
+    one (degrees and term memberships in [0, 1]) the accumulator starts from the first
+    implied set instead of from zeros.
+    """
+    n, r = deg.shape[1], out.x.size
     aggregation = out.aggregation or "max"
-    total = np.zeros((len(deg), out.x.size))
+    ufunc = _IMPLICATIONS.get(out.implication)
+    into = _AGGREGATE_INTO.get(aggregation)
+    if keep is None and ufunc is not None and into is not None and out.term.size:
+        if work is None:
+            work = (np.empty((n, r)), np.empty((n, r)), np.empty((n, r)))
+        total, implied, spare = (w[:n] for w in work)
+        direct = bool(
+            out.unit_mu
+            and deg.size
+            and np.minimum.reduce(deg, axis=None) >= 0.0
+            and np.maximum.reduce(deg, axis=None) <= 1.0
+        )
+        if not direct:
+            total.fill(0.0)
+        for a, t in enumerate(out.term):
+            if a == 0 and direct:
+                ufunc(deg[0][:, None], out.term_mu[t], out=total)
+                continue
+            ufunc(deg[a][:, None], out.term_mu[t], out=implied)
+            into(total, implied, spare)
+        return total
+    implication = TNORMS[out.implication]
+    total = np.zeros((n, r))
     for a, t in enumerate(out.term):
-        implied = implication(deg[:, a : a + 1], out.term_mu[t][None, :])
+        implied = implication(deg[a][:, None], out.term_mu[t][None, :])
         if keep is not None:
             keep.append(implied)
         if aggregation == "max":
@@ -258,24 +467,79 @@ def aggregate(out: CompiledOutput, deg: FloatArray, keep: list[FloatArray] | Non
 
 
 def defuzzify(
-    out: CompiledOutput, x: FloatArray, s: FloatArray, env: Mapping[str, FloatArray]
+    out: CompiledOutput,
+    x: FloatArray,
+    s: FloatArray,
+    env: Mapping[str, FloatArray],
+    work: Work | None = None,
 ) -> tuple[FloatArray, BoolArray]:
-    """Crisp value of one output for rows ``x`` with rule strengths ``s``: (N,), fired (N,)."""
+    """Crisp value of one output: (N,), NaN where nothing fired, and fired (N,).
+
+    ``x`` (n_inputs, N) the inputs, ``s`` (R, N) the rule strengths, ``env`` the inputs and
+    earlier outputs by name, ``work`` scratch for a Mamdani output (see :func:`aggregate`).
+    """
     deg = consequent_degrees(out, s)
-    alive: BoolArray = np.asarray((deg > 0.0).any(axis=1))
+    alive = _any_positive(deg)
     if out.kind == "mamdani":
-        total = aggregate(out, deg)
-        value = np.full(len(deg), np.nan)
-        if alive.any():
-            value[alive] = INTEGRAL_DEFUZZIFIERS[out.defuzzifier](out.x, total[alive])
+        if not alive.any():
+            return np.full(deg.shape[1], np.nan), alive
+        total = aggregate(out, deg, work=work)
+        # every row at once (a row's result does not depend on the others); dead rows -> NaN
+        value = INTEGRAL_DEFUZZIFIERS[out.defuzzifier](out.x, total)
     else:
         cols = out.term
-        if out.aggregation is not None:
+        if out.aggregation is not None and not out.distinct_terms:  # else one term per row
             deg, cols = group_by_term(out, deg, out.aggregation)
-        z = levels(out, x, cols, deg, env)
-        with np.errstate(invalid="ignore", over="ignore"):
-            value = WEIGHTED_DEFUZZIFIERS[out.defuzzifier](deg, z)
+        if out.constant_levels:  # (C, 1): broadcast along the rows
+            z = out.z_const[cols][:, None]
+        else:
+            z = levels(out, x, cols, deg, env)
+        value = weighted(out.defuzzifier, deg, z)
     return np.where(alive, value, np.nan), alive
+
+
+def _sum_rows(m: FloatArray) -> FloatArray:
+    """``m[0] + m[1] + ...`` of ``m`` (K, N), left to right (0 for K = 0)."""
+    if m.shape[0] == 0:
+        return np.zeros(m.shape[1])
+    acc = m[0].copy()
+    for row in m[1:]:
+        acc += row
+    return acc
+
+
+def _any_positive(m: FloatArray) -> BoolArray:
+    """Whether some row of ``m`` (K, N) is positive in each column (``m`` without NaN)."""
+    if m.shape[0] == 0:
+        return np.zeros(m.shape[1], dtype=bool)
+    top: FloatArray = np.maximum.reduce(m, axis=0)  # exact in any order
+    return top > 0.0
+
+
+def weighted(kind: str, w: FloatArray, z: FloatArray) -> FloatArray:
+    """The weighted defuzzifiers of :mod:`fuzzyrled.defuzzify` for a batch, (N,).
+
+    ``weighted_average``: ``sum(w z) / sum(w)`` (NaN where every weight is 0);
+    ``weighted_sum``: ``sum(w z)`` (NaN where ``sum(w) == 0``), with ``w`` (K, N) the degrees
+    and ``z`` (K, N) or (K, 1) the levels. The formulas of
+    :func:`~fuzzyrled.defuzzify.weighted_average` / :func:`~fuzzyrled.defuzzify.weighted_sum`
+    on rows (one per consequent), summed left to right.
+
+    Examples
+    --------
+    >>> w = np.array([[0.5, 0.0], [0.25, 0.0]])
+    >>> weighted("weighted_average", w, np.array([[1.0], [4.0]]))
+    array([ 2., nan])
+    """
+    if kind not in WEIGHTED_DEFUZZIFIERS:
+        raise ValueError(f"not a weighted defuzzifier: {kind!r}")
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        num = _sum_rows(w * z)
+        den = _sum_rows(w)
+        if kind == "weighted_average":
+            out: FloatArray = num / den
+            return out
+    return np.where(den != 0.0, num, np.nan)
 
 
 def finish_output(
@@ -286,14 +550,19 @@ def finish_output(
     previous: Mapping[str, ArrayLike] | None,
     sequence: bool,
 ) -> FloatArray:
-    """Apply the no-fire policy (where no rule fired, or the value is NaN) and the clip."""
+    """Apply the no-fire policy (where no rule fired, or the value is NaN) and the clip.
+
+    ``value`` is NaN wherever ``fired`` is False (as :func:`defuzzify` and the factorised
+    kernels return it), so the rows to fill are the NaN ones.
+    """
     var = out.variable
     if var.no_fire == "error" and not fired.all():
         row = int(np.flatnonzero(~fired)[0])
         raise NoRuleFiredError(f"no rule fired for output '{out.name}' at row {row}")
-    dead = ~fired | np.isnan(value)
-    if dead.any() and var.no_fire != "nan":
-        value = _fill(out.name, var, value, dead, shape, previous, sequence)
+    if var.no_fire != "nan":
+        dead = np.isnan(value)
+        if dead.any():
+            value = _fill(out.name, var, value, dead, shape, previous, sequence)
     if var.clip:
         value = np.clip(value, *var.range)
     return value
@@ -308,7 +577,6 @@ def _fill(
     previous: Mapping[str, ArrayLike] | None,
     sequence: bool,
 ) -> FloatArray:
-    value = np.where(dead, np.nan, value)
     held = previous is not None and name in previous and var.no_fire == "hold"
     if var.no_fire == "hold" and sequence:
         start = np.nan

@@ -32,6 +32,16 @@ denominator is computed to a few ulps relative (the general path's accuracy); wh
 denominator corner is the same number (a partition of unity, as in the paper's ruleset) it is
 that number exactly and is not computed at all.
 
+**Batch sizes.** One formula, three ways to run it: up to :data:`FEW` points numpy's per-call
+overhead (about a microsecond per ufunc call, twenty-odd calls per batch) would be the whole
+cost, so the same operations are done on Python floats, point by point, from the same table
+(the compiled controller's scalar call and the planner's two-point call land here); up to a few
+thousand points, on fresh numpy temporaries with one gather per output; beyond, in chunks over
+reused scratch buffers. IEEE-754 double arithmetic every way (each ``+``, ``-``, ``*``, ``/``
+correctly rounded, no fused multiply-add), the same cell (``bisect`` is
+``searchsorted(..., side="right")``), the same operations in the same order, hence the same
+bits: a point gives the same result alone as inside any batch (the tests check it bit for bit).
+
 Examples
 --------
 >>> from fuzzyrled.terms import Triangle
@@ -43,8 +53,9 @@ Examples
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -58,6 +69,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CHUNK",
+    "FEW",
     "BilinearTable",
     "FactorisedRuleset",
     "PiecewiseLinearTable",
@@ -73,9 +85,19 @@ _COMPARE_MAX = 24
 """Up to this many breakpoints a cell is found by one comparison per breakpoint (cheaper than a
 binary search per point); beyond it, by :func:`numpy.searchsorted`."""
 
-_SMALL = 64
+_SMALL = 2048
 """Below this many points, :func:`numpy.searchsorted` (one call) beats the comparisons (2 calls
-per breakpoint): the choice changes the cost, never the cell."""
+per breakpoint; measured crossover near 2,000 points for the paper's 8 breakpoints): the choice
+changes the cost, never the cell."""
+
+FEW = 8
+"""Up to this many points, :func:`bilinear_weighted_average` and :class:`FactorisedRuleset` work on
+Python floats (see the module docstring): the same bits, without numpy's per-call overhead."""
+
+_FRESH = 4096
+"""Below this many points (and above :data:`FEW`), :func:`bilinear_weighted_average` works on
+fresh temporaries with one gather per output (fewer numpy calls than the scratch-buffer passes,
+which pay off on long batches; measured crossover near 4,000 points)."""
 
 Int8Array = npt.NDArray[np.int8]
 
@@ -150,6 +172,12 @@ class PiecewiseLinearTable:
     inv_width: FloatArray
     left: FloatArray
     right: FloatArray
+    _left_t: FloatArray = field(init=False, repr=False)  # (T, P + 1): rows per term
+    _right_t: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_left_t", _readonly(self.left.T))
+        object.__setattr__(self, "_right_t", _readonly(self.right.T))
 
     @property
     def n_cells(self) -> int:
@@ -265,9 +293,26 @@ class PiecewiseLinearTable:
         ([0, 1, 2, 3], [0.0, 0.5, 0.0, 0.0])
         """
         cell = locate(self.breakpoints, x)
-        s = x - self.origin[cell]
-        s *= self.inv_width[cell]
+        s = x - self.origin.take(cell)  # take: the same gather, faster than fancy indexing
+        s *= self.inv_width.take(cell)
         return cell, s
+
+    def term_memberships(self, x: FloatArray) -> FloatArray:
+        """Membership of every term at every point, one row per term: shape (T, N).
+
+        The numbers of :meth:`memberships` (the same operations), transposed.
+
+        Examples
+        --------
+        >>> from fuzzyrled.terms import Triangle
+        >>> table = PiecewiseLinearTable.from_terms([Triangle(a=0, b=1, c=2)])
+        >>> table.term_memberships(np.array([0.25, 1.0])).tolist()
+        [[0.25, 1.0]]
+        """
+        cell, s = self.locate(np.asarray(x, dtype=float).reshape(-1))
+        mu: FloatArray = self._left_t.take(cell, axis=1) * (1.0 - s)
+        mu += self._right_t.take(cell, axis=1) * s
+        return mu
 
     def memberships(self, x: FloatArray) -> FloatArray:
         """Membership of every term at every point, shape (N, T).
@@ -291,8 +336,8 @@ class PiecewiseLinearTable:
         """
         cell, s = self.locate(np.asarray(x, dtype=float).reshape(-1))
         s2 = s[:, None]
-        mu: FloatArray = self.left[cell] * (1.0 - s2)
-        mu += self.right[cell] * s2
+        mu: FloatArray = self.left.take(cell, axis=0) * (1.0 - s2)
+        mu += self.right.take(cell, axis=0) * s2
         return mu
 
 
@@ -342,6 +387,22 @@ DenKind = Literal["constant", "cell", "bilinear"]
 
 
 @dataclass(frozen=True, eq=False)
+class _FewTable:
+    """A :class:`BilinearTable` as Python floats: what the few-point path reads.
+
+    ``cells[o][k]`` is column ``k`` of ``packed[o]``: ``(origin_r, origin_c, inv_r, inv_c,
+    N00, N01, N10, N11, D00, D01, D10, D11)``.
+    """
+
+    rows: tuple[float, ...]
+    cols: tuple[float, ...]
+    n_cols: int
+    cells: tuple[tuple[tuple[float, ...], ...], ...]
+    den_bilinear: tuple[bool, ...]
+    average: tuple[bool, ...]
+
+
+@dataclass(frozen=True, eq=False)
 class BilinearTable:
     """Corner values of ``μ_rᵀ F μ_c`` and ``μ_rᵀ W μ_c`` for every pair of cells.
 
@@ -368,8 +429,9 @@ class BilinearTable:
         ``(origin_r, origin_c, inv_width_r, inv_width_c)`` of the rows' and columns' cells spread
         over the cell pairs: one gather per point gives both positions.
     packed : ndarray, shape (O, 12, K)
-        Per output, ``position``, ``num[o]`` and ``den[o]`` stacked: a few points need one
-        gather for everything.
+        Per output, ``position``, ``num[o]`` and ``den[o]`` stacked.
+    few : _FewTable
+        The same numbers as Python floats, for the few-point path (see the module docstring).
     """
 
     rows: PiecewiseLinearTable
@@ -381,6 +443,7 @@ class BilinearTable:
     kinds: tuple[Kind, ...]
     position: FloatArray
     packed: FloatArray
+    few: _FewTable
 
     @property
     def n_outputs(self) -> int:
@@ -457,6 +520,15 @@ class BilinearTable:
             ]
         )
         packed = np.concatenate([np.broadcast_to(position, (n_out, 4, k)), num, den], axis=1)
+        kinds_ = tuple(kinds) if kinds is not None else ("average",) * n_out
+        few = _FewTable(
+            rows=tuple(rows.breakpoints.tolist()),
+            cols=tuple(cols.breakpoints.tolist()),
+            n_cols=cols.n_cells,
+            cells=tuple(tuple(map(tuple, packed[o].T.tolist())) for o in range(n_out)),
+            den_bilinear=tuple(kind == "bilinear" for kind in den_kinds),
+            average=tuple(kind == "average" for kind in kinds_),
+        )
         return cls(
             rows=rows,
             cols=cols,
@@ -464,9 +536,10 @@ class BilinearTable:
             den=_readonly(den),
             den_cell=_readonly(den[:, 0, :]),
             den_kinds=tuple(den_kinds),
-            kinds=tuple(kinds) if kinds is not None else ("average",) * n_out,
+            kinds=kinds_,
             position=_readonly(position),
             packed=_readonly(packed),
+            few=few,
         )
 
 
@@ -544,9 +617,13 @@ def bilinear_weighted_average(
     table : BilinearTable
         The compiled corners.
     x_row, x_col : array_like, shape (N,)
-        Values of the row input and the column input (finite, or NaN: no rule fires).
+        Values of the row input and the column input (finite, or NaN: no rule fires); they
+        broadcast against each other.
     chunk : int
-        Points per pass (bounds the scratch memory to about ``16 · chunk`` floats).
+        Points per pass (bounds the scratch memory to about ``16 · chunk`` floats). Up to
+        :data:`FEW` points the work is done on Python floats, up to a few thousand on fresh
+        temporaries, beyond (or beyond ``chunk``) in passes over scratch buffers: the same
+        operations in the same order every way, so the same bits.
 
     Returns
     -------
@@ -567,9 +644,17 @@ def bilinear_weighted_average(
     """
     xr = np.asarray(x_row, dtype=np.float64).reshape(-1)
     xc = np.asarray(x_col, dtype=np.float64).reshape(-1)
+    if xr.shape != xc.shape:
+        xr, xc = np.broadcast_arrays(xr, xc)
     n, n_out = xr.shape[0], table.n_outputs
-    if n < _SMALL:
-        return _few(table, xr, xc)
+    if n <= FEW:
+        values, fired_ = _few(table.few, xr.tolist(), xc.tolist())
+        return (
+            np.array(values, dtype=np.float64).reshape(n_out, n),
+            np.array(fired_, dtype=np.bool_).reshape(n_out, n),
+        )
+    if n < _FRESH and n <= chunk:
+        return _fresh(table, xr, xc)
     value = np.empty((n_out, n))
     fired = np.empty((n_out, n), dtype=np.bool_)
     work = _Work(min(n, chunk))
@@ -582,33 +667,103 @@ def bilinear_weighted_average(
     return value, fired
 
 
-def _few(table: BilinearTable, xr: FloatArray, xc: FloatArray) -> tuple[FloatArray, BoolArray]:
-    """:func:`_chunk` for a few points: the same operations in the same order (the same bits).
-
-    On fresh temporaries with one gather per output: scratch buffers only pay off on long chunks.
-    """
-    cell = locate(table.rows.breakpoints, xr) * table.cols.n_cells
+def _fresh(table: BilinearTable, xr: FloatArray, xc: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """:func:`_chunk` on fresh temporaries: the same operations in the same order."""
+    cell = locate(table.rows.breakpoints, xr)
+    cell *= table.cols.n_cells
     cell += locate(table.cols.breakpoints, xc)
-    n_out = table.n_outputs
-    value = np.full((n_out, xr.shape[0]), np.nan)
-    fired = np.empty((n_out, xr.shape[0]), dtype=np.bool_)
+    n_out, n = table.n_outputs, xr.shape[0]
+    value = np.empty((n_out, n))
+    fired = np.empty((n_out, n), dtype=np.bool_)
     for o in range(n_out):
-        g = table.packed[o][:, cell]
-        s = (xr - g[0]) * g[2]
-        t = (xc - g[1]) * g[3]
+        g = table.packed[o].take(cell, axis=1)
+        s = xr - g[0]
+        s *= g[2]
+        t = xc - g[1]
+        t *= g[3]
         s1, t1 = 1.0 - s, 1.0 - t
-        num = (g[4] * t1 + g[5] * t) * s1 + (g[6] * t1 + g[7] * t) * s
-        if table.den_kinds[o] == "bilinear":
-            den = (g[8] * t1 + g[9] * t) * s1 + (g[10] * t1 + g[11] * t) * s
-        else:  # constant over the cell: every corner is the value
-            den = g[8]
-        den = den + num * 0.0
+        num = _bilinear(g[4:8], s1, s, t1, t)
+        den = _bilinear(g[8:12], s1, s, t1, t) if table.den_kinds[o] == "bilinear" else g[8]
+        den = den + num * 0.0  # NaN where a NaN input made num NaN
         np.greater(den, 0.0, out=fired[o])
         if table.kinds[o] == "average":
-            np.divide(num, den, out=value[o], where=fired[o])
+            np.divide(num, np.where(fired[o], den, np.nan), out=value[o])
         else:
-            np.copyto(value[o], num, where=fired[o])
+            np.copyto(value[o], np.where(fired[o], num, np.nan))
     return value, fired
+
+
+def _bilinear(
+    c: FloatArray, s1: FloatArray, s: FloatArray, t1: FloatArray, t: FloatArray
+) -> FloatArray:
+    """``(c00 t1 + c01 t) s1 + (c10 t1 + c11 t) s`` of gathered corners ``c`` (4, n)."""
+    a = c[0] * t1
+    a += c[1] * t
+    a *= s1
+    b = c[2] * t1
+    b += c[3] * t
+    b *= s
+    a += b
+    return a
+
+
+@dataclass(frozen=True)
+class _Policies:
+    """What :meth:`FactorisedRuleset.__call__` applies around the kernel, per input / output."""
+
+    clamp: tuple[tuple[float, float] | None, tuple[float, float] | None]
+    fill: tuple[float, ...]
+    clip: tuple[tuple[float, float] | None, ...]
+
+
+def _few(
+    few: _FewTable,
+    rows: Sequence[float],
+    cols: Sequence[float],
+    policies: _Policies | None = None,
+) -> tuple[list[list[float]], list[list[bool]]]:
+    """:func:`_chunk` on Python floats, point by point: the same operations in the same order.
+
+    Returns per output the values (NaN where nothing fired) and whether something fired. With
+    ``policies``, the inputs are clamped first (as ``np.minimum(np.maximum(x, lo), hi)``) and
+    the values get the default where nothing fired and the clip (as ``np.clip``), bit for bit
+    what the numpy path does.
+    """
+    n_out = len(few.cells)
+    values: list[list[float]] = [[] for _ in range(n_out)]
+    fired: list[list[bool]] = [[] for _ in range(n_out)]
+    clamp_r, clamp_c = policies.clamp if policies is not None else (None, None)
+    for a, b in zip(rows, cols, strict=True):
+        if clamp_r is not None:  # np.maximum keeps a unless lo is larger (or a is NaN) ...
+            a = a if a > clamp_r[0] or a != a else clamp_r[0]
+            a = a if a < clamp_r[1] or a != a else clamp_r[1]  # ... np.minimum likewise
+        if clamp_c is not None:
+            b = b if b > clamp_c[0] or b != b else clamp_c[0]
+            b = b if b < clamp_c[1] or b != b else clamp_c[1]
+        k = bisect_right(few.rows, a) * few.n_cols + bisect_right(few.cols, b)
+        for o in range(n_out):
+            g = few.cells[o][k]
+            s = (a - g[0]) * g[2]
+            t = (b - g[1]) * g[3]
+            s1 = 1.0 - s
+            t1 = 1.0 - t
+            num = (g[4] * t1 + g[5] * t) * s1 + (g[6] * t1 + g[7] * t) * s
+            if few.den_bilinear[o]:
+                den = (g[8] * t1 + g[9] * t) * s1 + (g[10] * t1 + g[11] * t) * s
+            else:  # constant over the cell: every corner is the value
+                den = g[8]
+            den = den + num * 0.0  # NaN where a NaN input made num NaN
+            ok = den > 0.0
+            value = (num / den if few.average[o] else num) if ok else math.nan
+            if policies is not None:
+                if not ok and policies.fill[o] == policies.fill[o]:
+                    value = policies.fill[o]
+                clip = policies.clip[o]
+                if clip is not None:  # np.clip: value unless strictly outside
+                    value = clip[0] if value < clip[0] else clip[1] if value > clip[1] else value
+            values[o].append(value)
+            fired[o].append(ok)
+    return values, fired
 
 
 def _chunk(
@@ -696,6 +851,14 @@ class FactorisedRuleset:
     fill: tuple[float, ...] = ()
     clip: tuple[tuple[float, float] | None, ...] = ()
     policy_lean: bool = False
+    _policies: _Policies = field(init=False, repr=False)
+    _policies_unclamped: _Policies = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        policies = _Policies(clamp=self.clamp, fill=self.fill, clip=self.clip)
+        object.__setattr__(self, "_policies", policies)
+        unclamped = _Policies(clamp=(None, None), fill=self.fill, clip=self.clip)
+        object.__setattr__(self, "_policies_unclamped", unclamped)
 
     @classmethod
     def from_ruleset(cls, ruleset: Ruleset) -> FactorisedRuleset | None:
@@ -785,7 +948,7 @@ class FactorisedRuleset:
             and all(v.no_fire in ("default", "nan") for v in out_vars),
         )
 
-    def __call__(self, x_row: FloatArray, x_col: FloatArray) -> FloatArray:
+    def __call__(self, x_row: npt.ArrayLike, x_col: npt.ArrayLike) -> FloatArray:
         """Outputs with the ruleset's input and no-fire policies, shape (O, N).
 
         Meant for callers that checked :attr:`policy_lean` once and pass finite values: then the
@@ -794,7 +957,7 @@ class FactorisedRuleset:
 
         Parameters
         ----------
-        x_row, x_col : ndarray, shape (N,)
+        x_row, x_col : array_like, shape (N,)
             Finite values of the row and the column input.
 
         Returns
@@ -808,9 +971,73 @@ class FactorisedRuleset:
         >>> fr(np.array([-9.0]), np.array([-2.0])).tolist()   # d clamped to -2.8: rule 1
         [[0.5]]
         """
-        xs = [x_row, x_col]
+        return self._outputs(x_row, x_col, clamp=True)
+
+    def with_policies(self, x_row: npt.ArrayLike, x_col: npt.ArrayLike) -> FloatArray:
+        """Outputs with the no-fire and clip policies, for inputs already clamped: (O, N).
+
+        What :meth:`__call__` does after clamping; the compiled controller calls it on the
+        inputs it has checked and clamped itself.
+
+        Parameters
+        ----------
+        x_row, x_col : array_like, shape (N,)
+            Values of the row and the column input, within their ranges where those clamp
+            (NaN: no rule fires, the output takes its ``no_fire`` value).
+
+        Returns
+        -------
+        ndarray, shape (O, N)
+
+        Examples
+        --------
+        >>> import fuzzyrled
+        >>> fr = FactorisedRuleset.from_ruleset(fuzzyrled.load_builtin("rled_avoidance"))
+        >>> fr.with_policies([np.nan], [0.0]).tolist()   # nothing fires: the default
+        [[0.0]]
+        """
+        return self._outputs(x_row, x_col, clamp=False)
+
+    def few_outputs(
+        self, x_row: Sequence[float], x_col: Sequence[float], *, clamp: bool = True
+    ) -> list[list[float]]:
+        """:meth:`__call__` for a few points given as Python floats: per output, a list.
+
+        The same bits as :meth:`__call__` on arrays (see the module docstring), for callers
+        that hold Python floats (the compiled controller called with scalars).
+
+        Parameters
+        ----------
+        x_row, x_col : sequence of float, length N
+            Values of the row and the column input (finite, or NaN: nothing fires).
+        clamp : bool
+            Clamp them first (as :meth:`__call__`); False when they are clamped already.
+
+        Returns
+        -------
+        list of list of float
+            ``O`` lists of ``N`` values.
+
+        Examples
+        --------
+        >>> import fuzzyrled
+        >>> fr = FactorisedRuleset.from_ruleset(fuzzyrled.load_builtin("rled_avoidance"))
+        >>> fr.few_outputs([-9.0], [-2.0])
+        [[0.5]]
+        """
+        policies = self._policies if clamp else self._policies_unclamped
+        return _few(self.table.few, x_row, x_col, policies)[0]
+
+    def _outputs(self, x_row: npt.ArrayLike, x_col: npt.ArrayLike, *, clamp: bool) -> FloatArray:
+        xr = np.asarray(x_row, dtype=np.float64).reshape(-1)
+        xc = np.asarray(x_col, dtype=np.float64).reshape(-1)
+        n = xr.shape[0]
+        if n <= FEW and xc.shape == xr.shape:
+            values = self.few_outputs(xr.tolist(), xc.tolist(), clamp=clamp)
+            return np.array(values, dtype=np.float64).reshape(len(values), n)
+        xs = [xr, xc]
         for i, bounds in enumerate(self.clamp):
-            if bounds is not None:
+            if clamp and bounds is not None:
                 xs[i] = np.minimum(np.maximum(xs[i], bounds[0]), bounds[1])
         value, fired = bilinear_weighted_average(self.table, xs[0], xs[1])
         for o, (fill, clip) in enumerate(zip(self.fill, self.clip, strict=True)):

@@ -295,19 +295,38 @@ def _lookup(registry: dict[str, Norm], kind: str, name: str) -> Norm:
         raise ValueError(expected_one_of(kind, name, list(registry))) from None
 
 
-def _fold(norm: Norm, values: FloatArray, axis: int, identity: float) -> FloatArray:
-    """Fold ``norm`` left to right along ``axis``: ``norm(norm(v0, v1), v2)...``."""
+_IN_PLACE: Final[dict[str, np.ufunc]] = {
+    "min": np.minimum,
+    "product": np.multiply,
+    "max": np.maximum,
+    "unbounded_sum": np.add,
+}
+"""Norms that are one ufunc: folded in place, without a temporary per operand."""
+
+
+def _fold(name: str, norm: Norm, values: FloatArray, axis: int, identity: float) -> FloatArray:
+    """Fold ``norm`` left to right along ``axis``: ``norm(norm(v0, v1), v2)...``.
+
+    One operation per operand on whole slices (vectorised over the other axes): for the few
+    operands of a rule or an aggregation this is much cheaper than numpy's reduction along a
+    short axis, and it is exactly fuzzylite's left-to-right order (for the sum too, where
+    ``np.sum`` would add pairwise).
+    """
     moved = np.moveaxis(values, axis, 0)
     if moved.shape[0] == 0:
         return np.full(moved.shape[1:], identity)
     acc: FloatArray = moved[0].copy()
+    ufunc = _IN_PLACE.get(name)
     for k in range(1, moved.shape[0]):
-        acc = norm(acc, moved[k])
+        if ufunc is not None:
+            ufunc(acc, moved[k], out=acc)
+        else:
+            acc = norm(acc, moved[k])
     return acc
 
 
 def reduce_tnorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
-    """Combine degrees with a t-norm along ``axis``.
+    """Combine degrees with a t-norm along ``axis`` (left to right, as fuzzylite).
 
     Parameters
     ----------
@@ -329,14 +348,7 @@ def reduce_tnorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
     array([0.1, 0.3])
     """
     norm = _lookup(TNORMS, "t-norm", name)
-    values = np.asarray(values, dtype=float)
-    if values.shape[axis] == 0:
-        return _fold(norm, values, axis, 1.0)
-    if name == "min":
-        return np.minimum.reduce(values, axis=axis)
-    if name == "product":
-        return np.prod(values, axis=axis)
-    return _fold(norm, values, axis, 1.0)
+    return _fold(name, norm, np.asarray(values, dtype=float), axis, 1.0)
 
 
 def reduce_snorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
@@ -355,7 +367,8 @@ def reduce_snorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
     -------
     ndarray, shape of ``values`` without ``axis``
         The combined degrees; 0 (the s-norm identity) where ``K == 0``. ``normalized_sum`` is
-        folded pairwise, ``(a + b) / max(1, a + b)`` at each step, like fuzzylite.
+        folded pairwise, ``(a + b) / max(1, a + b)`` at each step, like fuzzylite; the
+        ``unbounded_sum`` adds left to right.
 
     Examples
     --------
@@ -363,14 +376,7 @@ def reduce_snorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
     array([0.75, 0.3 ])
     """
     norm = _lookup(SNORMS, "s-norm", name)
-    values = np.asarray(values, dtype=float)
-    if values.shape[axis] == 0:
-        return _fold(norm, values, axis, 0.0)
-    if name == "max":
-        return np.maximum.reduce(values, axis=axis)
-    if name == "unbounded_sum":
-        return np.sum(values, axis=axis)
-    return _fold(norm, values, axis, 0.0)
+    return _fold(name, norm, np.asarray(values, dtype=float), axis, 0.0)
 
 
 # ------------------------------------------------------------------------------- hedges

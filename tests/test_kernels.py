@@ -286,3 +286,148 @@ def test_error_and_hold_policies_are_not_lean() -> None:
     hold["outputs"]["z"]["no_fire"] = "hold"
     fr = FactorisedRuleset.from_ruleset(Ruleset.model_validate(hold))
     assert fr is not None and not fr.policy_lean
+
+
+# ------------------------------------------------------------------ few, small, chunked
+
+
+def _two_output_table(seed: int) -> BilinearTable:
+    """An average output with a bilinear denominator and a weighted-sum output (O = 2)."""
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(0.1, 1.0, (2, len(E_TERMS), len(D_TERMS)))
+    w[0][rng.random(w[0].shape) < 0.3] = 0.0
+    f = w * rng.uniform(-1.0, 1.0, w.shape)
+    rows = PiecewiseLinearTable.from_terms(E_TERMS)
+    cols = PiecewiseLinearTable.from_terms(D_TERMS)
+    assert rows is not None and cols is not None
+    return BilinearTable.from_arrays(rows, cols, weights=w, levels=f, kinds=["average", "sum"])
+
+
+def _special_points(table: BilinearTable, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Random points, every breakpoint and its neighbours, far outside, signed zeros, NaN."""
+    rng = np.random.default_rng(seed)
+    br, bc = table.rows.breakpoints, table.cols.breakpoints
+    xr = np.concatenate([rng.uniform(-3.5, 3.5, n), br, np.nextafter(br, -9), np.nextafter(br, 9),
+                         [-1e9, 1e9, -0.0, 0.0, np.nan, 0.3]])
+    xc = np.concatenate([rng.uniform(-3.0, 3.0, n), rng.choice(bc, 3 * br.size),
+                         [1e9, -1e9, 0.0, -0.0, 0.1, np.nan]])
+    return xr, xc
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> None:
+    np.testing.assert_array_equal(a, b)  # NaN equals NaN here, anything else bit for bit
+    same_sign = np.signbit(a) == np.signbit(b)
+    assert np.all(same_sign | np.isnan(a)), "signed zeros differ"
+
+
+@pytest.mark.parametrize("table_kind", ["paper", "two_outputs", "partition"])
+def test_few_point_small_batch_and_chunked_paths_give_the_same_bits(table_kind: str) -> None:
+    if table_kind == "paper":
+        fr = FactorisedRuleset.from_ruleset(PAPER)
+        assert fr is not None
+        table = fr.table
+        assert table.den_kinds == ("cell",)
+    elif table_kind == "two_outputs":
+        table = _two_output_table(5)
+        assert table.den_kinds == ("bilinear", "bilinear") and table.kinds == ("average", "sum")
+    else:
+        t = PiecewiseLinearTable.from_terms(
+            [Trapezoid(a="-inf", b="-inf", c=0, d=1), Trapezoid(a=0, b=1, c="inf", d="inf")]
+        )
+        assert t is not None
+        table = BilinearTable.from_arrays(t, t, weights=np.ones((2, 2)), levels=np.eye(2))
+        assert table.den_kinds == ("constant",)
+    xr, xc = _special_points(table, 5000, seed=1)  # > the fresh-temporaries limit: chunked
+    chunked, fired_c = bilinear_weighted_average(table, xr, xc, chunk=1024)
+    small, fired_s = bilinear_weighted_average(table, xr[:3000], xc[:3000])  # fresh temporaries
+    _same_bits(small, chunked[:, :3000])
+    np.testing.assert_array_equal(fired_s, fired_c[:, :3000])
+    tail = slice(len(xr) - 40, len(xr))  # the special points, a few at a time (Python floats)
+    for start in range(tail.start, tail.stop, 4):
+        part = slice(start, start + 4)
+        few, fired_f = bilinear_weighted_average(table, xr[part], xc[part])
+        _same_bits(few, chunked[:, part])
+        np.testing.assert_array_equal(fired_f, fired_c[:, part])
+    assert np.isnan(chunked[:, -1]).all() and not fired_c[:, -1].any()  # NaN input: no rule
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.one_of(st.floats(-4.0, 4.0), st.sampled_from([-0.0, 0.0, -1.0, 0.4, 1.8, 9.0])),
+            st.one_of(st.floats(-4.0, 4.0), st.sampled_from([-0.0, 0.0, -0.3, 0.3, 1.0])),
+        ),
+        min_size=1,
+        max_size=30,
+    ),
+    st.data(),
+)
+def test_any_point_alone_gives_its_bits_inside_a_batch(
+    points: list[tuple[float, float]], data: st.DataObject
+) -> None:
+    table = _two_output_table(7)
+    xr, xc = (np.array(v) for v in zip(*points, strict=True))
+    batch, fired = bilinear_weighted_average(table, xr, xc)
+    i = data.draw(st.integers(0, len(xr) - 1))
+    alone, fired_alone = bilinear_weighted_average(table, xr[i], xc[i])
+    _same_bits(alone[:, 0], batch[:, i])
+    assert fired_alone[:, 0].tolist() == fired[:, i].tolist()
+
+
+def _clipped_ruleset() -> Ruleset:
+    """x and y clamp to [0, 1] (a bound at zero); z clips to [-0.5, 0.75], default 0.25."""
+    return _minimal(
+        outputs={"z": {"range": [-0.5, 0.75], "clip": True, "no_fire": "default", "default": 0.25,
+                       "terms": {"neg": {"type": "constant", "value": -1},
+                                 "pos": {"type": "constant", "value": 1}}}},
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.one_of(st.floats(-2.0, 3.0), st.sampled_from([-0.0, 0.0, 1.0, -1e-300, np.nan])),
+            st.one_of(st.floats(-2.0, 3.0), st.sampled_from([-0.0, 0.0, 1.0, 5e-324, np.nan])),
+        ),
+        min_size=1,
+        max_size=8,
+    )
+)
+def test_few_point_clamp_default_and_clip_match_the_numpy_path_bit_for_bit(
+    points: list[tuple[float, float]],
+) -> None:
+    fr = FactorisedRuleset.from_ruleset(_clipped_ruleset())
+    assert fr is not None and fr.clamp == ((0.0, 1.0), (0.0, 1.0))
+    xr, xc = (np.array(v) for v in zip(*points, strict=True))
+    pad = np.full(20, 0.5)  # more than FEW points: the numpy path
+    numpy_path = fr(np.concatenate([xr, pad]), np.concatenate([xc, pad]))[:, : len(xr)]
+    _same_bits(fr(xr, xc), numpy_path)
+    _same_bits(np.array(fr.few_outputs(xr.tolist(), xc.tolist())), numpy_path)
+
+
+def test_few_outputs_clamp_default_and_clip_by_hand() -> None:
+    fr = FactorisedRuleset.from_ruleset(_clipped_ruleset())
+    assert fr is not None
+    # x = -3 clamps to 0 (lo fully), y = 0: rule 1 alone -> -1, clipped to -0.5;
+    # x = y = 1: rule 2 alone (weight 0.5) -> 1, clipped to 0.75; x = 1, y = 0: nothing fires
+    assert fr.few_outputs([-3.0, 1.0, 1.0], [0.0, 1.0, 0.0]) == [[-0.5, 0.75, 0.25]]
+    assert fr.with_policies([np.nan], [0.5]).tolist() == [[0.25]]  # NaN: nothing fires
+
+
+def test_a_scalar_and_an_array_broadcast_in_the_kernel() -> None:
+    table = _two_output_table(3)
+    xr = np.linspace(-2.0, 2.0, 12)
+    value, _ = bilinear_weighted_average(table, xr, 0.25)
+    expected, _ = bilinear_weighted_average(table, xr, np.full(12, 0.25))
+    _same_bits(value, expected)
+
+
+def test_locate_agrees_with_searchsorted_across_its_thresholds() -> None:
+    rng = np.random.default_rng(3)
+    bp = np.unique(rng.uniform(-2, 2, 12))
+    for n in (1, 8, 9, 2047, 2048, 5000):
+        x = rng.uniform(-3, 3, n)
+        x[: min(n, bp.size)] = bp[: min(n, bp.size)]
+        np.testing.assert_array_equal(locate(bp, x), np.searchsorted(bp, x, side="right"))
