@@ -15,12 +15,15 @@ bounds ``[max(a, b), 1]``, which fuzzylite's formula leaves by cancellation near
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Final, Literal
+from typing import TYPE_CHECKING, Final, Literal
 
-import numpy as np
-
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import expected_one_of
+
+if TYPE_CHECKING:
+    from fuzzyrled._types import FloatArray
+
+    Norm = Callable[[FloatArray, FloatArray], FloatArray]
+    Hedge = Callable[[FloatArray], FloatArray]
 
 __all__ = [
     "HEDGES",
@@ -32,9 +35,6 @@ __all__ = [
     "reduce_snorm",
     "reduce_tnorm",
 ]
-
-Norm = Callable[[FloatArray, FloatArray], FloatArray]
-Hedge = Callable[[FloatArray], FloatArray]
 
 TNormName = Literal[
     "min",
@@ -61,6 +61,8 @@ HedgeName = Literal["not", "very", "somewhat", "extremely", "seldom", "any"]
 
 def _nan_either(a: FloatArray, b: FloatArray, y: FloatArray) -> FloatArray:
     """Return ``y`` with NaN wherever ``a`` or ``b`` is NaN."""
+    import numpy as np
+
     out: FloatArray = np.where(np.isnan(a) | np.isnan(b), np.nan, y)
     return out
 
@@ -73,9 +75,12 @@ def minimum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> minimum(np.array([0.2, 0.9]), np.array([0.5, 0.4]))
     array([0.2, 0.4])
     """
+    import numpy as np
+
     return np.minimum(a, b)
 
 
@@ -84,9 +89,12 @@ def algebraic_product(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> algebraic_product(np.array([0.5]), np.array([0.4]))
     array([0.2])
     """
+    import numpy as np
+
     return np.multiply(a, b)
 
 
@@ -95,9 +103,12 @@ def bounded_difference(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> bounded_difference(np.array([0.5, 0.75]), np.array([0.25, 0.5]))
     array([0.  , 0.25])
     """
+    import numpy as np
+
     return np.maximum(0.0, np.add(a, b) - 1.0)
 
 
@@ -106,9 +117,12 @@ def drastic_product(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> drastic_product(np.array([1.0, 0.9]), np.array([0.3, 0.3]))
     array([0.3, 0. ])
     """
+    import numpy as np
+
     return _nan_either(a, b, np.where(np.maximum(a, b) == 1.0, np.minimum(a, b), 0.0))
 
 
@@ -117,9 +131,12 @@ def einstein_product(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> einstein_product(np.array([0.5]), np.array([0.5]))
     array([0.2])
     """
+    import numpy as np
+
     ab = np.multiply(a, b)
     return ab / (2.0 - (np.add(a, b) - ab))
 
@@ -129,9 +146,12 @@ def hamacher_product(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hamacher_product(np.array([0.0, 0.5]), np.array([0.0, 0.5]))
     array([0.        , 0.33333333])
     """
+    import numpy as np
+
     ab = np.multiply(a, b)
     total = np.add(a, b)
     nonzero = total != 0.0
@@ -145,9 +165,12 @@ def nilpotent_minimum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> nilpotent_minimum(np.array([0.7, 0.3]), np.array([0.6, 0.6]))
     array([0.6, 0. ])
     """
+    import numpy as np
+
     return _nan_either(a, b, np.where(np.add(a, b) > 1.0, np.minimum(a, b), 0.0))
 
 
@@ -159,9 +182,12 @@ def maximum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> maximum(np.array([0.2, 0.9]), np.array([0.5, 0.4]))
     array([0.5, 0.9])
     """
+    import numpy as np
+
     return np.maximum(a, b)
 
 
@@ -170,9 +196,12 @@ def algebraic_sum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> algebraic_sum(np.array([0.5]), np.array([0.5]))
     array([0.75])
     """
+    import numpy as np
+
     return np.add(a, b) - np.multiply(a, b)
 
 
@@ -181,9 +210,12 @@ def bounded_sum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> bounded_sum(np.array([0.5, 0.75]), np.array([0.25, 0.5]))
     array([0.75, 1.  ])
     """
+    import numpy as np
+
     return np.minimum(1.0, np.add(a, b))
 
 
@@ -192,9 +224,12 @@ def drastic_sum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> drastic_sum(np.array([0.0, 0.1]), np.array([0.3, 0.3]))
     array([0.3, 1. ])
     """
+    import numpy as np
+
     return _nan_either(a, b, np.where(np.minimum(a, b) == 0.0, np.maximum(a, b), 1.0))
 
 
@@ -203,9 +238,12 @@ def einstein_sum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> einstein_sum(np.array([0.5]), np.array([0.5]))
     array([0.8])
     """
+    import numpy as np
+
     return np.add(a, b) / (1.0 + np.multiply(a, b))
 
 
@@ -218,9 +256,12 @@ def hamacher_sum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hamacher_sum(np.array([1.0, 0.5]), np.array([1.0, 0.5]))
     array([1.        , 0.66666667])
     """
+    import numpy as np
+
     ab = np.multiply(a, b)
     regular = ab != 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -234,9 +275,12 @@ def nilpotent_maximum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> nilpotent_maximum(np.array([0.2, 0.5]), np.array([0.3, 0.6]))
     array([0.3, 1. ])
     """
+    import numpy as np
+
     return _nan_either(a, b, np.where(np.add(a, b) < 1.0, np.maximum(a, b), 1.0))
 
 
@@ -245,9 +289,12 @@ def normalized_sum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> normalized_sum(np.array([0.25, 0.75]), np.array([0.5, 0.75]))
     array([0.75, 1.  ])
     """
+    import numpy as np
+
     total = np.add(a, b)
     return total / np.maximum(1.0, total)
 
@@ -257,9 +304,12 @@ def unbounded_sum(a: FloatArray, b: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> unbounded_sum(np.array([0.75]), np.array([0.75]))
     array([1.5])
     """
+    import numpy as np
+
     return np.add(a, b)
 
 
@@ -295,13 +345,13 @@ def _lookup(registry: dict[str, Norm], kind: str, name: str) -> Norm:
         raise ValueError(expected_one_of(kind, name, list(registry))) from None
 
 
-_IN_PLACE: Final[dict[str, np.ufunc]] = {
-    "min": np.minimum,
-    "product": np.multiply,
-    "max": np.maximum,
-    "unbounded_sum": np.add,
+_IN_PLACE: Final[dict[str, str]] = {
+    "min": "minimum",
+    "product": "multiply",
+    "max": "maximum",
+    "unbounded_sum": "add",
 }
-"""Norms that are one ufunc: folded in place, without a temporary per operand."""
+"""Norms that are one numpy ufunc (by name): folded in place, without a temporary per operand."""
 
 
 def _fold(name: str, norm: Norm, values: FloatArray, axis: int, identity: float) -> FloatArray:
@@ -312,11 +362,13 @@ def _fold(name: str, norm: Norm, values: FloatArray, axis: int, identity: float)
     short axis, and it is exactly fuzzylite's left-to-right order (for the sum too, where
     ``np.sum`` would add pairwise).
     """
+    import numpy as np
+
     moved = np.moveaxis(values, axis, 0)
     if moved.shape[0] == 0:
         return np.full(moved.shape[1:], identity)
     acc: FloatArray = moved[0].copy()
-    ufunc = _IN_PLACE.get(name)
+    ufunc = getattr(np, _IN_PLACE[name]) if name in _IN_PLACE else None
     for k in range(1, moved.shape[0]):
         if ufunc is not None:
             ufunc(acc, moved[k], out=acc)
@@ -344,9 +396,12 @@ def reduce_tnorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> reduce_tnorm("product", np.array([[0.5, 0.5, 0.4], [1.0, 0.3, 1.0]]))
     array([0.1, 0.3])
     """
+    import numpy as np
+
     norm = _lookup(TNORMS, "t-norm", name)
     return _fold(name, norm, np.asarray(values, dtype=float), axis, 1.0)
 
@@ -372,9 +427,12 @@ def reduce_snorm(name: str, values: FloatArray, axis: int = -1) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> reduce_snorm("probabilistic_sum", np.array([[0.5, 0.5], [0.0, 0.3]]))
     array([0.75, 0.3 ])
     """
+    import numpy as np
+
     norm = _lookup(SNORMS, "s-norm", name)
     return _fold(name, norm, np.asarray(values, dtype=float), axis, 0.0)
 
@@ -387,9 +445,12 @@ def hedge_not(x: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hedge_not(np.array([0.25]))
     array([0.75])
     """
+    import numpy as np
+
     return 1.0 - np.asarray(x, dtype=float)
 
 
@@ -398,9 +459,12 @@ def hedge_very(x: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hedge_very(np.array([0.5]))
     array([0.25])
     """
+    import numpy as np
+
     return np.square(np.asarray(x, dtype=float))
 
 
@@ -409,9 +473,12 @@ def hedge_somewhat(x: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hedge_somewhat(np.array([0.25]))
     array([0.5])
     """
+    import numpy as np
+
     return np.sqrt(np.asarray(x, dtype=float))
 
 
@@ -420,9 +487,12 @@ def hedge_extremely(x: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hedge_extremely(np.array([0.25, 0.75]))
     array([0.125, 0.875])
     """
+    import numpy as np
+
     x = np.asarray(x, dtype=float)
     return np.where(x <= 0.5, 2.0 * x**2, 1.0 - 2.0 * (1.0 - x) ** 2)
 
@@ -432,9 +502,12 @@ def hedge_seldom(x: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hedge_seldom(np.array([0.125, 0.875]))
     array([0.25, 0.75])
     """
+    import numpy as np
+
     x = np.asarray(x, dtype=float)
     with np.errstate(invalid="ignore"):
         return np.where(x <= 0.5, np.sqrt(0.5 * x), 1.0 - np.sqrt(0.5 * (1.0 - x)))
@@ -445,9 +518,12 @@ def hedge_any(x: FloatArray) -> FloatArray:
 
     Examples
     --------
+    >>> import numpy as np
     >>> hedge_any(np.array([0.0, 0.3]))
     array([1., 1.])
     """
+    import numpy as np
+
     x = np.asarray(x, dtype=float)
     return np.where(np.isnan(x), np.nan, 1.0)
 

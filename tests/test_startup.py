@@ -88,11 +88,6 @@ def test_validate_imports_no_matplotlib_scipy_or_plant(
 
 def test_validate_does_not_import_numpy(validate_run: tuple[set[str], str]) -> None:
     loaded, _ = validate_run
-    if "numpy" in loaded and "numpy" in _loaded("import fuzzyrled.norms")[0]:
-        pytest.xfail(
-            "fuzzyrled.norms imports numpy at module level (the model needs its norm names); "
-            "remove this branch once norms.py imports numpy inside its functions"
-        )
     assert "numpy" not in loaded
 
 
