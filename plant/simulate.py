@@ -1429,10 +1429,14 @@ class _MemberRun:
         ros.relinearise()
 
     def _complete(self) -> int:
-        """Outputs that every member still running has passed."""
+        """Outputs that every member still running has passed (and that someone needs)."""
         need = self.monitor.active.copy()
-        need[list(self.failed)] = False
-        return int(self.filled[need].min()) if need.any() else len(self.outputs)
+        failed = list(self.failed)
+        need[failed] = False
+        if need.any():
+            return int(self.filled[need].min())
+        # only members that failed are left: their samples up to the failure
+        return max([self.recorded, *(int(self.filled[b]) for b in failed)])
 
     def flush(self, *, final: bool) -> bool:
         """Hand the completed output samples to the monitor; whether any were handed."""

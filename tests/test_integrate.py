@@ -271,3 +271,26 @@ def test_stacked_radau_closed_loop_agrees_with_bdf_in_fewer_calls() -> None:
     np.testing.assert_allclose(radau.q, bdf.q, atol=1e-5)
     np.testing.assert_allclose(radau.current, bdf.current, atol=1e-3)
     assert radau.metrics.rhs_calls < bdf.metrics.rhs_calls
+
+
+def test_a_member_that_blows_up_diverges_alone_and_the_other_is_untouched(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    base = near_goal(simulation={"method": "RODAS4", "stop_at_goal": False})
+    members = [base, _moved(base, (-50.0, 30.0))]
+    states = _states(members)
+    alone = simulate(base, duration=0.5)
+    original = ClosedLoop.plant_rate
+
+    def unstable(self: ClosedLoop, t: Any, y: np.ndarray, voltage: np.ndarray) -> np.ndarray:
+        out = original(self, t, y, voltage)
+        if y.shape[-2] == 2:  # the batch: violent negative damping of member 1 only
+            out[..., 1, 2:4] += 5000.0 * y[..., 1, 2:4] + 1.0
+        return out
+
+    monkeypatch.setattr(ClosedLoop, "plant_rate", unstable)
+    good, bad = simulate_batch(base, states, duration=0.5)
+    assert (good.status, bad.status) == ("timeout", "diverged")
+    assert bad.message.startswith("diverged at t = ") and bad.time[-1] < 0.5
+    assert all(np.all(np.isfinite(s)) for s in (bad.q, bad.qd, bad.current, bad.voltage))
+    np.testing.assert_array_equal(good.q, alone.q)
