@@ -2,13 +2,11 @@
 
 Only our own numbers (the side-by-side comparison with pyfuzzylite, simpful and scikit-fuzzy is
 ``benchmarks/bench_engine.py``): batch points per second and single-call times of the compiled
-controller and its factorised kernel, and the cost of one closed-loop right-hand-side call.
+controller and its factorised kernel, the cost of one closed-loop right-hand-side call, and how
+fast the paper's case simulates against real time (``benchmarks/bench_simulate.py`` adds the
+batch against separate runs).
 """
 
-from __future__ import annotations
-
-import json
-import statistics
 import time
 from collections.abc import Callable
 from functools import partial
@@ -24,6 +22,8 @@ def register(app: typer.Typer) -> None:
 
 def _median_time(fn: Callable[[], object], *, inner: int, reps: int) -> float:
     """Median over ``reps`` of the mean wall time of ``inner`` calls [s]."""
+    import statistics
+
     fn()
     samples = []
     for _ in range(reps):
@@ -40,8 +40,9 @@ def measure(*, quick: bool) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``engine`` (points/s and µs per call), ``closed_loop`` (µs per call at B = 1 and B = 256)
-        and ``machine``.
+        ``engine`` (points/s and µs per call), ``closed_loop`` (µs per call at B = 1 and B = 256),
+        ``simulation`` (the paper's case: simulated and wall time, real-time factor,
+        right-hand-side calls; the first 3 s of it with ``quick``) and ``machine``.
     """
     import os
     import platform
@@ -51,7 +52,7 @@ def measure(*, quick: bool) -> dict[str, Any]:
     import fuzzyrled
     from fuzzyrled.kernels import FactorisedRuleset
     from plant.scenario import load_scenario
-    from plant.simulate import ClosedLoop, initial_state
+    from plant.simulate import ClosedLoop, initial_state, simulate
 
     reps = 3 if quick else 7
     n = 100_000 if quick else 1_000_000
@@ -89,13 +90,28 @@ def measure(*, quick: bool) -> dict[str, Any]:
         closed_loop[f"rate_us_B{batch}"] = 1e6 * _median_time(
             partial(loop.rate, 0.0, x, f), inner=inner, reps=reps
         )
+    run = simulate(scenario, duration=3.0 if quick else None)
+    simulation = {
+        "scenario": scenario.name,
+        "method": scenario.simulation.method,
+        "status": run.status,
+        "simulated_s": run.metrics.simulated_time_s,
+        "wall_s": run.metrics.wall_time_s,
+        "realtime_factor": run.metrics.realtime_factor,
+        "rhs_calls": run.metrics.rhs_calls,
+    }
     machine = {
         "python": platform.python_version(),
         "numpy": np.__version__,
         "machine": platform.machine(),
         "cores": os.cpu_count(),
     }
-    return {"engine": engine, "closed_loop": closed_loop, "machine": machine}
+    return {
+        "engine": engine,
+        "closed_loop": closed_loop,
+        "simulation": simulation,
+        "machine": machine,
+    }
 
 
 def bench(
@@ -105,6 +121,8 @@ def bench(
     """Time the paper's ruleset and closed loop on this machine (our numbers only)."""
     report = measure(quick=quick)
     if as_json:
+        import json
+
         typer.echo(json.dumps(report, indent=2))
         return
     eng, loop = report["engine"], report["closed_loop"]
@@ -118,3 +136,7 @@ def bench(
     for batch in (1, 256):
         typer.echo(f"  B = {batch:<4} planner {loop[f'planner_us_B{batch}']:9.1f} us   "
                    f"right-hand side {loop[f'rate_us_B{batch}']:9.1f} us")
+    sim = report["simulation"]
+    typer.echo(f"simulation of {sim['scenario']} ({sim['method']}): {sim['simulated_s']:.2f} s "
+               f"simulated in {sim['wall_s']:.2f} s, {sim['realtime_factor']:.1f}x real time, "
+               f"{sim['rhs_calls']} right-hand-side calls ({sim['status']})")
