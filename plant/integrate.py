@@ -37,13 +37,60 @@ import numpy.typing as npt
 
 from fuzzyrled._types import BoolArray, FloatArray
 
-__all__ = ["RODAS4", "MemberRosenbrock", "StackedRadau", "Tableau"]
+__all__ = [
+    "RODAS4",
+    "MemberRosenbrock",
+    "StackedRadau",
+    "Tableau",
+    "jacobian_from_rows",
+    "perturbed_rows",
+]
 
 Rhs = Callable[[FloatArray, FloatArray], FloatArray]
 """``f(t, y)``: ``y (R, B, n)`` and ``t (R, B)`` (a time per row and member); returns ``ẏ``."""
 
 _FAC_MIN, _FAC_MAX, _FAC_REJECT, _SAFETY = 0.2, 6.0, 0.1, 0.9
 _SQRT_EPS = 1.4901161193847656e-08
+
+
+def perturbed_rows(y: FloatArray, extra: int = 0) -> tuple[FloatArray, FloatArray]:
+    """Rows for a forward-difference Jacobian of ``B`` independent systems in one call.
+
+    Parameters
+    ----------
+    y : ndarray, shape (B, n)
+        The states.
+    extra : int
+        Unperturbed rows to append (e.g. one to shift in time for ``∂f/∂t``).
+
+    Returns
+    -------
+    rows : ndarray, shape (n + 1 + extra, B, n)
+        Row 0 is ``y``, row ``1 + k`` is ``y`` with component ``k`` of every member moved by
+        ``dy``, the rest are ``y``.
+    dy : ndarray, shape (B, n)
+        The steps ``√eps · max(|y|, 1)``.
+
+    Examples
+    --------
+    >>> rows, dy = perturbed_rows(np.array([[1.0, 2.0]]))
+    >>> rows.shape, bool(rows[2, 0, 1] - rows[0, 0, 1] == dy[0, 1])
+    ((3, 1, 2), True)
+    """
+    n = y.shape[-1]
+    dy = _SQRT_EPS * np.maximum(np.abs(y), 1.0)
+    rows = np.broadcast_to(y, (n + 1 + extra, *y.shape)).copy()
+    idx = np.arange(n)
+    rows[1 + idx, :, idx] += dy.T
+    return rows, dy
+
+
+def jacobian_from_rows(out: FloatArray, dy: FloatArray) -> FloatArray:
+    """``∂f/∂y`` of every member, shape (B, n, n), from ``f`` at :func:`perturbed_rows`."""
+    n = dy.shape[-1]
+    with np.errstate(all="ignore"):
+        jac: FloatArray = np.moveaxis((out[1 : n + 1] - out[0]) / dy.T[:, :, None], 0, -1)
+    return jac
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,21 +243,16 @@ class MemberRosenbrock:
 
     def _linearise(self) -> None:
         """``f``, ``∂f/∂y`` and ``∂f/∂t`` of every member at its point, in one stacked call."""
-        n, y = self.n, self.y
-        dy = _SQRT_EPS * np.maximum(np.abs(y), 1.0)
+        n = self.n
+        rows, dy = perturbed_rows(self.y, extra=1)
         dt = _SQRT_EPS * np.maximum(np.abs(self.t), 1e-3)
-        rows = np.broadcast_to(y, (n + 2, *y.shape)).copy()
-        idx = np.arange(n)
-        rows[1 + idx, :, idx] += dy.T
         times = np.broadcast_to(self.t, (n + 2, self.batch)).copy()
         times[n + 1] += dt
         with np.errstate(all="ignore"):
             out = self._call(times, rows)
-            f0 = out[0]
-            # jac[b, i, k] = ∂f_i/∂y_k of member b
-            self._jac = np.moveaxis((out[1 : n + 1] - f0) / dy.T[:, :, None], 0, -1)
-            self._f_t = (out[n + 1] - f0) / dt[:, None]
-        self.f = f0
+            self._f_t = (out[n + 1] - out[0]) / dt[:, None]
+        self._jac = jacobian_from_rows(out, dy)  # jac[b, i, k] = ∂f_i/∂y_k of member b
+        self.f = out[0]
 
     def relinearise(self) -> None:
         """Recompute ``f``, ``J`` and ``∂f/∂t`` (after the right-hand side changed)."""
@@ -413,15 +455,10 @@ class StackedRadau:
 
     def _linearise(self, f0: FloatArray | None = None) -> None:
         """``f`` and the block-diagonal ``∂f/∂y`` at the current point, in one stacked call."""
-        n, y = self.n, self._y
-        dy = _SQRT_EPS * np.maximum(np.abs(y), 1.0)
-        rows = np.broadcast_to(y, (n + 1, *y.shape)).copy()
-        idx = np.arange(n)
-        rows[1 + idx, :, idx] += dy.T
-        out = self._call(np.full(n + 1, self.t), rows)
+        rows, dy = perturbed_rows(self._y)
+        out = self._call(np.full(self.n + 1, self.t), rows)
         self._f = out[0] if f0 is None else f0
-        with np.errstate(all="ignore"):
-            self._jac = np.moveaxis((out[1:] - out[0]) / dy.T[:, :, None], 0, -1)
+        self._jac = jacobian_from_rows(out, dy)
         self._jac_current = True
         self._inverse = None
 

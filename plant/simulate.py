@@ -1051,14 +1051,10 @@ def _batched_jacobian(
     perturbed copies go through the closed loop together, so the Jacobian costs about one
     right-hand-side call, whatever ``B``.
     """
-    x = y.reshape(batch, 8)
-    h = 1.4901161193847656e-08 * np.maximum(np.abs(x), 1.0)  # √eps · max(|x|, 1)
-    rows = np.broadcast_to(x, (9, batch, 8)).copy()
-    idx = np.arange(8)
-    rows[1 + idx, :, idx] += h.T
-    out = rows_fun(rows)
-    # blocks[b, i, k] = ∂ẋ_i/∂x_k of member b
-    blocks = np.moveaxis((out[1:] - out[0]) / h.T[:, :, None], 0, -1)
+    from plant.integrate import jacobian_from_rows, perturbed_rows
+
+    rows, h = perturbed_rows(y.reshape(batch, 8))
+    blocks = jacobian_from_rows(rows_fun(rows), h)  # blocks[b, i, k] = ∂ẋ_i/∂x_k of member b
     if sparse:
         from scipy.sparse import block_diag
 
