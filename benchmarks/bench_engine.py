@@ -339,18 +339,7 @@ def general_section(reps: int, n: int, conformance: bool) -> dict[str, Any]:
     for name, ruleset, engine in engines:
         ctl = fuzzyrled.compile(ruleset)
         x = np.stack([rng.uniform(*v.range, n) for v in ruleset.inputs.values()], -1)
-        inputs = {k: x[:, i] for i, k in enumerate(ctl.inputs)}
-
-        def ours(ctl: Any = ctl, inputs: dict[str, np.ndarray] = inputs) -> None:
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                ctl(inputs, allow_nan=True, sequence=True)
-
-        def theirs(engine: Any = engine, x: np.ndarray = x) -> None:
-            engine.input_values = x
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                engine.process()
+        ours, theirs = _contenders(ctl, engine, x)
 
         try:
             times = interleaved({"ours": ours, "pyfuzzylite": theirs}, reps)
@@ -387,18 +376,7 @@ def general_all_section(reps: int) -> dict[str, Any]:
             engine = fl.FllImporter().from_file(path)
         data = fld.load(path.with_suffix(".fld"))
         x = exact_inputs(data.values[:, [data.names.index(i) for i in ctl.inputs]])
-        inputs = {k: x[:, i] for i, k in enumerate(ctl.inputs)}
-
-        def ours(ctl: Any = ctl, inputs: dict[str, np.ndarray] = inputs) -> None:
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                ctl(inputs, allow_nan=True, sequence=True)
-
-        def theirs(engine: Any = engine, x: np.ndarray = x) -> None:
-            engine.input_values = x
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                engine.process()
+        ours, theirs = _contenders(ctl, engine, x)
 
         times = interleaved({"ours": ours, "pyfuzzylite": theirs}, reps)
         o, t = statistics.median(times["ours"]), statistics.median(times["pyfuzzylite"])
@@ -406,6 +384,27 @@ def general_all_section(reps: int) -> dict[str, Any]:
                       "speedup": t / o}
     slowest = min(rows, key=lambda k: rows[k]["speedup"])
     return {"engines": rows, "min_speedup": rows[slowest]["speedup"], "min_engine": slowest}
+
+
+def _contenders(
+    ctl: Any, engine: Any, x: np.ndarray
+) -> tuple[Callable[[], None], Callable[[], None]]:
+    """Our controller and a fuzzylite engine evaluating the rows ``x (N, inputs)`` as fuzzylite
+    does a batch (a time sequence, NaN allowed), warnings silenced."""
+    inputs = {k: x[:, i] for i, k in enumerate(ctl.inputs)}
+
+    def ours() -> None:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ctl(inputs, allow_nan=True, sequence=True)
+
+    def theirs() -> None:
+        engine.input_values = x
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            engine.process()
+
+    return ours, theirs
 
 
 # ------------------------------------------------------------------ memory and start-up

@@ -1102,8 +1102,8 @@ def _sample_times(rate: float, t_end: float) -> FloatArray:
     return times
 
 
-class _ContinuousRun:
-    """The continuous mode: one stiff-solver run per planner interval (or one in all)."""
+class _Run:
+    """What every continuous-mode run holds: the loop, the monitor, the output times."""
 
     def __init__(
         self,
@@ -1115,15 +1115,26 @@ class _ContinuousRun:
         counter: _Counter,
         progress: Callable[[float], None] | None,
     ) -> None:
-        import scipy.integrate as si
-
         self.loop, self.monitor, self.counter, self.progress = loop, monitor, counter, progress
         self.sim = scenario.simulation
         self.batch = x0.shape[0]
-        self.x0, self.x = x0, x0.copy()
         self.t_end = t_end
         self.planner_rate = scenario.planner.rate
         self.outputs = _sample_times(self.sim.output_rate, t_end)
+        self._setup(x0)
+
+    def _setup(self, x0: FloatArray) -> None:
+        """The run's own state, from the initial states ``x0 (B, 8)``."""
+        raise NotImplementedError
+
+
+class _ContinuousRun(_Run):
+    """The continuous mode: one stiff-solver run per planner interval (or one in all)."""
+
+    def _setup(self, x0: FloatArray) -> None:
+        import scipy.integrate as si
+
+        self.x0, self.x = x0, x0.copy()
         self.next_output = 0
         self.held = np.zeros((self.batch, 2))
         self.frozen = np.zeros(self.batch, dtype=bool)
@@ -1315,7 +1326,7 @@ class _ContinuousRun:
             self.record(times, states)
 
 
-class _MemberRun:
+class _MemberRun(_Run):
     """The continuous mode on per-member steps (:class:`plant.integrate.MemberRosenbrock`).
 
     Each member has its own time and step size; every right-hand-side call evaluates all of them.
@@ -1324,29 +1335,15 @@ class _MemberRun:
     them; no member steps past the last free slot, so none runs far ahead of the slowest.
     """
 
-    def __init__(
-        self,
-        loop: ClosedLoop,
-        scenario: Scenario,
-        x0: FloatArray,
-        t_end: float,
-        monitor: _Monitor,
-        counter: _Counter,
-        progress: Callable[[float], None] | None,
-    ) -> None:
+    def _setup(self, x0: FloatArray) -> None:
         from plant.integrate import MemberRosenbrock
 
-        self.loop, self.monitor, self.counter, self.progress = loop, monitor, counter, progress
-        self.sim = scenario.simulation
-        self.batch = b = x0.shape[0]
-        self.t_end = t_end
-        self.outputs = _sample_times(self.sim.output_rate, t_end)
+        b = self.batch
         self.samples = np.full((_RING, b, 8), np.nan)
         self.held_at = np.zeros((_RING, b, 2))
         self.filled = np.zeros(b, dtype=np.intp)  # outputs interpolated so far, per member
         self.recorded = 0  # outputs handed to the monitor
         self.failed: dict[int, tuple[float, FloatArray, str]] = {}
-        self.planner_rate = scenario.planner.rate
         self.period = math.inf if self.planner_rate is None else 1.0 / self.planner_rate
         self.held = np.zeros((b, 2))
         self.next_sample = np.full(b, self.period)
