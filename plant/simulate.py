@@ -1127,6 +1127,32 @@ class _Run:
         """The run's own state, from the initial states ``x0 (B, 8)``."""
         raise NotImplementedError
 
+    def before_sample(self, t: float) -> None:
+        """Called before the monitor sees the sample at ``t``."""
+
+    def observe(self, times: FloatArray, states: FloatArray, held: FloatArray | None) -> None:
+        """Hand output samples ``states (K, B, 8)`` at ``times (K,)`` to the monitor in order.
+
+        They are sensed in one call; the forces in effect are ``held (K, B, 2)`` for a sampled
+        planner, else computed from the readings.
+        """
+        from plant.sensing import SensorReading
+
+        safe = np.where(_healthy(states)[..., None], states, 0.0)
+        reading = self.loop.sense(times[:, None], safe)
+        forces = held if held is not None else self.loop.forces(times[:, None], safe, reading)
+        for k, t in enumerate(times.tolist()):
+            self.before_sample(t)
+            part = SensorReading(
+                d=reading.d[k],
+                clearance=reading.clearance[k],
+                nearest=reading.nearest[k],
+                collided=reading.collided[k],
+            )
+            self.monitor.observe(t, states[k], forces[k].copy(), part)
+            if self.progress is not None:
+                self.progress(t)
+
 
 class _ContinuousRun(_Run):
     """The continuous mode: one stiff-solver run per planner interval (or one in all)."""
@@ -1183,28 +1209,11 @@ class _ContinuousRun(_Run):
         return dx
 
     def record(self, times: FloatArray, states: FloatArray) -> None:
-        """Hand output samples ``states (K, B, 8)`` at ``times (K,)`` to the monitor.
-
-        The samples are sensed (and the forces in effect computed) in one call.
-        """
-        from plant.sensing import SensorReading
-
-        safe = np.where(_healthy(states)[..., None], states, 0.0)
-        reading = self.loop.sense(times[:, None], safe)
+        """Hand output samples ``states (K, B, 8)`` at ``times (K,)`` to the monitor."""
+        held = None
         if self.planner_rate is not None:
-            forces = np.broadcast_to(self.held, (len(times), *self.held.shape))
-        else:
-            forces = self.loop.forces(times[:, None], safe, reading)
-        for k, t in enumerate(times.tolist()):
-            part = SensorReading(
-                d=reading.d[k],
-                clearance=reading.clearance[k],
-                nearest=reading.nearest[k],
-                collided=reading.collided[k],
-            )
-            self.monitor.observe(t, states[k], forces[k].copy(), part)
-            if self.progress is not None:
-                self.progress(t)
+            held = np.broadcast_to(self.held, (len(times), *self.held.shape))
+        self.observe(times, states, held)
 
     def run(self) -> None:
         """Integrate to the end, or until every member has stopped."""
@@ -1443,32 +1452,17 @@ class _MemberRun(_Run):
         return True
 
     def record(self, ks: np.ndarray) -> None:
-        """Sense the samples ``ks`` in one call and hand them to the monitor in order."""
-        from plant.sensing import SensorReading
-
-        times = self.outputs[ks]
-        states = self.samples[ks % _RING]
-        safe = np.where(_healthy(states)[..., None], states, 0.0)
-        reading = self.loop.sense(times[:, None], safe)
-        if self.planner_rate is not None:
-            forces = self.held_at[ks % _RING]
-        else:
-            forces = self.loop.forces(times[:, None], safe, reading)
-        for i, t in enumerate(times.tolist()):
-            for b, (t_fail, x, reason) in list(self.failed.items()):
-                if t_fail < t - _TIME_TOL:
-                    self.monitor.diverge(b, t_fail, x, f"RODAS4: {reason}" if reason else "")
-                    del self.failed[b]
-            part = SensorReading(
-                d=reading.d[i],
-                clearance=reading.clearance[i],
-                nearest=reading.nearest[i],
-                collided=reading.collided[i],
-            )
-            self.monitor.observe(t, states[i], forces[i].copy(), part)
-            if self.progress is not None:
-                self.progress(t)
+        """Hand the samples ``ks`` to the monitor in order."""
+        held = self.held_at[ks % _RING] if self.planner_rate is not None else None
+        self.observe(self.outputs[ks], self.samples[ks % _RING], held)
         self.recorded = int(ks[-1]) + 1
+
+    def before_sample(self, t: float) -> None:
+        """Report the failures that happened before the sample at ``t``."""
+        for b, (t_fail, x, reason) in list(self.failed.items()):
+            if t_fail < t - _TIME_TOL:
+                self.monitor.diverge(b, t_fail, x, f"RODAS4: {reason}" if reason else "")
+                del self.failed[b]
 
 
 # ---------------------------------------------------------------------- digital mode
