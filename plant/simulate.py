@@ -1166,16 +1166,28 @@ class _ContinuousRun(_Run):
         self.frozen = np.zeros(self.batch, dtype=bool)
         self.pending: list[tuple[FloatArray, FloatArray]] = []
         self.step: float | None = None
-        self.method = None if self.sim.method == "RADAU5" else getattr(si, self.sim.method)
-        self.options: dict[str, Any] = {"rtol": self.sim.rtol, "atol": self.sim.atol}
+        tol = {"rtol": self.sim.rtol, "atol": self.sim.atol}
         self.jac: _JacobianCache | None = None
+        self.make_solver: Callable[[float, float, float | None], Any]
+        if self.sim.method == "RADAU5":  # ours: takes the stacked rows and the (B, 8) states
+            from plant.integrate import StackedRadau
+
+            self.make_solver = lambda t0, tb, first: StackedRadau(
+                self.rhs_times, t0, self.x, tb, first_step=first, **tol
+            )
+            return
+        method = getattr(si, self.sim.method)
+        options: dict[str, Any] = dict(tol)
         if self.sim.method in _SOLVERS_WITH_JAC:
             self.jac = _JacobianCache(
                 self.rhs_rows,
                 self.batch,
                 sparse=self.sim.method != "LSODA" and self.batch > _DENSE_BATCH,
             )
-            self.options["jac"] = self.jac
+            options["jac"] = self.jac
+        self.make_solver = lambda t0, tb, first: method(
+            self.rhs, t0, self.x.reshape(-1), tb, first_step=first, **options
+        )
 
     def rhs(self, t: float, y: FloatArray) -> FloatArray:
         """Flattened closed-loop derivative; stopped members are frozen."""
@@ -1248,23 +1260,7 @@ class _ContinuousRun(_Run):
         if self.jac is not None:
             self.jac.restart()
         first = None if self.step is None else min(self.step, tb - t0)
-        if self.sim.method == "RADAU5":
-            from plant.integrate import StackedRadau
-
-            solver: Any = StackedRadau(
-                self.rhs_times,
-                t0,
-                self.x,
-                tb,
-                rtol=self.sim.rtol,
-                atol=self.sim.atol,
-                first_step=first,
-            )
-        else:
-            assert self.method is not None  # a scipy solver class
-            solver = self.method(
-                self.rhs, t0, self.x.reshape(-1), tb, first_step=first, **self.options
-            )
+        solver = self.make_solver(t0, tb, first)
         sizes: list[float] = []
         while solver.status == "running":
             solver.step()
