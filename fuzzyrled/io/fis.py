@@ -317,7 +317,8 @@ def loads(text: str, filename: str | None = None) -> Ruleset:
         system = _Section("System", 1)
     sugeno = _text(system, "Type", loc, "mamdani").lower() == "sugeno"
     in_sections = [s for s in sections if s.name.startswith("Input")]
-    input_names = [_text(s, "Name", loc) for s in in_sections]
+    # a missing name is reported once, by _variable
+    input_names = [_text(s, "Name", loc, "") for s in in_sections]
     inputs = dict(_variable(s, "inputs", input_names, loc) for s in in_sections)
     outputs = dict(
         _variable(s, "outputs", input_names, loc) for s in sections if s.name.startswith("Output")
