@@ -224,3 +224,11 @@ def test_non_matlab_operators_are_written_by_name_with_a_warning() -> None:
 @pytest.mark.parametrize("path", broken_files(".fis"), ids=lambda p: p.stem)
 def test_broken_fis_file_fails_with_located_message(path: Path) -> None:
     check_broken_file(path)
+
+
+def test_an_input_without_a_name_is_reported_once() -> None:
+    text = "[System]\nName='x'\nType='mamdani'\nNumInputs=1\n[Input1]\nRange=[0 1]\n"
+    with pytest.raises(RulesetError) as info:
+        fis.loads(text, filename="x.fis")
+    messages = [str(issue) for issue in info.value.issues]
+    assert sum("[Input1] has no Name" in m for m in messages) == 1, messages
