@@ -85,6 +85,7 @@ import numpy.typing as npt
 
 from fuzzyrled._types import BoolArray, FloatArray
 from fuzzyrled.errors import FuzzyError
+from plant.compiled import CompiledLoop, CompiledRadau, compiled_loop
 
 if TYPE_CHECKING:
     from plant.arm import TwoLinkArm
@@ -983,6 +984,47 @@ class _Monitor:
                     f"goal reached at t = {self.goal_since[b]:.4f} s, settled at t = {t:.4f} s",
                 )
 
+    def observe_quiet(
+        self, times: FloatArray, states: FloatArray, forces: FloatArray, reading: SensorReading
+    ) -> int:
+        """Record the leading samples of a block in which nothing happens; return how many.
+
+        ``states (K, B, 8)``, ``forces (K, B, 2)`` and ``reading`` (fields ``(K, B, ...)``) at
+        ``times (K,)``. While every member runs, samples before the first one at which a member
+        diverges, collides (when that stops it) or settles at the goal (when that stops it)
+        change nothing but the records and the goal clocks: they are taken in one go, with the
+        numbers :meth:`observe` gives one by one. The sample where something happens and those
+        after it are left to :meth:`observe`.
+        """
+        if not self._active.all():
+            return 0
+        k_all = times.shape[0]
+        with np.errstate(invalid="ignore"):
+            bad = ~_healthy(states)
+            err = np.abs(states[..., 0:2] - np.asarray(self.loop.q_goal))
+            in_goal = np.all(err < self.goal.tolerance, axis=-1) & (
+                np.linalg.norm(states[..., 2:4], axis=-1) < self.goal.speed_tolerance
+            )
+        index = np.arange(k_all)[:, None]
+        start = np.maximum.accumulate(np.where(in_goal, -1, index), axis=0) + 1
+        first = np.where(np.isnan(self.goal_since), times[0], self.goal_since)
+        since = np.where(start == 0, first, times[np.minimum(start, k_all - 1)])
+        since = np.where(in_goal, since, np.nan)
+        settled = in_goal & (times[:, None] - since >= self.goal.settle_time - _TIME_TOL)
+        event = bad.copy()
+        if self.sim.stop_on_collision:
+            event |= reading.collided
+        if self.sim.stop_at_goal:
+            event |= settled
+        hit = np.flatnonzero(event.any(axis=1))
+        m = int(hit[0]) if hit.size else k_all
+        if m:
+            self.times.extend(times[:m].tolist())
+            self.states.extend(states[:m])
+            self.forces.extend(forces[:m])
+            self.goal_since = since[m - 1]
+        return m
+
     def finish(self, t: float) -> None:
         """End of the run: members still running time out (or sit at the goal)."""
         last = len(self.times) - 1
@@ -1121,6 +1163,11 @@ class _Run:
         self.t_end = t_end
         self.planner_rate = scenario.planner.rate
         self.outputs = _sample_times(self.sim.output_rate, t_end)
+        # one member of a configuration the kernels cover: its right-hand side and readings
+        # compiled (the same numbers as the numpy loop's), RADAU5 too
+        self.fast: CompiledLoop | None = None
+        if self.batch == 1:
+            self.fast = compiled_loop(loop)
         self._setup(x0)
 
     def _setup(self, x0: FloatArray) -> None:
@@ -1139,9 +1186,35 @@ class _Run:
         from plant.sensing import SensorReading
 
         safe = np.where(_healthy(states)[..., None], states, 0.0)
-        reading = self.loop.sense(times[:, None], safe)
-        forces = held if held is not None else self.loop.forces(times[:, None], safe, reading)
-        for k, t in enumerate(times.tolist()):
+        if self.fast is not None:  # one member
+            d, nearest, clearance, forces = self.fast.observe(
+                times, safe, None if held is None else held[0]
+            )
+            reading = SensorReading(
+                d=d[:, None], clearance=clearance[:, None], nearest=nearest[:, None],
+                collided=clearance[:, None] <= 0.0,
+            )  # fmt: skip
+            forces = forces[:, None]
+        else:
+            reading = self.loop.sense(times[:, None], safe)
+            forces = held if held is not None else self.loop.forces(times[:, None], safe, reading)
+        quiet = type(self).before_sample is _Run.before_sample  # no per-sample hook
+        k, listed = 0, times.tolist()
+        while k < len(listed):
+            if quiet:
+                sl = slice(k, None)
+                part = SensorReading(
+                    d=reading.d[sl], clearance=reading.clearance[sl],
+                    nearest=reading.nearest[sl], collided=reading.collided[sl],
+                )  # fmt: skip
+                m = self.monitor.observe_quiet(times[sl], states[sl], forces[sl], part)
+                if self.progress is not None:
+                    for t in listed[k : k + m]:
+                        self.progress(t)
+                k += m
+                if k == len(listed):
+                    break
+            t = listed[k]
             self.before_sample(t)
             part = SensorReading(
                 d=reading.d[k],
@@ -1152,6 +1225,7 @@ class _Run:
             self.monitor.observe(t, states[k], forces[k].copy(), part)
             if self.progress is not None:
                 self.progress(t)
+            k += 1
 
 
 class _ContinuousRun(_Run):
@@ -1169,6 +1243,13 @@ class _ContinuousRun(_Run):
         tol = {"rtol": self.sim.rtol, "atol": self.sim.atol}
         self.jac: _JacobianCache | None = None
         self.make_solver: Callable[[float, float, float | None], Any]
+        fast = self.fast
+        if self.sim.method == "RADAU5" and fast is not None:  # the whole step compiled
+            self.make_solver = lambda t0, tb, first: CompiledRadau(
+                fast, t0, self.x, tb, first_step=first,
+                held=self.held if self.planner_rate is not None else None, **tol,
+            )  # fmt: skip
+            return
         if self.sim.method == "RADAU5":  # ours: takes the stacked rows and the (B, 8) states
             from plant.integrate import StackedRadau
 
@@ -1214,6 +1295,10 @@ class _ContinuousRun(_Run):
         return self._rate(t, state)
 
     def _rate(self, t: float | FloatArray, state: FloatArray) -> FloatArray:
+        if self.fast is not None:  # one member, not frozen while it runs
+            held = self.held[0] if self.planner_rate is not None else None
+            times = np.broadcast_to(np.asarray(t, dtype=float), state.shape[:-1])
+            return self.fast.rates(times.reshape(-1), state, held).reshape(state.shape)
         f = self.held if self.planner_rate is not None else self.loop.forces(t, state)
         dx: FloatArray = self.loop.rate(t, state, f)
         if self.frozen.any():
@@ -1261,6 +1346,14 @@ class _ContinuousRun(_Run):
             self.jac.restart()
         first = None if self.step is None else min(self.step, tb - t0)
         solver = self.make_solver(t0, tb, first)
+        try:
+            return self._drive(solver, tb, last)
+        finally:
+            if isinstance(solver, CompiledRadau):  # its calls never pass through rhs_times
+                self.counter.calls += solver.calls
+
+    def _drive(self, solver: Any, tb: float, last: bool) -> float:
+        """Step ``solver`` towards ``tb``: the body of :meth:`solve`."""
         sizes: list[float] = []
         while solver.status == "running":
             solver.step()

@@ -295,6 +295,7 @@ def test_a_blowing_up_plant_is_reported_as_diverged_without_nan(
         out[..., 2:4] += 5000.0 * y[..., 2:4] + 1.0  # violent negative damping
         return out
 
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the patch lives on the numpy path
     monkeypatch.setattr(ClosedLoop, "plant_rate", unstable)
     result = simulate(near_goal(), duration=1.0)
     assert result.status == "diverged"

@@ -423,6 +423,7 @@ def test_a_diverging_member_is_rerun_alone_and_reported(
         out[..., 2:4] += np.where(bad[:, None], 5000.0 * y[..., 2:4] + 1.0, 0.0)
         return out
 
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the patch lives on the numpy path
     monkeypatch.setattr(ClosedLoop, "plant_rate", heavy_blows_up)
     plan = small_plan(smoke, chunk_size=4, duration=0.3)
     rows = run_sweep(plan, workers=1).rows

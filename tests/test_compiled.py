@@ -1,0 +1,287 @@
+"""The compiled closed loop (plant.compiled, plant._jit) against the numpy loop it transcribes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from plant.compiled import CompiledRadau, compiled_loop, jit_enabled, unsupported
+from plant.integrate import StackedRadau
+from plant.scenario import Scenario, load_scenario
+from plant.simulate import ClosedLoop, _Monitor, initial_state, simulate
+
+pytestmark = pytest.mark.skipif(not jit_enabled(), reason="numba is not installed or switched off")
+
+SPREAD = np.array([0.6, 0.6, 0.8, 0.8, 3.0, 3.0, 3.0, 3.0])
+
+
+def variant(**changes: object) -> Scenario:
+    """The paper's case with some sections replaced (dicts are merged into the section)."""
+    base = load_scenario("paper_case1").model_dump()
+    for section, value in changes.items():
+        if isinstance(value, dict):
+            base[section] = {**base[section], **value}
+        else:
+            base[section] = value
+    return Scenario.model_validate(base)
+
+
+VARIANTS = {
+    "paper_case1": load_scenario("paper_case1"),
+    "appearing": load_scenario("appearing"),
+    "crossing": load_scenario("crossing"),
+    "no_obstacle": load_scenario("no_obstacle"),
+    "sweep_distance": variant(planner={"distance": "sweep"}),
+    "limits": variant(motors={"voltage_limit": 30.0, "current_limit": 2.0}),
+    "no_coupling": variant(controller={"coupling": False}),
+    "disturbed": variant(
+        disturbances={
+            "torque_amplitude": [3.0, 1.0],
+            "torque_frequency": [0.5, 1.5],
+            "voltage_amplitude": [0.4, 0.2],
+            "voltage_frequency": [2.0, 0.3],
+        }
+    ),
+}
+
+
+def assert_rounding_close(actual: np.ndarray, expected: np.ndarray) -> None:
+    """Equal but for rounding: numpy's SIMD sin, cos and tanh and libm's differ by an ulp at
+    times, and the controller's differences (I_d − z) / 2 ms can magnify that relative to the
+    result, never relative to the column's scale."""
+    scale = np.abs(expected).max(axis=0, keepdims=True) + 1.0
+    np.testing.assert_allclose(actual, expected, rtol=1e-13, atol=0.0 + 1e-13 * scale.max())
+    assert np.all(np.abs(actual - expected) <= 1e-13 * scale)
+
+
+def states_and_times(loop: ClosedLoop, scenario: Scenario, n: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(0)
+    x = initial_state(loop, scenario) + rng.normal(0.0, SPREAD, (n, 8))
+    return x, rng.uniform(0.0, 20.0, n)
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_compiled_right_hand_side_is_the_numpy_loops_to_rounding(name: str) -> None:
+    scenario = VARIANTS[name]
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x, t = states_and_times(loop, scenario, 300)
+    expected = np.stack(
+        [loop.rate(t[i], x[i : i + 1], loop.forces(t[i], x[i : i + 1]))[0] for i in range(len(t))]
+    )
+    out = fast.rates(t, x)
+    assert_rounding_close(out, expected)
+    assert np.mean(out == expected) > 0.99  # the same operations in the same order
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_compiled_readings_and_forces_are_the_numpy_loops_to_rounding(name: str) -> None:
+    scenario = VARIANTS[name]
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x, t = states_and_times(loop, scenario, 300)
+    d, nearest, clearance, forces = fast.observe(t, x)
+    reading = loop.sense(t, x)
+    np.testing.assert_allclose(d, reading.d, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(nearest, reading.nearest)
+    np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    q=st.tuples(*[st.floats(-2 * np.pi, 2 * np.pi)] * 2),
+    centre=st.tuples(*[st.floats(-2.5, 2.5)] * 2),
+    radius=st.floats(0.01, 0.8),
+    t=st.floats(0.0, 30.0),
+)
+def test_compiled_sonar_matches_numpy_anywhere(
+    q: tuple[float, float], centre: tuple[float, float], radius: float, t: float
+) -> None:
+    # discs anywhere, touching and overlapping the links included; a moving and a late one
+    obstacles = [
+        {"shape": "disc", "center": list(centre), "radius": radius},
+        {"shape": "disc", "center": [centre[1], -centre[0]], "radius": 0.1,
+         "velocity": [0.2, -0.1], "appear_at": 5.0},
+    ]  # fmt: skip
+    scenario = variant(obstacles=obstacles)
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x = np.array([[q[0], q[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    d, nearest, clearance, forces = fast.observe(np.array([t]), x)
+    reading = loop.sense(t, x)
+    np.testing.assert_allclose(d, reading.d, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(nearest, reading.nearest)
+    np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+
+
+def test_a_row_with_a_non_finite_entry_gets_nan_and_the_others_are_untouched() -> None:
+    scenario = VARIANTS["paper_case1"]
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x, t = states_and_times(loop, scenario, 3)
+    x[1, 4] = np.inf
+    out = fast.rates(t, x)
+    assert np.isnan(out[1]).all()
+    np.testing.assert_array_equal(out[[0, 2]], fast.rates(t[[0, 2]], x[[0, 2]]))
+
+
+def test_held_force_replaces_the_planner() -> None:
+    scenario = VARIANTS["paper_case1"]
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x, t = states_and_times(loop, scenario, 5)
+    held = np.array([12.5, -3.0])
+    expected = loop.rate(t, x, np.broadcast_to(held, (5, 2)))
+    assert_rounding_close(fast.rates(t, x, held), expected)
+
+
+def test_compiled_radau_takes_the_steps_of_stacked_radau() -> None:
+    scenario = VARIANTS["paper_case1"]
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x0 = initial_state(loop, scenario)
+
+    def fun(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return fast.rates(t.reshape(-1), y.reshape(-1, 8)).reshape(y.shape)
+
+    reference = StackedRadau(fun, 0.0, x0, 3.0, rtol=1e-6, atol=1e-8)
+    compiled = CompiledRadau(fast, 0.0, x0, 3.0, rtol=1e-6, atol=1e-8)
+    steps = [0, 0]
+    for k, solver in enumerate((reference, compiled)):
+        while solver.status == "running":
+            solver.step()
+            steps[k] += 1
+    assert compiled.status == "finished" and compiled.t == 3.0
+    # the same scheme: the same steps but for rounding in the linear algebra
+    assert abs(steps[0] - steps[1]) <= 0.02 * steps[0]
+    assert abs(reference.calls - compiled.calls) <= 0.02 * reference.calls
+    np.testing.assert_allclose(compiled.y, reference.y, rtol=0, atol=1e-6)
+    # the dense output interpolates the last step: its ends are the step's ends
+    sol = compiled.dense_output()
+    np.testing.assert_allclose(sol(compiled.t), compiled.y, rtol=0, atol=1e-12)
+    assert sol([2.99, 3.0]).shape == (8, 2)
+
+
+def test_compiled_radau_error_falls_with_the_tolerance() -> None:
+    scenario = VARIANTS["no_obstacle"]
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x0 = initial_state(loop, scenario)
+    finals = {}
+    for rtol in (1e-4, 1e-6, 1e-9):
+        solver = CompiledRadau(fast, 0.0, x0, 2.0, rtol=rtol, atol=rtol * 1e-2)
+        while solver.status == "running":
+            solver.step()
+        finals[rtol] = solver.y[:4].copy()
+    coarse = np.abs(finals[1e-4] - finals[1e-9]).max()
+    fine = np.abs(finals[1e-6] - finals[1e-9]).max()
+    assert fine < coarse / 10
+
+
+def test_simulate_compiled_and_numpy_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario = VARIANTS["crossing"]
+    fast = simulate(scenario)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")
+    slow = simulate(scenario)
+    assert fast.status == slow.status == "goal"
+    assert fast.metrics.time_to_goal_s == slow.metrics.time_to_goal_s
+    errors = fast.metrics.final_error_deg, slow.metrics.final_error_deg
+    np.testing.assert_allclose(*errors, rtol=0, atol=1e-4)
+    assert fast.metrics.min_clearance_m == pytest.approx(slow.metrics.min_clearance_m, abs=1e-6)
+    np.testing.assert_array_equal(fast.time, slow.time)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-5)
+
+
+def test_simulate_with_a_sampled_planner_agrees(monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario = variant(planner={"rate": 100.0})
+    fast = simulate(scenario, duration=1.0)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")
+    slow = simulate(scenario, duration=1.0)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(fast.f_art, slow.f_art, rtol=0, atol=1e-6)
+
+
+def test_the_scipy_methods_run_on_the_compiled_right_hand_side(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    scenario = variant(simulation={"method": "LSODA"})
+    fast = simulate(scenario, duration=1.0)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")
+    slow = simulate(scenario, duration=1.0)
+    # an ulp apart at times, so the step sequences part: the same run to the solver's tolerance
+    assert fast.metrics.rhs_calls == pytest.approx(slow.metrics.rhs_calls, rel=0.05)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=10 * scenario.simulation.rtol)
+
+
+@pytest.mark.parametrize(
+    ("changes", "reason"),
+    [
+        ({"controller": {"kind": "apf"}}, "controller kind 'apf'"),
+        ({"controller": {"tracking": [1.0, 1.0]}}, "tracking gains"),
+        (
+            {"obstacles": [{"shape": "box", "center": [1.0, 1.0], "size": [0.2, 0.2]}]},
+            "obstacles other than discs",
+        ),
+    ],
+)
+def test_configurations_the_kernels_do_not_cover_stay_on_numpy(
+    changes: dict[str, object], reason: str
+) -> None:
+    loop = ClosedLoop.from_scenario(variant(**changes))
+    assert unsupported(loop) == reason
+    assert compiled_loop(loop) is None
+
+
+def test_batch_members_stay_on_numpy() -> None:
+    pair = [Scenario(name="a"), Scenario(name="b", arm={"payload": 1.0})]
+    assert unsupported(ClosedLoop.from_scenarios(pair)) == "batch members"
+
+
+def test_the_environment_switch_turns_it_off(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")
+    assert not jit_enabled()
+    assert compiled_loop(ClosedLoop.from_scenario(Scenario(name="x"))) is None
+
+
+def test_quiet_blocks_are_recorded_as_sample_by_sample() -> None:
+    # a block that runs into the goal and settles: the quiet prefix plus per-sample observe
+    # must give what per-sample observe gives alone
+    scenario = variant(goal={"settle_time": 0.03})
+    loop = ClosedLoop.from_scenario(scenario)
+    goal = np.array(scenario.goal.q)
+    times = np.arange(12) * 0.01
+    states = np.zeros((12, 1, 8))
+    states[:, 0, 0:2] = goal + np.where(np.arange(12) < 4, 0.5, 0.0)[:, None]
+    forces = np.ones((12, 1, 2))
+    reading = loop.sense(times[:, None], states)
+    one = _Monitor(loop, scenario, batch=1)
+    for k in range(12):
+        one.observe(float(times[k]), states[k], forces[k], None)
+    block = _Monitor(loop, scenario, batch=1)
+    from plant.sensing import SensorReading
+
+    m = block.observe_quiet(times, states, forces, reading)
+    assert 0 < m < 12
+    for k in range(m, 12):
+        part = SensorReading(
+            d=reading.d[k], clearance=reading.clearance[k], nearest=reading.nearest[k],
+            collided=reading.collided[k],
+        )  # fmt: skip
+        block.observe(float(times[k]), states[k], forces[k], part)
+    assert block.times == one.times
+    assert block.status == one.status == ["goal"]
+    assert block.message == one.message
+    assert block.stop_index.tolist() == one.stop_index.tolist()
+    np.testing.assert_array_equal(np.stack(block.states), np.stack(one.states))
+
