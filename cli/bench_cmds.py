@@ -42,7 +42,8 @@ def measure(*, quick: bool) -> dict[str, Any]:
     dict
         ``engine`` (points/s and µs per call), ``closed_loop`` (µs per call at B = 1 and B = 256),
         ``simulation`` (the paper's case: simulated and wall time, real-time factor,
-        right-hand-side calls; the first 3 s of it with ``quick``) and ``machine``.
+        right-hand-side calls, whether it ran compiled, the first run's wall time, which
+        includes loading the kernels; the first 3 s of it with ``quick``) and ``machine``.
     """
     import os
     import platform
@@ -51,6 +52,7 @@ def measure(*, quick: bool) -> dict[str, Any]:
 
     import fuzzyrled
     from fuzzyrled.kernels import FactorisedRuleset
+    from plant.compiled import compiled_loop
     from plant.scenario import load_scenario
     from plant.simulate import ClosedLoop, initial_state, simulate
 
@@ -90,14 +92,25 @@ def measure(*, quick: bool) -> dict[str, Any]:
         closed_loop[f"rate_us_B{batch}"] = 1e6 * _median_time(
             partial(loop.rate, 0.0, x, f), inner=inner, reps=reps
         )
-    run = simulate(scenario, duration=3.0 if quick else None)
+    fast = compiled_loop(loop)
+    if fast is not None:
+        for batch in (1, 256):
+            x = np.repeat(x1, batch, axis=0) + rng.normal(0.0, 1e-3, (batch, 8))
+            closed_loop[f"compiled_rate_us_B{batch}"] = 1e6 * _median_time(
+                partial(fast.rates, 0.0, x), inner=50 if batch == 1 else 5, reps=reps
+            )
+    duration = 3.0 if quick else None
+    first = simulate(scenario, duration=duration)  # in a new process: imports, kernels loaded
+    run = simulate(scenario, duration=duration)
     simulation = {
         "scenario": scenario.name,
         "method": scenario.simulation.method,
+        "compiled": fast is not None,
         "status": run.status,
         "simulated_s": run.metrics.simulated_time_s,
         "wall_s": run.metrics.wall_time_s,
         "realtime_factor": run.metrics.realtime_factor,
+        "first_run_wall_s": first.metrics.wall_time_s,
         "rhs_calls": run.metrics.rhs_calls,
     }
     machine = {
@@ -134,9 +147,14 @@ def bench(
     typer.echo(f"  general path        {eng['general_path_points_per_s']:12.4g} points/s")
     typer.echo("closed loop of the paper's case, per call")
     for batch in (1, 256):
+        compiled = loop.get(f"compiled_rate_us_B{batch}")
         typer.echo(f"  B = {batch:<4} planner {loop[f'planner_us_B{batch}']:9.1f} us   "
-                   f"right-hand side {loop[f'rate_us_B{batch}']:9.1f} us")
+                   f"right-hand side {loop[f'rate_us_B{batch}']:9.1f} us"
+                   + ("" if compiled is None else f"   compiled whole loop {compiled:8.1f} us"))
     sim = report["simulation"]
-    typer.echo(f"simulation of {sim['scenario']} ({sim['method']}): {sim['simulated_s']:.2f} s "
-               f"simulated in {sim['wall_s']:.2f} s, {sim['realtime_factor']:.1f}x real time, "
-               f"{sim['rhs_calls']} right-hand-side calls ({sim['status']})")
+    how = "compiled" if sim["compiled"] else "numpy"
+    typer.echo(f"simulation of {sim['scenario']} ({sim['method']}, {how}): "
+               f"{sim['simulated_s']:.2f} s simulated in {sim['wall_s']:.2f} s, "
+               f"{sim['realtime_factor']:.1f}x real time, {sim['rhs_calls']} right-hand-side "
+               f"calls ({sim['status']}); first run in this process "
+               f"{sim['first_run_wall_s']:.2f} s")

@@ -1044,8 +1044,8 @@ class _Monitor:
 
 def _healthy(x: FloatArray) -> BoolArray:
     """Rows of ``x (B, 8)`` that are finite and within the absurdity limits."""
-    with np.errstate(invalid="ignore"):
-        ok: BoolArray = np.all(np.isfinite(x) & (np.abs(x) <= _STATE_LIMITS), axis=-1)
+    # NaN and ±inf fail the comparison: finite and within the limits in one test
+    ok: BoolArray = np.all(np.abs(x) <= _STATE_LIMITS, axis=-1)
     return ok
 
 
@@ -1232,8 +1232,6 @@ class _ContinuousRun(_Run):
     """The continuous mode: one stiff-solver run per planner interval (or one in all)."""
 
     def _setup(self, x0: FloatArray) -> None:
-        import scipy.integrate as si
-
         self.x0, self.x = x0, x0.copy()
         self.next_output = 0
         self.held = np.zeros((self.batch, 2))
@@ -1257,6 +1255,8 @@ class _ContinuousRun(_Run):
                 self.rhs_times, t0, self.x, tb, first_step=first, **tol
             )
             return
+        import scipy.integrate as si
+
         method = getattr(si, self.sim.method)
         options: dict[str, Any] = dict(tol)
         if self.sim.method in _SOLVERS_WITH_JAC:
@@ -1447,6 +1447,8 @@ class _MemberRun(_Run):
         self.next_sample = np.full(b, self.period)
         if self.planner_rate is not None:
             self.held = self.loop.forces(0.0, x0)
+        # copies of one plant with a planner sensed at every call: the compiled right-hand side
+        self.fast_rows = compiled_loop(self.loop) if self.planner_rate is None else None
         self.ros = MemberRosenbrock(self.rhs, 0.0, x0, rtol=self.sim.rtol, atol=self.sim.atol)
         self.samples[0], self.held_at[0] = x0, self.held
         self.filled[:] = 1
@@ -1454,6 +1456,9 @@ class _MemberRun(_Run):
     def rhs(self, t: FloatArray, y: FloatArray) -> FloatArray:
         """Closed-loop derivative of rows ``y (R, B, 8)`` at times ``t (R, B)``."""
         self.counter.calls += 1
+        if self.fast_rows is not None:  # rows with a non-finite entry get NaN there too
+            times = np.broadcast_to(t, y.shape[:-1]).reshape(-1)
+            return self.fast_rows.rates(times, y).reshape(y.shape)
         bad: BoolArray = ~np.all(np.isfinite(y), axis=-1)
         if bad.any():
             y = np.where(bad[..., None], 0.0, y)

@@ -7,6 +7,7 @@ import json
 from typer.testing import CliRunner
 
 from cli.main import app
+from plant.compiled import jit_enabled
 
 
 def test_bench_quick_json_reports_engine_loop_and_simulation_numbers() -> None:
@@ -15,17 +16,20 @@ def test_bench_quick_json_reports_engine_loop_and_simulation_numbers() -> None:
     report = json.loads(result.output)
     assert set(report) == {"engine", "closed_loop", "simulation", "machine"}
     assert all(v > 0 for v in report["engine"].values())
-    assert set(report["closed_loop"]) == {
-        "planner_us_B1", "rate_us_B1", "planner_us_B256", "rate_us_B256"
-    }
+    numpy_path = {"planner_us_B1", "rate_us_B1", "planner_us_B256", "rate_us_B256"}
+    compiled = {"compiled_rate_us_B1", "compiled_rate_us_B256"}
     sim = report["simulation"]
+    assert set(report["closed_loop"]) == (numpy_path | compiled if sim["compiled"] else numpy_path)
     assert (sim["scenario"], sim["status"], sim["simulated_s"]) == ("paper_case1", "timeout", 3.0)
     assert sim["realtime_factor"] == sim["simulated_s"] / sim["wall_s"]
     assert sim["rhs_calls"] > 0
+    assert sim["first_run_wall_s"] > 0
+    assert sim["compiled"] == jit_enabled()
 
 
 def test_bench_prints_a_table_with_the_simulation_line() -> None:
     result = CliRunner().invoke(app, ["bench", "--quick"])
     assert result.exit_code == 0, result.output
     assert "points/s" in result.output
-    assert "simulation of paper_case1 (RADAU5): 3.00 s simulated" in result.output
+    how = "compiled" if jit_enabled() else "numpy"
+    assert f"simulation of paper_case1 (RADAU5, {how}): 3.00 s simulated" in result.output
