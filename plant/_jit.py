@@ -6,7 +6,9 @@ the same order (no ``fastmath``: IEEE arithmetic as written). The results agree 
 path to rounding, and mostly to the bit: sin, cos and tanh are libm's here and numpy's own SIMD
 versions there, which differ by an ulp now and then. The kernels:
 
-- sonar among discs: :meth:`plant.sensing._Plan.disc_probes`, :func:`plant.sensing._probe_reading`;
+- the sonar: :meth:`plant.sensing._Plan.disc_probes` (discs) and
+  :meth:`plant.sensing._Plan.general_probes` (any other set: :func:`plant.sensing._segment_core`,
+  :func:`plant.sensing._box_core`), then :func:`plant.sensing._probe_reading`;
 - the fuzzy planner: :func:`fuzzyrled.kernels._few` with the ruleset's policies, times ``F_max``;
 - the robust controller without tracking: :class:`plant.robust.RobustController`;
 - the plant: :meth:`plant.arm.TwoLinkArm.forward_dynamics`, :meth:`plant.motor.Motors.current_rate`,
@@ -27,8 +29,13 @@ from numba import njit
 # ------------------------------------------------------------------ layout of the parameters
 # geo: link lengths, half-width, sonar range, sweep (1.0 / 0.0), number of obstacles
 G_L1, G_L2, G_HW, G_RANGE, G_SWEEP, G_N = range(6)
-# obs (n, 6): reference point at appearance, velocity, appear_at, inflation (the radius)
-O_RX, O_RY, O_VX, O_VY, O_APPEAR, O_INFL = range(6)
+# obs (n, 11), one row per obstacle in the caller's order: reference point at appearance (disc
+# or box centre, segment start), velocity, appear_at, inflation (radius, half thickness, 0 for a
+# box), kind, extent (segment end - start, box half sides, 0 for a disc), cos and sin of the
+# box's angle (1 and 0 otherwise)
+O_RX, O_RY, O_VX, O_VY, O_APPEAR, O_INFL, O_KIND, O_EX, O_EY, O_COS, O_SIN = range(11)
+O_SIZE = 11
+K_DISC, K_SEGMENT, K_BOX = 0.0, 1.0, 2.0
 # fuzzy meta (per joint): which input is the table's row, the clamps (NaN: none), the no-fire
 # value, the output clip (NaN: none), den bilinear, weighted average, F_max
 (
@@ -56,6 +63,152 @@ _kernel = njit(cache=True, nogil=True)  # IEEE arithmetic as written (no fastmat
 
 
 # ----------------------------------------------------------------------------------- the sonar
+#
+# The numpy sonar computes the discs of an all-disc set by ``_Plan.disc_probes`` and every other
+# set by ``_Plan.general_probes`` (``_geometry``), discs included. For a disc both take the same
+# operations in the same order (the closest point of the link to the centre; the tests check
+# that the two numpy paths agree to the bit), so one disc core serves both here.
+
+
+@_kernel
+def _point_segment(px, py, ax, ay, abx, aby, ab_square):
+    """``_point_segment``: the point of ``a + s ab`` closest to ``p`` and its distance."""
+    s = ((px - ax) * abx + (py - ay) * aby) / ab_square
+    s = max(s, 0.0)
+    s = min(s, 1.0)
+    cx, cy = ax + s * abx, ay + s * aby
+    ox, oy = px - cx, py - cy
+    return cx, cy, math.sqrt(ox * ox + oy * oy)
+
+
+@_kernel
+def _segment_segment(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y):
+    """``_segment_segment``: closest points on ``[a0, a1]`` and ``[b0, b1]``, their distance."""
+    dax, day = a1x - a0x, a1y - a0y
+    dbx, dby = b1x - b0x, b1y - b0y
+    da_square = dax * dax + day * day
+    if da_square == 0.0:
+        da_square = math.inf
+    db_square = dbx * dbx + dby * dby
+    if db_square == 0.0:
+        db_square = math.inf
+    on_a0x, on_a0y, dist = _point_segment(b0x, b0y, a0x, a0y, dax, day, da_square)
+    pax, pay, pbx, pby = on_a0x, on_a0y, b0x, b0y
+    on_a1x, on_a1y, dist1 = _point_segment(b1x, b1y, a0x, a0y, dax, day, da_square)
+    on_b0x, on_b0y, dist2 = _point_segment(a0x, a0y, b0x, b0y, dbx, dby, db_square)
+    on_b1x, on_b1y, dist3 = _point_segment(a1x, a1y, b0x, b0y, dbx, dby, db_square)
+    # np.argmin over the four: the first of the least
+    if dist1 < dist:
+        dist, pax, pay, pbx, pby = dist1, on_a1x, on_a1y, b1x, b1y
+    if dist2 < dist:
+        dist, pax, pay, pbx, pby = dist2, a0x, a0y, on_b0x, on_b0y
+    if dist3 < dist:
+        dist, pax, pay, pbx, pby = dist3, a1x, a1y, on_b1x, on_b1y
+    w0x, w0y = b0x - a0x, b0y - a0y
+    w1x, w1y = b1x - a0x, b1y - a0y
+    cross_a0 = dax * w0y - day * w0x
+    cross_a1 = dax * w1y - day * w1x
+    z0x, z0y = a0x - b0x, a0y - b0y
+    z1x, z1y = a1x - b0x, a1y - b0y
+    cross_b0 = dbx * z0y - dby * z0x
+    cross_b1 = dbx * z1y - dby * z1x
+    if cross_a0 * cross_a1 < 0.0 and cross_b0 * cross_b1 < 0.0:  # a proper crossing
+        num = w0x * dby - w0y * dbx
+        den = dax * dby - day * dbx
+        if den == 0.0:
+            den = math.inf
+        f = num / den
+        mx, my = a0x + f * dax, a0y + f * day
+        return mx, my, mx, my, 0.0
+    return pax, pay, pbx, pby, dist
+
+
+@_kernel
+def _segment_core(sx, sy, ex, ey, bx, by, extent_x, extent_y):
+    """``_segment_core``: link ``[s, e]`` against the segment from ``b`` along ``extent``.
+
+    Returns ``(dist, on_link x, y, towards x, y, reach)``.
+    """
+    px, py, ox, oy, dist = _segment_segment(sx, sy, ex, ey, bx, by, bx + extent_x, by + extent_y)
+    if dist <= _CONTACT:  # touching: the side is taken on the midpoint
+        ox, oy = bx + 0.5 * extent_x, by + 0.5 * extent_y
+    tx, ty = ox - px, oy - py
+    return dist, px, py, tx, ty, math.sqrt(tx * tx + ty * ty)
+
+
+@_kernel
+def _inside_depth(u0, v0, du, dv, hx, hy):
+    """``_box_inside_depth``: min of ``max(|u| - hx, |v| - hy)`` along the link, and where."""
+    c = hx - hy
+    best, where = math.inf, 0.0
+    for k in range(8):
+        if k == 0:
+            s = 0.0
+        elif k == 1:
+            s = 1.0
+        else:
+            if k == 2:
+                num, den = -u0, du
+            elif k == 3:
+                num, den = -v0, dv
+            elif k == 4:
+                num, den = c - u0 - v0, du + dv
+            elif k == 5:
+                num, den = -c - u0 - v0, du + dv
+            elif k == 6:
+                num, den = c - u0 + v0, du - dv
+            else:
+                num, den = -c - u0 + v0, du - dv
+            if den == 0.0:
+                den = math.inf
+            s = num / den
+            s = s if s > 0.0 else 0.0  # np.clip(s, 0, 1)
+            s = s if s < 1.0 else 1.0
+        u = u0 + s * du
+        v = v0 + s * dv
+        g = max(abs(u) - hx, abs(v) - hy)
+        if k == 0 or g < best:  # np.argmin: the first of the least
+            best, where = g, s
+    return best, where
+
+
+@_kernel
+def _box_core(sx, sy, ex, ey, vx, vy, cx, cy, hx, hy, cos, sin):
+    """``_box_core``: link ``[s, e]`` (vector ``v``) against the box at ``c``.
+
+    Returns ``(dist, on_link x, y, towards x, y, reach)``; ``dist < 0`` inside.
+    """
+    dist = math.inf
+    px, py, ox, oy = 0.0, 0.0, 0.0, 0.0
+    # corners centre + R (signs * half), counter-clockwise from (+, +); edge e to e + 1
+    wx, wy = hx, hy
+    ax, ay = cx + (cos * wx - sin * wy), cy + (sin * wx + cos * wy)
+    for e in range(4):
+        if e == 0:
+            wx, wy = -hx, hy
+        elif e == 1:
+            wx, wy = -hx, -hy
+        elif e == 2:
+            wx, wy = hx, -hy
+        else:
+            wx, wy = hx, hy
+        bx, by = cx + (cos * wx - sin * wy), cy + (sin * wx + cos * wy)
+        epx, epy, eox, eoy, d = _segment_segment(sx, sy, ex, ey, ax, ay, bx, by)
+        if e == 0 or d < dist:  # np.argmin over the edges: the first of the least
+            dist, px, py, ox, oy = d, epx, epy, eox, eoy
+        ax, ay = bx, by
+    # the link in the box's frame: rotate by -angle
+    nsin = -sin
+    rx, ry = sx - cx, sy - cy
+    u0, v0 = cos * rx - nsin * ry, nsin * rx + cos * ry
+    du, dv = cos * vx - nsin * vy, nsin * vx + cos * vy
+    depth, s = _inside_depth(u0, v0, du, dv, hx, hy)
+    if depth < 0.0:  # the centre line enters the box: the side is taken on the centre
+        dist = depth
+        px, py = sx + s * vx, sy + s * vy
+        ox, oy = cx, cy
+    tx, ty = ox - px, oy - py
+    return dist, px, py, tx, ty, math.sqrt(tx * tx + ty * ty)
 
 
 @_kernel
@@ -78,21 +231,35 @@ def sense(geo, obs, q1, q2, t):
     for link in range(2):
         if link == 0:
             sx, sy, vx, vy = 0.0, 0.0, u1x, u1y
+            fx, fy = u1x, u1y
         else:
             sx, sy, vx, vy = u1x, u1y, ex - u1x, ey - u1y
+            fx, fy = ex, ey
         square = vx * vx + vy * vy
         safe = math.inf if square == 0.0 else square
         for i in range(n):
             elapsed = t - obs[i, O_APPEAR]
             cx = obs[i, O_RX] + obs[i, O_VX] * elapsed
             cy = obs[i, O_RY] + obs[i, O_VY] * elapsed
-            s = ((cx - sx) * vx + (cy - sy) * vy) / safe
-            s = max(s, 0.0)
-            s = min(s, 1.0)
-            px, py = sx + s * vx, sy + s * vy
-            tx, ty = cx - px, cy - py
-            reach = math.sqrt(tx * tx + ty * ty)
-            c = reach - obs[i, O_INFL]
+            kind = obs[i, O_KIND]
+            if kind == K_DISC:
+                s = ((cx - sx) * vx + (cy - sy) * vy) / safe
+                s = max(s, 0.0)
+                s = min(s, 1.0)
+                px, py = sx + s * vx, sy + s * vy
+                tx, ty = cx - px, cy - py
+                reach = math.sqrt(tx * tx + ty * ty)
+                dist = reach
+            elif kind == K_SEGMENT:
+                dist, px, py, tx, ty, reach = _segment_core(
+                    sx, sy, fx, fy, cx, cy, obs[i, O_EX], obs[i, O_EY]
+                )
+            else:
+                dist, px, py, tx, ty, reach = _box_core(
+                    sx, sy, fx, fy, vx, vy, cx, cy, obs[i, O_EX], obs[i, O_EY], obs[i, O_COS],
+                    obs[i, O_SIN],
+                )  # fmt: skip
+            c = dist - obs[i, O_INFL]
             c -= hw
             if t < obs[i, O_APPEAR]:
                 c = math.inf

@@ -3,7 +3,7 @@
 At one batch member a right-hand-side call of the numpy closed loop is ~200 numpy operations on
 arrays of a few numbers, each costing a microsecond or two of dispatch: ~0.4 ms per call,
 whatever the arithmetic. For a single run of the configurations the paper studies (the fuzzy
-planner with the robust controller, disc obstacles), :mod:`plant._jit` holds the closed loop
+planner with the robust controller, any obstacles), :mod:`plant._jit` holds the closed loop
 and RADAU5 as numba kernels that follow the numpy code operation by operation; the simulator uses
 them when it can (:func:`compiled_loop`) and the numpy path otherwise. Both give the same results
 to rounding (the tests compare them), the compiled one in a few microseconds per call.
@@ -57,7 +57,6 @@ def unsupported(loop: ClosedLoop) -> str | None:
     "controller kind 'apf'"
     """
     from plant.planner import FuzzyPlanner
-    from plant.sensing import Disc
 
     if loop.members is not None:
         return "batch members"
@@ -65,8 +64,6 @@ def unsupported(loop: ClosedLoop) -> str | None:
         return f"controller kind {loop.kind!r}"
     if loop.gains.tracking is not None:
         return "tracking gains"
-    if not all(isinstance(o, Disc) for o in loop.obstacles):
-        return "obstacles other than discs"
     planner = loop.planner
     if not isinstance(planner, FuzzyPlanner) or any(
         lean is None for lean in planner._lean  # type: ignore[attr-defined]
@@ -111,6 +108,35 @@ def _fuzzy_part(lean: Any, f_max: float) -> tuple[FloatArray, FloatArray, FloatA
     return meta, _array(few.rows), _array(few.cols), _array(kernel.table.packed[o].T)
 
 
+def _obstacles(loop: ClosedLoop) -> FloatArray:
+    """The obstacles as rows ``(n, O_SIZE)`` in the loop's order (see :mod:`plant._jit`).
+
+    The numbers are the numpy sonar's own: its packed arrays (``plant.sensing._pack``, reference
+    points already ``+ 0.0``), and each box's cos and sin as ``_box_core`` takes them (numpy's
+    cos and sin of the boxes' angles, which libm's may miss by an ulp).
+    """
+    from plant import _jit as j
+    from plant.sensing import _pack
+
+    packed = _pack(loop.obstacles)
+    every = packed.everything
+    obs = np.zeros((len(loop.obstacles), j.O_SIZE))
+    obs[:, [j.O_RX, j.O_RY]] = every.ref
+    obs[:, [j.O_VX, j.O_VY]] = every.velocity
+    obs[:, j.O_APPEAR] = every.appear_at
+    obs[:, j.O_INFL] = every.inflation
+    obs[:, [j.O_EX, j.O_EY]] = every.extent
+    obs[:, j.O_KIND] = j.K_DISC
+    obs[:, j.O_COS] = 1.0
+    for group, kind in ((packed.segments, j.K_SEGMENT), (packed.boxes, j.K_BOX)):
+        if group is not None:
+            obs[group.index, j.O_KIND] = kind
+    if packed.boxes is not None:
+        obs[packed.boxes.index, j.O_COS] = np.cos(packed.boxes.angle)
+        obs[packed.boxes.index, j.O_SIN] = np.sin(packed.boxes.angle)
+    return obs
+
+
 def _parameters(loop: ClosedLoop) -> tuple[FloatArray, ...]:
     """The loop's constants laid out as :mod:`plant._jit` reads them."""
     from plant import _jit as j
@@ -119,10 +145,7 @@ def _parameters(loop: ClosedLoop) -> tuple[FloatArray, ...]:
         loop.arm.lengths[0], loop.arm.lengths[1], loop.half_width, loop.sonar_range,
         1.0 if loop.sweep else 0.0, len(loop.obstacles),
     ])  # fmt: skip
-    obs = np.zeros((len(loop.obstacles), 6))
-    for i, o in enumerate(loop.obstacles):
-        # + 0.0 as in plant.sensing: a static centre is exactly ref + 0 v
-        obs[i] = (o.center[0] + 0.0, o.center[1] + 0.0, *o.velocity, o.appear_at, o.radius)  # type: ignore[union-attr]
+    obs = _obstacles(loop)
     planner = loop.planner
     lean = planner._lean  # type: ignore[attr-defined]
     joint1 = _fuzzy_part(lean[0], planner.f_max[0])

@@ -1054,7 +1054,8 @@ def _probe_reading(p: _Probes, plan: _Plan, sweep: bool) -> _Readout:
         # clearance / |cos|: +inf where the cosine is 0; the clearance itself where it is <= 0
         along = np.empty((batch, probes))
         along.fill(np.inf)
-        np.divide(clearance, cosine, out=along, where=cosine > _ZERO)
+        with np.errstate(over="ignore"):  # a cosine of ~1e-300: inf, as meant
+            np.divide(clearance, cosine, out=along, where=cosine > _ZERO)
         np.copyto(along, clearance, where=clearance <= _ZERO)
     else:
         along = clearance

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -28,11 +31,39 @@ def variant(**changes: object) -> Scenario:
     return Scenario.model_validate(base)
 
 
+# obstacles around the sampled states (the arm upright, ±0.6 rad): crossing the links,
+# containing parts of them, beside them, moving and appearing
+SEGMENTS: list[dict[str, object]] = [
+    {"shape": "segment", "start": [-1.2, 0.3], "end": [-0.4, 2.2], "thickness": 0.1},
+    {"shape": "segment", "start": [0.4, 2.6], "end": [1.6, 1.6], "velocity": [-0.1, -0.05]},
+    {"shape": "segment", "start": [-0.6, 0.7], "end": [0.6, 0.8], "thickness": 0.04,
+     "appear_at": 8.0},
+]  # fmt: skip
+BOXES: list[dict[str, object]] = [
+    {"shape": "box", "center": [0.9, 1.3], "size": [0.4, 0.6], "angle_deg": 35.0},
+    {"shape": "box", "center": [-1.6, 2.4], "size": [0.3, 0.5], "angle_deg": -10.0,
+     "velocity": [0.08, -0.1]},
+    {"shape": "box", "center": [0.0, 0.8], "size": [0.5, 0.3], "angle_deg": 60.0,
+     "appear_at": 6.0},
+    {"shape": "box", "center": [-0.3, 2.0], "size": [0.9, 0.8], "angle_deg": 15.0,
+     "appear_at": 12.0},
+]  # fmt: skip
+DISCS: list[dict[str, object]] = [
+    {"shape": "disc", "center": [1.2, 2.0], "radius": 0.2},
+    {"shape": "disc", "center": [-1.0, 2.6], "radius": 0.15, "velocity": [0.1, -0.12]},
+]
+MIXED = [BOXES[1], DISCS[0], SEGMENTS[0], BOXES[2], DISCS[1], SEGMENTS[2], BOXES[0]]
+
 VARIANTS = {
     "paper_case1": load_scenario("paper_case1"),
     "appearing": load_scenario("appearing"),
     "crossing": load_scenario("crossing"),
     "no_obstacle": load_scenario("no_obstacle"),
+    "static_only": load_scenario("static_only"),
+    "segments": variant(obstacles=SEGMENTS),
+    "boxes": variant(obstacles=BOXES),
+    "mixed": variant(obstacles=MIXED),
+    "mixed_nearest": variant(obstacles=MIXED, planner={"distance": "nearest"}),
     "sweep_distance": variant(planner={"distance": "sweep"}),
     "limits": variant(motors={"voltage_limit": 30.0, "current_limit": 2.0}),
     "no_coupling": variant(controller={"coupling": False}),
@@ -119,6 +150,143 @@ def test_compiled_sonar_matches_numpy_anywhere(
     np.testing.assert_array_equal(nearest, reading.nearest)
     np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
     np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+
+
+def on_the_arm(q: tuple[float, float], where: float) -> np.ndarray:
+    """The point of the links' centre line at ``where`` in [0, 2] (link 1, then link 2) [m]."""
+    l1, l2 = VARIANTS["paper_case1"].arm.lengths
+    elbow = l1 * np.array([np.cos(q[0]), np.sin(q[0])])
+    if where <= 1.0:
+        return where * elbow
+    return elbow + (where - 1.0) * l2 * np.array([np.cos(q[0] + q[1]), np.sin(q[0] + q[1])])
+
+
+@functools.cache
+def paper_loop() -> ClosedLoop:
+    return ClosedLoop.from_scenario(VARIANTS["paper_case1"])
+
+
+def assert_sonar_agrees(obstacles: list[dict[str, object]], q: tuple[float, float], t: float,
+                        *, distance: str = "sweep") -> None:  # fmt: skip
+    """The compiled readings and forces are numpy's among ``obstacles`` at ``q``, ``t``."""
+    built = Scenario.model_validate({"name": "x", "obstacles": obstacles}).build_obstacles()
+    loop = dataclasses.replace(paper_loop(), obstacles=built, sweep=distance == "sweep")
+    fast = compiled_loop(loop)
+    assert fast is not None
+    x = np.array([[q[0], q[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    d, nearest, clearance, forces = fast.observe(np.array([t]), x)
+    reading = loop.sense(t, x)
+    np.testing.assert_allclose(d, reading.d, rtol=0, atol=1e-12)
+    # in contact d is ±0 by the side of the obstacle's centre: the same zero
+    np.testing.assert_array_equal(np.signbit(d), np.signbit(reading.d))
+    np.testing.assert_array_equal(nearest, reading.nearest)
+    np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    q=st.tuples(*[st.floats(-2 * np.pi, 2 * np.pi)] * 2),
+    at=st.tuples(*[st.floats(0.0, 2.0)] * 2),
+    offset=st.tuples(*[st.floats(-0.6, 0.6)] * 4),
+    span=st.tuples(st.floats(0.01, 3.0), st.floats(-np.pi, np.pi)),
+    thickness=st.floats(0.0, 0.3),
+    size=st.tuples(*[st.floats(0.01, 3.0)] * 2),
+    angle=st.floats(-360.0, 360.0),
+    t=st.floats(0.0, 30.0),
+    distance=st.sampled_from(["sweep", "nearest"]),
+)
+def test_compiled_sonar_matches_numpy_for_segments_and_boxes_anywhere(
+    q: tuple[float, float],
+    at: tuple[float, float],
+    offset: tuple[float, float, float, float],
+    span: tuple[float, float],
+    thickness: float,
+    size: tuple[float, float],
+    angle: float,
+    t: float,
+    distance: str,
+) -> None:
+    # a segment and a rotated box placed about points of the links: crossing them, touching
+    # them, containing them (sides up to 3 m), or beside them; a moving disc that appears late
+    # between the two, so that the obstacle order and the kinds interleave
+    start = on_the_arm(q, at[0]) + np.array(offset[:2])
+    end = start + span[0] * np.array([np.cos(span[1]), np.sin(span[1])])
+    centre = on_the_arm(q, at[1]) + np.array(offset[2:])
+    obstacles = [
+        {"shape": "segment", "start": start.tolist(), "end": end.tolist(),
+         "thickness": thickness},
+        {"shape": "disc", "center": [centre[1], -centre[0]], "radius": 0.1,
+         "velocity": [0.2, -0.1], "appear_at": 5.0},
+        {"shape": "box", "center": centre.tolist(), "size": list(size), "angle_deg": angle,
+         "velocity": [-0.05, 0.03]},
+    ]  # fmt: skip
+    assert_sonar_agrees(obstacles, q, t, distance=distance)
+
+
+@pytest.mark.parametrize(
+    ("obstacle", "q"),
+    [
+        # a wall straight across link 1 (a proper crossing), and across the elbow
+        ({"shape": "segment", "start": [0.6, -1.0], "end": [0.6, 1.0]}, (0.0, 0.0)),
+        ({"shape": "segment", "start": [1.2, -1.0], "end": [1.2, 1.0]}, (0.0, 0.5)),
+        # a segment along a link (collinear overlap), and one ending on it
+        ({"shape": "segment", "start": [0.2, 0.0], "end": [0.9, 0.0]}, (0.0, 0.0)),
+        ({"shape": "segment", "start": [0.5, 0.0], "end": [0.5, 0.7]}, (0.0, 0.0)),
+        # a box holding the whole arm, one holding link 2 (turned half a turn), one the arm
+        # passes through
+        ({"shape": "box", "center": [1.1, 0.0], "size": [3.0, 0.5], "angle_deg": 0.0}, (0.0, 0.0)),
+        (
+            {"shape": "box", "center": [1.75, 0.0], "size": [1.3, 0.2], "angle_deg": 180.0},
+            (0.0, 0.0),
+        ),
+        (
+            {"shape": "box", "center": [0.6, 0.6], "size": [0.4, 0.4], "angle_deg": 45.0},
+            (0.7853981633974483, 0.0),
+        ),
+        # a box with an edge on link 1's centre line, one with a corner on it
+        ({"shape": "box", "center": [0.6, 0.2], "size": [0.4, 0.4], "angle_deg": 0.0}, (0.0, 0.0)),
+        (
+            {"shape": "box", "center": [0.6, 0.28284271247461906], "size": [0.4, 0.4],
+             "angle_deg": 45.0},
+            (0.0, 0.0),
+        ),  # fmt: skip
+    ],
+)
+def test_compiled_sonar_matches_numpy_in_contact_cases(
+    obstacle: dict[str, object], q: tuple[float, float]
+) -> None:
+    loop = dataclasses.replace(paper_loop(), obstacles=Scenario.model_validate(
+        {"name": "x", "obstacles": [obstacle]}).build_obstacles())  # fmt: skip
+    x = np.array([[q[0], q[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    assert loop.sense(0.0, x).clearance[0] + loop.half_width <= 1e-12  # the centre line touches
+    for distance in ("sweep", "nearest"):
+        assert_sonar_agrees([obstacle], q, 0.0, distance=distance)
+        # first in a mixed set too: the other kinds ahead of it in the order
+        assert_sonar_agrees([DISCS[0], SEGMENTS[0], BOXES[0], obstacle], q, 0.0, distance=distance)
+
+
+def test_numpy_general_probes_give_the_disc_probes_numbers_to_the_bit() -> None:
+    # the kernel's one disc core stands for both numpy paths: an all-disc set takes
+    # _Plan.disc_probes, any other _Plan.general_probes (discs included) -- the same numbers
+    from plant.sensing import _probe_reading
+
+    late: dict[str, object] = {"shape": "disc", "center": [1.9, 1.4], "radius": 0.15,
+                               "velocity": [0.0, -0.3], "appear_at": 2.0}  # fmt: skip
+    loop = ClosedLoop.from_scenario(variant(obstacles=[*DISCS, late]))
+    sonar = loop._sonars[0]
+    plan = sonar._plan  # type: ignore[attr-defined]
+    assert plan.discs
+    rng = np.random.default_rng(0)
+    q, t = rng.uniform(-7.0, 7.0, (500, 2)), rng.uniform(0.0, 20.0, 500)
+    fast = plan.disc_probes(q, t)
+    general = plan.general_probes(sonar._lengths, sonar._packed, q, t)  # type: ignore[attr-defined]
+    for name, a, b in zip(fast._fields, fast, general, strict=True):
+        np.testing.assert_array_equal(a, b, err_msg=name)
+    for sweep in (True, False):
+        np.testing.assert_array_equal(
+            _probe_reading(fast, plan, sweep).d, _probe_reading(general, plan, sweep).d
+        )
 
 
 def test_a_row_with_a_non_finite_entry_gets_nan_and_the_others_are_untouched() -> None:
@@ -229,10 +397,8 @@ def test_the_scipy_methods_run_on_the_compiled_right_hand_side(
     [
         ({"controller": {"kind": "apf"}}, "controller kind 'apf'"),
         ({"controller": {"tracking": [1.0, 1.0]}}, "tracking gains"),
-        (
-            {"obstacles": [{"shape": "box", "center": [1.0, 1.0], "size": [0.2, 0.2]}]},
-            "obstacles other than discs",
-        ),
+        # obstacles of every shape no longer keep a run on numpy; the other reasons still do
+        ({"controller": {"kind": "apf"}, "obstacles": MIXED}, "controller kind 'apf'"),
     ],
 )
 def test_configurations_the_kernels_do_not_cover_stay_on_numpy(
@@ -241,6 +407,27 @@ def test_configurations_the_kernels_do_not_cover_stay_on_numpy(
     loop = ClosedLoop.from_scenario(variant(**changes))
     assert unsupported(loop) == reason
     assert compiled_loop(loop) is None
+
+
+@pytest.mark.parametrize("obstacles", [SEGMENTS, BOXES, MIXED, [BOXES[0]], [SEGMENTS[0]]])
+def test_segments_and_boxes_run_compiled(obstacles: list[dict[str, object]]) -> None:
+    loop = ClosedLoop.from_scenario(variant(obstacles=obstacles))
+    assert unsupported(loop) is None
+    assert compiled_loop(loop) is not None
+
+
+def test_simulate_compiled_and_numpy_agree_among_segments_and_boxes(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    scenario = VARIANTS["mixed"]  # obstacles a few cm from the links: a stiff stretch
+    fast = simulate(scenario, duration=0.5)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")
+    slow = simulate(scenario, duration=0.5)
+    assert fast.status == slow.status
+    np.testing.assert_array_equal(fast.time, slow.time)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fast.d, slow.d, rtol=0, atol=1e-5)
+    assert fast.metrics.min_clearance_m == pytest.approx(slow.metrics.min_clearance_m, abs=1e-6)
 
 
 def test_batch_members_stay_on_numpy() -> None:
@@ -284,4 +471,3 @@ def test_quiet_blocks_are_recorded_as_sample_by_sample() -> None:
     assert block.message == one.message
     assert block.stop_index.tolist() == one.stop_index.tolist()
     np.testing.assert_array_equal(np.stack(block.states), np.stack(one.states))
-
