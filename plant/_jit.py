@@ -747,3 +747,60 @@ def dense(q, t_old, h_old, y_old, times, out):
         x2, x3 = x * x, math.pow(x, 3.0)
         for k in range(y_old.shape[0]):
             out[c, k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
+
+
+# event codes of ``advance``
+EVENT_BLOCK, EVENT_FINISHED, EVENT_FAILED, EVENT_UNHEALTHY = 0.0, 1.0, 2.0, 3.0
+
+
+@_kernel
+def advance(P, held, st, y, f, jac, big_inv, real_inv, q, y_old, work, info):
+    """Steps until a block of output samples is covered, the end, a failure or an absurd state.
+
+    ``work`` is ``(limits (8,), outputs (M,), samples (M, 8))`` and ``info`` holds ``(event,
+    last step size, the one before, next output index, tb, last (0/1), block, time tolerance)``:
+    output ``k`` (at ``outputs[k] <= t + tol``, before ``tb - tol`` unless ``last``) is written to
+    ``samples[k]`` from the step that covers it (the step's end itself within ``tol``, else the
+    step's collocation polynomial), as :meth:`plant.simulate._ContinuousRun.emit` does. Returns
+    after the step that brings the count of new samples to ``block``, finishes, or leaves a
+    state outside ``±limits`` (NaN included); or at a failed step (nothing recorded for it).
+    """
+    limits, outputs, samples = work
+    n = y.shape[0]
+    first = int(info[3])
+    nxt = first
+    tb, last, block, tol = info[4], info[5] != 0.0, int(info[6]), info[7]
+    while True:
+        step(P, held, st, y, f, jac, big_inv, real_inv, q, y_old)
+        if st[S_STATUS] == STATUS_FAILED:
+            info[0] = EVENT_FAILED
+            break
+        info[2], info[1] = info[1], st[S_STEP]
+        t = st[S_T]
+        while (
+            nxt < outputs.shape[0]
+            and outputs[nxt] <= t + tol
+            and (outputs[nxt] < tb - tol or last)
+        ):
+            if abs(outputs[nxt] - t) <= tol:
+                samples[nxt] = y
+            else:
+                x = (outputs[nxt] - st[S_TOLD]) / st[S_HOLD]
+                x2, x3 = x * x, math.pow(x, 3.0)
+                for k in range(n):
+                    samples[nxt, k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
+            nxt += 1
+        healthy = True
+        for k in range(n):
+            if not abs(y[k]) <= limits[k]:
+                healthy = False
+        if not healthy:
+            info[0] = EVENT_UNHEALTHY
+            break
+        if st[S_STATUS] == STATUS_FINISHED:
+            info[0] = EVENT_FINISHED
+            break
+        if nxt - first >= block:
+            info[0] = EVENT_BLOCK
+            break
+    info[3] = nxt

@@ -256,6 +256,9 @@ class CompiledLoop:
         return d, nearest, clearance, force
 
 
+_EVENTS = ("block", "finished", "failed", "unhealthy")
+
+
 def compiled_loop(loop: ClosedLoop) -> CompiledLoop | None:
     """The compiled form of ``loop``, or None (numba off or missing, or :func:`unsupported`)."""
     if not jit_enabled() or unsupported(loop) is not None:
@@ -318,6 +321,9 @@ class CompiledRadau:
         st[j.S_H] = min(1e-5 if first_step is None else float(first_step), t_bound - t0)
         st[j.S_TOLD] = float(t0)
         self.message = ""
+        self._samples: FloatArray | None = None
+        self._work: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        self._info = np.full(8, np.nan)
 
     @property
     def t(self) -> float:
@@ -354,6 +360,52 @@ class CompiledRadau:
         )  # fmt: skip
         if self._st[j.S_STATUS] == j.STATUS_FAILED:
             self.message = f"step size {self._st[j.S_STEP]:.3g} s below round-off"
+
+    def advance(
+        self,
+        outputs: FloatArray,
+        first: int,
+        tb: float,
+        *,
+        last: bool,
+        block: int,
+        limits: FloatArray,
+        tol: float,
+    ) -> tuple[int, str, FloatArray]:
+        """Step until ``block`` new output samples are covered, or the end, or trouble.
+
+        Many steps in one call (:func:`plant._jit.advance`): output ``k >= first`` of
+        ``outputs (M,)`` is sampled from the step that covers it (up to ``tb``, which is
+        included only when ``last``).
+
+        Returns
+        -------
+        stop : int
+            One past the last output sampled.
+        event : {"block", "finished", "failed", "unhealthy"}
+            Why it returned ("unhealthy": the state left ``±limits (8,)`` or is not finite).
+        samples : ndarray, shape (stop - first, 8)
+            The sampled states (a view, valid until the next call).
+        """
+        j = self._j
+        if self._samples is None or self._samples.shape[0] != outputs.shape[0]:
+            self._samples = np.empty((outputs.shape[0], 8))
+            self._work = (_writable(limits, (8,)), _writable(outputs, (-1,)), self._samples)
+        info = self._info
+        info[3], info[4], info[5], info[6], info[7] = first, tb, float(last), block, tol
+        j.advance(
+            self._params, self._held, self._st, self._y, self._f, self._jac, self._big_inv,
+            self._real_inv, self._q, self._y_old, self._work, info,
+        )  # fmt: skip
+        if self._st[j.S_STATUS] == j.STATUS_FAILED:
+            self.message = f"step size {self._st[j.S_STEP]:.3g} s below round-off"
+        stop = int(info[3])
+        return stop, _EVENTS[int(info[0])], self._samples[first:stop]
+
+    @property
+    def last_step_sizes(self) -> tuple[float, ...]:
+        """The sizes of the last two accepted steps of :meth:`advance` (fewer at the start)."""
+        return tuple(float(h) for h in self._info[1:3] if h == h)
 
     def dense_output(self) -> Callable[[npt.ArrayLike], FloatArray]:
         """The last step's collocation polynomial: ``sol(t)`` of shape (8,) or (8, K)."""

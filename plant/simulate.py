@@ -1347,10 +1347,46 @@ class _ContinuousRun(_Run):
         first = None if self.step is None else min(self.step, tb - t0)
         solver = self.make_solver(t0, tb, first)
         try:
+            if isinstance(solver, CompiledRadau):
+                return self._drive_compiled(solver, tb, last)
             return self._drive(solver, tb, last)
         finally:
             if isinstance(solver, CompiledRadau):  # its calls never pass through rhs_times
                 self.counter.calls += solver.calls
+
+    def _drive_compiled(self, solver: CompiledRadau, tb: float, last: bool) -> float:
+        """:meth:`_drive` for the compiled solver of one member: many steps per call.
+
+        The same decisions at the same points: the output samples each step covers, queued;
+        a failed step or an absurd state reported as :meth:`_drive` reports it; the monitor
+        consulted whenever a block of samples has been handed over (it cannot decide sooner).
+        """
+        while solver.status == "running":
+            first = self.next_output
+            stop, event, samples = solver.advance(
+                self.outputs, first, tb, last=last, block=_RECORD_BLOCK,
+                limits=_STATE_LIMITS, tol=_TIME_TOL,
+            )  # fmt: skip
+            sizes = solver.last_step_sizes
+            if sizes:
+                self.step = max(sizes)
+            if stop > first:
+                self.next_output = stop
+                self.queue(self.outputs[first:stop], samples[:, None, :].copy())
+            y_now = solver.y.reshape(1, 8)
+            if event == "failed":
+                self.flush()
+                if self.monitor.active[0]:
+                    self.monitor.diverge(0, solver.t, y_now[0], f"RADAU5 failed: {solver.message}")
+                return tb
+            if event == "unhealthy":
+                self.flush()
+                self.monitor.diverge(0, solver.t, y_now[0])
+                return tb
+            if not self.monitor.active.any():
+                return tb
+        self.x = solver.y.reshape(1, 8).copy()
+        return tb
 
     def _drive(self, solver: Any, tb: float, last: bool) -> float:
         """Step ``solver`` towards ``tb``: the body of :meth:`solve`."""

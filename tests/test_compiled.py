@@ -471,3 +471,69 @@ def test_quiet_blocks_are_recorded_as_sample_by_sample() -> None:
     assert block.message == one.message
     assert block.stop_index.tolist() == one.stop_index.tolist()
     np.testing.assert_array_equal(np.stack(block.states), np.stack(one.states))
+
+
+def _paper_solver(t_end: float) -> tuple[CompiledRadau, np.ndarray]:
+    scenario = VARIANTS["paper_case1"]
+    loop = ClosedLoop.from_scenario(scenario)
+    fast = compiled_loop(loop)
+    assert fast is not None
+    solver = CompiledRadau(fast, 0.0, initial_state(loop, scenario), t_end, rtol=1e-5, atol=1e-7)
+    return solver, np.arange(0, 101) * 0.01
+
+
+def test_advance_takes_the_steps_of_step_and_samples_them_as_the_dense_output() -> None:
+    limits = np.full(8, 1e9)
+    stepped, outputs = _paper_solver(1.0)
+    expected = np.empty((len(outputs), 8))
+    expected[0] = stepped.y
+    k = 1
+    while stepped.status == "running":
+        stepped.step()
+        sol = stepped.dense_output()
+        while k < len(outputs) and outputs[k] <= stepped.t + 1e-9:
+            at_end = abs(outputs[k] - stepped.t) <= 1e-9
+            expected[k] = stepped.y if at_end else sol(outputs[k])
+            k += 1
+    advanced, _ = _paper_solver(1.0)
+    first, events, got = 1, [], [expected[:1]]
+    while advanced.status == "running":
+        stop, event, samples = advanced.advance(
+            outputs, first, 1.0, last=True, block=8, limits=limits, tol=1e-9
+        )
+        assert event == "finished" or stop - first >= 8
+        events.append(event)
+        got.append(samples.copy())
+        first = stop
+    assert events[-1] == "finished" and set(events[:-1]) == {"block"}
+    assert advanced.calls == stepped.calls and advanced.t == stepped.t == 1.0
+    np.testing.assert_array_equal(np.concatenate(got), expected)
+    assert advanced.last_step_sizes[0] == stepped.step_size
+
+
+def test_advance_stops_at_a_state_outside_the_limits() -> None:
+    solver, outputs = _paper_solver(1.0)
+    limits = np.full(8, 1e9)
+    limits[6:8] = 1e-6  # the I_d filter state is far above this from the start
+    stop, event, samples = solver.advance(
+        outputs, 1, 1.0, last=True, block=8, limits=limits, tol=1e-9
+    )
+    assert event == "unhealthy" and solver.status == "running"
+    assert samples.shape == (stop - 1, 8) and stop - 1 < 8
+
+
+def test_a_compiled_run_outside_the_state_limits_diverges_as_the_numpy_run(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import plant.simulate as ps
+
+    # q̇1 reaches 0.5 rad/s some 35 ms in: "absurd" by these limits
+    monkeypatch.setattr(ps, "_STATE_LIMITS", np.array([1e3, 1e3, 0.5, 1e3, 1e5, 1e5, 1e5, 1e5]))
+    fast = simulate(VARIANTS["paper_case1"], duration=2.0)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")
+    slow = simulate(VARIANTS["paper_case1"], duration=2.0)
+    assert fast.status == slow.status == "diverged"
+    assert "state qd[0]" in fast.message and "exceeds 0.5 rad/s" in fast.message
+    assert fast.message.split(":")[0] == slow.message.split(":")[0]  # "diverged at t = …"
+    assert len(fast.time) == len(slow.time) > 1
+    assert np.isfinite(fast.q).all()
