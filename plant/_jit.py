@@ -536,6 +536,43 @@ def linearise(P, held, st, y, f, jac):
 
 
 @_kernel
+def _invert(a, out):
+    """``out = a⁻¹`` by Gauss--Jordan elimination with partial pivoting (``a`` is overwritten).
+
+    What LAPACK's getrf + getri do for these small matrices, without numba's LAPACK bindings
+    (which take longer to compile than everything else here). A singular matrix gives NaN:
+    the Newton iteration then fails and the step is cut, as for any non-finite value.
+    """
+    n = a.shape[0]
+    out[:, :] = 0.0
+    for k in range(n):
+        out[k, k] = 1.0
+    for col in range(n):
+        pivot, best = col, abs(a[col, col])
+        for r in range(col + 1, n):
+            if abs(a[r, col]) > best:
+                pivot, best = r, abs(a[r, col])
+        if not best > 0.0:
+            out[:, :] = math.nan
+            return
+        if pivot != col:
+            for c in range(n):
+                a[col, c], a[pivot, c] = a[pivot, c], a[col, c]
+                out[col, c], out[pivot, c] = out[pivot, c], out[col, c]
+        d = a[col, col]
+        for c in range(n):
+            a[col, c] /= d
+            out[col, c] /= d
+        for r in range(n):
+            if r != col:
+                factor = a[r, col]
+                if factor != 0.0:
+                    for c in range(n):
+                        a[r, c] -= factor * a[col, c]
+                        out[r, c] -= factor * out[col, c]
+
+
+@_kernel
 def _matrices(st, jac, h, big_inv, real_inv):
     if st[S_INVH] == h:
         return
@@ -548,13 +585,13 @@ def _matrices(st, jac, h, big_inv, real_inv):
                     big[i * n + k, j * n + m] = (1.0 if i == j and k == m else 0.0) - h * (
                         _A[i, j] * jac[k, m]
                     )
-    big_inv[:, :] = np.linalg.inv(big)
+    _invert(big, big_inv)
     real = np.empty((n, n))
     mu = _MU_REAL / h
     for k in range(n):
         for m in range(n):
             real[k, m] = (mu if k == m else 0.0) - jac[k, m]
-    real_inv[:, :] = np.linalg.inv(real)
+    _invert(real, real_inv)
     st[S_INVH] = h
 
 
