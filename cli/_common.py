@@ -7,7 +7,7 @@ import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Annotated, NoReturn
 
 import typer
 
@@ -18,7 +18,16 @@ EXIT_OK = 0
 EXIT_INVALID = 1
 EXIT_USAGE = 2
 
+DEFAULT_DPI = 110
+"""Resolution of the PNG files the commands draw, unless ``--dpi`` says otherwise."""
+
+Dpi = Annotated[
+    int, typer.Option("--dpi", min=20, max=600, help="Resolution of the PNG [dots per inch].")
+]
+
 _state = {"debug": False}
+
+_PLUGINS_VARIABLE = "PYDANTIC_DISABLE_PLUGINS"
 
 
 def set_debug(value: bool) -> None:
@@ -48,6 +57,26 @@ def user_errors() -> Iterator[None]:
         fail(message)
 
 
+@contextlib.contextmanager
+def no_pydantic_plugins() -> Iterator[None]:
+    """Build pydantic validators without looking for pydantic plugins, unless the user chose.
+
+    The first validator pydantic builds looks for plugins (entry points of the ``pydantic``
+    group), reading the metadata of every installed distribution: about 10 ms of a
+    ``fuzzyrled validate`` run, for plugins no command uses. Inside this block the variable
+    ``PYDANTIC_DISABLE_PLUGINS`` says so; a value the user set is left as it is (set it empty
+    to have pydantic load every plugin).
+    """
+    if _PLUGINS_VARIABLE in os.environ:
+        yield
+        return
+    os.environ[_PLUGINS_VARIABLE] = "__all__"
+    try:
+        yield
+    finally:
+        os.environ.pop(_PLUGINS_VARIABLE, None)
+
+
 def load_ruleset(source: str) -> Ruleset:
     """Load a ruleset from a path (any supported format, by extension) or a built-in name."""
     from fuzzyrled.io.formats import load
@@ -55,11 +84,12 @@ def load_ruleset(source: str) -> Ruleset:
     from fuzzyrled.io.yaml import load as load_yaml
 
     path = Path(source)
-    if path.exists() or os.sep in source or path.suffix:
-        return load(path)
-    if source in builtin_names():
-        return load_builtin(source)
-    return load_yaml(path)  # raises the file-not-found error with the name the user gave
+    with no_pydantic_plugins():
+        if path.exists() or os.sep in source or path.suffix:
+            return load(path)
+        if source in builtin_names():
+            return load_builtin(source)
+        return load_yaml(path)  # raises the file-not-found error with the name the user gave
 
 
 def stdout_is_terminal() -> bool:

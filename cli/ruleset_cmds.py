@@ -9,8 +9,15 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_INVALID, EXIT_USAGE, fail, load_ruleset, user_errors
-from cli.view_cmds import DEFAULT_DPI, Dpi
+from cli._common import (
+    DEFAULT_DPI,
+    EXIT_INVALID,
+    EXIT_USAGE,
+    Dpi,
+    fail,
+    load_ruleset,
+    user_errors,
+)
 
 if TYPE_CHECKING:
     from fuzzyrled.engine import Controller

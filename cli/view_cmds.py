@@ -18,7 +18,15 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, load_ruleset, stdout_is_terminal, user_errors
+from cli._common import (
+    DEFAULT_DPI,
+    EXIT_USAGE,
+    Dpi,
+    fail,
+    load_ruleset,
+    stdout_is_terminal,
+    user_errors,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -27,13 +35,8 @@ if TYPE_CHECKING:
     from fuzzyrled.engine import Controller
     from fuzzyrled.model import Ruleset
 
-DEFAULT_DPI = 110
 PROGRESS_POINTS = 250_000
 """Grids of at least this many points show a progress bar (on a terminal)."""
-
-Dpi = Annotated[
-    int, typer.Option("--dpi", min=20, max=600, help="Resolution of the PNG [dots per inch].")
-]
 
 
 def register(app: typer.Typer) -> None:

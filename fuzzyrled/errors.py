@@ -11,7 +11,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 PathPart = str | int
 Path = tuple[PathPart, ...]
@@ -124,8 +124,7 @@ class Issue:
         return f"{where}{field_path + ': ' if field_path else ''}{self.message}"
 
 
-@dataclass(frozen=True)
-class TextOffset:
+class TextOffset(NamedTuple):  # cheaper to define than a dataclass (start-up time)
     """An :attr:`Issue.value` meaning "character ``offset`` inside the string at the issue's path".
 
     Rule sentences are strings inside a YAML file; a parse error deep inside one is located by

@@ -25,14 +25,11 @@ Examples
 2
 """
 
-from __future__ import annotations
-
 import math
 import re
 from collections.abc import Iterator
-from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -52,7 +49,9 @@ INTEGRAL = tuple(INTEGRAL_DEFUZZIFIERS)
 _FROZEN = ConfigDict(frozen=True, extra="forbid", populate_by_name=True, defer_build=True)
 """Shared configuration. ``defer_build``: a model's validator is built when it is first used,
 not when its class is defined; validating a :class:`Ruleset` builds one validator for the whole
-tree instead of one per model class, which keeps ``fuzzyrled validate`` quick to start."""
+tree instead of one per model class, which keeps ``fuzzyrled validate`` quick to start. (For the
+same reason the model modules do not use ``from __future__ import annotations``: pydantic would
+evaluate every field annotation again from its string when a class is defined.)"""
 
 
 def _check_name(name: str) -> str | None:
@@ -260,7 +259,9 @@ class Operators(BaseModel):
     or_: SNormName = Field("max", alias="or")
     implication: TNormName = "min"
     aggregation: SNormName | None = None
-    activation: Activation = Field(default_factory=lambda: Activation())
+    activation: Activation = Field(default_factory=lambda: Activation.model_construct())
+    # Defaults here and in Ruleset are built with ``model_construct`` (no validation: their
+    # values are the fields' defaults), so that importing this module builds no validator.
 
     @field_validator("activation", mode="before")
     @classmethod
@@ -316,8 +317,7 @@ class Rules(BaseModel):
     sentences: tuple[str, ...] = Field((), alias="list")
 
 
-@dataclass(frozen=True)
-class SourcedRule:
+class SourcedRule(NamedTuple):  # cheaper to define than a dataclass (start-up time)
     """A parsed rule and where it came from.
 
     Attributes
@@ -357,9 +357,9 @@ class Ruleset(BaseModel):
     description: str = ""
     inputs: dict[str, InputVariable] = Field(min_length=1)
     outputs: dict[str, OutputVariable] = Field(min_length=1)
-    operators: Operators = Operators()
-    defuzzifier: Defuzzifier = Defuzzifier()
-    rules: Rules = Rules()
+    operators: Operators = Operators.model_construct()
+    defuzzifier: Defuzzifier = Defuzzifier.model_construct()
+    rules: Rules = Rules.model_construct()
 
     @field_validator("defuzzifier", mode="before")
     @classmethod
@@ -367,7 +367,7 @@ class Ruleset(BaseModel):
         return {"type": value} if isinstance(value, str) else value
 
     @model_validator(mode="after")
-    def _consistent(self) -> Ruleset:
+    def _consistent(self) -> "Ruleset":
         from fuzzyrled.model_checks import semantic_issues
 
         issues = list(semantic_issues(self))

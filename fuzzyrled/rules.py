@@ -40,7 +40,7 @@ import math
 import string
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal, TypeAlias
+from typing import Literal, NamedTuple, TypeAlias
 
 from fuzzyrled.errors import RuleSyntaxError, expected_one_of
 
@@ -311,8 +311,7 @@ class Rule:
 _Kind = Literal["word", "number", "(", ")", "end"]
 
 
-@dataclass(frozen=True)
-class _Token:
+class _Token(NamedTuple):  # a tuple: cheaper to define than a dataclass (start-up time)
     kind: _Kind
     text: str
     offset: int

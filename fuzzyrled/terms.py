@@ -29,8 +29,6 @@ numpy is imported inside the methods that compute (see :mod:`fuzzyrled.terms_bas
 and validating terms does not import it.
 """
 
-from __future__ import annotations
-
 import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Annotated, Final, Literal, TypeGuard
@@ -122,14 +120,14 @@ class Triangle(MembershipTerm):
     c: Real
 
     @model_validator(mode="after")
-    def _check_order(self) -> Triangle:
+    def _check_order(self) -> "Triangle":
         if not (self.a <= self.b <= self.c and self.a < self.c):
             raise ValueError(
                 f"expected a <= b <= c with a < c, got a={self.a}, b={self.b}, c={self.c}"
             )
         return self
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         a, b, c = self.a, self.b, self.c
@@ -142,7 +140,7 @@ class Triangle(MembershipTerm):
         """Return ``(a, c)``."""
         return (self.a, self.c)
 
-    def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
+    def piecewise_linear(self) -> "tuple[FloatArray, FloatArray]":
         """Return ``([a, b, c], [0, h, 0])``; a vertical right side ends just above ``c``."""
         import numpy as np
 
@@ -173,7 +171,7 @@ class Trapezoid(MembershipTerm):
     d: ExtendedReal
 
     @model_validator(mode="after")
-    def _check_order(self) -> Trapezoid:
+    def _check_order(self) -> "Trapezoid":
         bad = [f"{k}={v}" for k, v in (("a", self.a), ("b", self.b)) if v == math.inf]
         bad += [f"{k}={v}" for k, v in (("c", self.c), ("d", self.d)) if v == -math.inf]
         if bad:
@@ -188,7 +186,7 @@ class Trapezoid(MembershipTerm):
             )
         return self
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         a, b, c, d = self.a, self.b, self.c, self.d
@@ -202,7 +200,7 @@ class Trapezoid(MembershipTerm):
         """Return ``(a, d)`` (infinite for an open shoulder)."""
         return (self.a, self.d)
 
-    def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
+    def piecewise_linear(self) -> "tuple[FloatArray, FloatArray]":
         """Return the finite vertices with their memberships; shoulders become flat ends."""
         import numpy as np
 
@@ -238,7 +236,7 @@ class Gaussian(MembershipTerm):
             raise ValueError(f"expected sigma > 0, got {value}")
         return value
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         return np.exp(-np.square(x - self.mean) / (2.0 * self.sigma**2))
@@ -270,7 +268,7 @@ class Bell(MembershipTerm):
             raise ValueError(f"expected a number > 0, got {value}")
         return value
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         return 1.0 / (1.0 + np.power(np.abs((x - self.center) / self.width), 2.0 * self.slope))
@@ -304,7 +302,7 @@ class Sigmoid(MembershipTerm):
             raise ValueError(f"expected a non-zero slope, got {value}")
         return value
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         z = self.slope * (x - self.center)
@@ -318,7 +316,7 @@ class Sigmoid(MembershipTerm):
 
     monotonic = True
 
-    def _inverse(self, y: FloatArray) -> FloatArray:
+    def _inverse(self, y: "FloatArray") -> "FloatArray":
         import numpy as np
 
         out: FloatArray = self.center + np.log(self.height / y - 1.0) / -self.slope
@@ -359,13 +357,13 @@ class Points(MembershipTerm):
                 raise ValueError(f"expected y in [0, 1], got y={y} at points[{i}]")
         return value
 
-    def _xy(self) -> tuple[FloatArray, FloatArray]:
+    def _xy(self) -> "tuple[FloatArray, FloatArray]":
         import numpy as np
 
         arr = np.array(self.points, dtype=float)
         return arr[:, 0], arr[:, 1]
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         xs, ys = self._xy()
@@ -382,7 +380,7 @@ class Points(MembershipTerm):
         hi = math.inf if last == len(self.points) - 1 else float(self.points[last + 1][0])
         return (lo, hi)
 
-    def piecewise_linear(self) -> tuple[FloatArray, FloatArray]:
+    def piecewise_linear(self) -> "tuple[FloatArray, FloatArray]":
         """Return the points themselves (heights scaled)."""
         xs, ys = self._xy()
         return xs, self.height * ys
@@ -403,7 +401,7 @@ class Constant(TermBase):
     type: Literal["constant"] = "constant"
     value: Real
 
-    def membership(self, x: ArrayLike) -> FloatArray:
+    def membership(self, x: "ArrayLike") -> "FloatArray":
         """Return ``value`` with the shape of ``np.atleast_1d(x)`` (NaN where ``x`` is NaN)."""
         import numpy as np
 
@@ -411,7 +409,7 @@ class Constant(TermBase):
         y: FloatArray = np.where(np.isnan(points), np.nan, self.value)
         return y
 
-    def evaluate(self, inputs: Mapping[str, ArrayLike], n: int) -> FloatArray:
+    def evaluate(self, inputs: "Mapping[str, ArrayLike]", n: int) -> "FloatArray":
         """Return the output level for a batch of ``n`` points.
 
         Parameters
@@ -454,13 +452,13 @@ class Linear(TermBase):
     def __hash__(self) -> int:
         return hash((self.type, tuple(sorted(self.coefficients.items())), self.constant))
 
-    def membership(self, x: ArrayLike) -> FloatArray:
+    def membership(self, x: "ArrayLike") -> "FloatArray":
         """Raise ``TypeError``: a linear term is evaluated from the inputs, see :meth:`evaluate`."""
         raise TypeError(
             "a linear term has no membership function; evaluate it with Linear.evaluate(inputs, n)"
         )
 
-    def evaluate(self, inputs: Mapping[str, ArrayLike], n: int) -> FloatArray:
+    def evaluate(self, inputs: "Mapping[str, ArrayLike]", n: int) -> "FloatArray":
         """Return the output level for a batch of ``n`` points.
 
         Parameters

@@ -8,10 +8,11 @@ in :mod:`fuzzyrled.terms` (the classic ones and the registry) and :mod:`fuzzyrle
 half-built.
 
 numpy is imported inside the methods that compute, not at module level: building and validating
-terms (what ``fuzzyrled validate`` does) then never pays for importing numpy.
+terms (what ``fuzzyrled validate`` does) then never pays for importing numpy. The term modules do
+not use ``from __future__ import annotations`` (pydantic would evaluate each field annotation
+from its string when a class is defined, a few milliseconds of every start); names that exist
+only for the type checker are quoted where they appear.
 """
-
-from __future__ import annotations
 
 import math
 import numbers
@@ -94,7 +95,7 @@ ExtendedReal = Annotated[float, _Number(_not_nan)]
 """A float that may be infinite but not NaN."""
 
 
-def _as_points(x: ArrayLike) -> FloatArray:
+def _as_points(x: "ArrayLike") -> "FloatArray":
     """Convert ``x`` to a float array of at least one dimension (a scalar is a batch of one)."""
     import numpy as np
 
@@ -122,14 +123,14 @@ class TermBase(BaseModel):
     type: str
 
     @abstractmethod
-    def membership(self, x: ArrayLike) -> FloatArray:
+    def membership(self, x: "ArrayLike") -> "FloatArray":
         """Return the membership of every element of ``x``, shaped like ``np.atleast_1d(x)``."""
 
     @abstractmethod
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
         """Return the closed interval ``(lo, hi)`` outside which the membership is (nearly) 0."""
 
-    def piecewise_linear(self) -> tuple[FloatArray, FloatArray] | None:
+    def piecewise_linear(self) -> "tuple[FloatArray, FloatArray] | None":
         """Return breakpoints ``(xs, ys)`` with ``np.interp(x, xs, ys) == membership(x)``, or None.
 
         Returns
@@ -174,10 +175,10 @@ class MembershipTerm(TermBase):
         return value
 
     @abstractmethod
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         """Return the unscaled membership of ``x`` (any value at NaN entries: they are masked)."""
 
-    def membership(self, x: ArrayLike) -> FloatArray:
+    def membership(self, x: "ArrayLike") -> "FloatArray":
         """Return the membership degree of every element of ``x``.
 
         Parameters
@@ -201,10 +202,10 @@ class MembershipTerm(TermBase):
     monotonic: ClassVar[bool] = False
     """Whether the family is monotonic, so that Tsukamoto inference can invert it."""
 
-    def _inverse(self, y: FloatArray) -> FloatArray:
+    def _inverse(self, y: "FloatArray") -> "FloatArray":
         raise TypeError(f"a '{self.type}' term is not monotonic: it has no Tsukamoto inverse")
 
-    def tsukamoto(self, y: ArrayLike) -> FloatArray:
+    def tsukamoto(self, y: "ArrayLike") -> "FloatArray":
         """Return the crisp value where a monotonic term reaches the degree ``y``.
 
         Tsukamoto inference weights each rule's output by the abscissa where its (monotonic)

@@ -20,8 +20,6 @@ array([0.  , 0.25, 1.  ])
 array([0.5])
 """
 
-from __future__ import annotations
-
 import math
 from functools import lru_cache
 from typing import TYPE_CHECKING, Annotated, Literal
@@ -29,11 +27,11 @@ from typing import TYPE_CHECKING, Annotated, Literal
 from pydantic import AfterValidator, field_validator, model_validator
 
 from fuzzyrled.errors import InputError
-from fuzzyrled.formula import Formula, parse_formula
 from fuzzyrled.terms_base import SUPPORT_TOLERANCE, ExtendedReal, MembershipTerm, Real
 
 if TYPE_CHECKING:
     from fuzzyrled._types import FloatArray
+    from fuzzyrled.formula import Formula
 
 __all__ = [
     "Arc",
@@ -66,14 +64,14 @@ PositiveReal = Annotated[Real, AfterValidator(_positive)]
 """A finite float > 0."""
 
 
-def _sigmoid(x: FloatArray, inflection: float, slope: float) -> FloatArray:
+def _sigmoid(x: "FloatArray", inflection: float, slope: float) -> "FloatArray":
     import numpy as np
 
     out: FloatArray = 1.0 / (1.0 + np.exp(-slope * (x - inflection)))
     return out
 
 
-def _gaussian(x: FloatArray, mean: float, sigma: float) -> FloatArray:
+def _gaussian(x: "FloatArray", mean: float, sigma: float) -> "FloatArray":
     import numpy as np
 
     out: FloatArray = np.exp(-np.square(x - mean) / (2.0 * sigma**2))
@@ -91,7 +89,7 @@ class _StartEnd(MembershipTerm):
     end: Real
 
     @model_validator(mode="after")
-    def _distinct(self) -> _StartEnd:
+    def _distinct(self) -> "_StartEnd":
         if self.start == self.end:
             raise ValueError(f"expected start != end, got start = end = {self.start}")
         return self
@@ -109,7 +107,7 @@ class Ramp(_StartEnd):
     type: Literal["ramp"] = "ramp"
     monotonic = True
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         s, e = self.start, self.end
@@ -121,7 +119,7 @@ class Ramp(_StartEnd):
         """Return the half-line beyond ``start`` towards ``end``."""
         return (self.start, _INF) if self.start < self.end else (-_INF, self.start)
 
-    def _inverse(self, y: FloatArray) -> FloatArray:
+    def _inverse(self, y: "FloatArray") -> "FloatArray":
         out: FloatArray = self.start + (self.end - self.start) * y / self.height
         return out
 
@@ -140,12 +138,12 @@ class Rectangle(MembershipTerm):
     end: Real
 
     @model_validator(mode="after")
-    def _ordered(self) -> Rectangle:
+    def _ordered(self) -> "Rectangle":
         if self.start > self.end:
             raise ValueError(f"expected start <= end, got start={self.start}, end={self.end}")
         return self
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         return np.where((x >= self.start) & (x <= self.end), 1.0, 0.0)
@@ -157,7 +155,7 @@ class Rectangle(MembershipTerm):
 
 class _Ordered(_StartEnd):
     @model_validator(mode="after")
-    def _ordered(self) -> _Ordered:
+    def _ordered(self) -> "_Ordered":
         if not self.start < self.end:
             raise ValueError(f"expected start < end, got start={self.start}, end={self.end}")
         return self
@@ -175,7 +173,7 @@ class SShape(_Ordered):
     type: Literal["s_shape"] = "s_shape"
     monotonic = True
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         s, e = self.start, self.end
@@ -190,7 +188,7 @@ class SShape(_Ordered):
         """Return ``(start, inf)``."""
         return (self.start, _INF)
 
-    def _inverse(self, y: FloatArray) -> FloatArray:
+    def _inverse(self, y: "FloatArray") -> "FloatArray":
         import numpy as np
 
         h, s, e = self.height, self.start, self.end
@@ -214,7 +212,7 @@ class ZShape(_Ordered):
     type: Literal["z_shape"] = "z_shape"
     monotonic = True
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         s, e = self.start, self.end
@@ -229,7 +227,7 @@ class ZShape(_Ordered):
         """Return ``(-inf, end)``."""
         return (-_INF, self.end)
 
-    def _inverse(self, y: FloatArray) -> FloatArray:
+    def _inverse(self, y: "FloatArray") -> "FloatArray":
         import numpy as np
 
         h, s, e = self.height, self.start, self.end
@@ -259,14 +257,14 @@ class PiShape(MembershipTerm):
     d: Real
 
     @model_validator(mode="after")
-    def _ordered(self) -> PiShape:
+    def _ordered(self) -> "PiShape":
         if not (self.a < self.b <= self.c < self.d):
             raise ValueError(
                 f"expected a < b <= c < d, got a={self.a}, b={self.b}, c={self.c}, d={self.d}"
             )
         return self
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         s = SShape(start=self.a, end=self.b)._shape(x)
         z = ZShape(start=self.c, end=self.d)._shape(x)
         return s * z
@@ -289,7 +287,7 @@ class Cosine(MembershipTerm):
     center: Real
     width: PositiveReal
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         c, w = self.center, self.width
@@ -319,12 +317,12 @@ class Concave(MembershipTerm):
     monotonic = True
 
     @model_validator(mode="after")
-    def _distinct(self) -> Concave:
+    def _distinct(self) -> "Concave":
         if self.inflection == self.end:
             raise ValueError(f"expected inflection != end, got both {self.end}")
         return self
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         i, e = self.inflection, self.end
@@ -339,7 +337,7 @@ class Concave(MembershipTerm):
             return (2.0 * e - i - (e - i) / tolerance, _INF)
         return (-_INF, 2.0 * e - i + (i - e) / tolerance)
 
-    def _inverse(self, y: FloatArray) -> FloatArray:
+    def _inverse(self, y: "FloatArray") -> "FloatArray":
         out: FloatArray = self.height * (self.inflection - self.end) / y + 2 * self.end
         return out - self.inflection
 
@@ -357,7 +355,7 @@ class Spike(MembershipTerm):
     center: Real
     width: PositiveReal
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         return np.exp(-np.abs(10.0 / self.width * (x - self.center)))
@@ -384,12 +382,12 @@ class Binary(MembershipTerm):
     direction: ExtendedReal
 
     @model_validator(mode="after")
-    def _directed(self) -> Binary:
+    def _directed(self) -> "Binary":
         if self.direction == self.start:
             raise ValueError(f"expected direction != start, got both {self.start}")
         return self
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         if self.direction > self.start:
@@ -416,7 +414,7 @@ class GaussianProduct(MembershipTerm):
     mean_b: Real
     sigma_b: PositiveReal
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         a = np.where(x < self.mean_a, _gaussian(x, self.mean_a, self.sigma_a), 1.0)
@@ -437,7 +435,7 @@ class _TwoSigmoids(MembershipTerm):
     falling: Real
     right: Real
 
-    def _pair(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def _pair(self, x: "FloatArray") -> "tuple[FloatArray, FloatArray]":
         return _sigmoid(x, self.left, self.rising), _sigmoid(x, self.right, self.falling)
 
     def support(self, *, tolerance: float = SUPPORT_TOLERANCE) -> tuple[float, float]:
@@ -456,7 +454,7 @@ class SigmoidDifference(_TwoSigmoids):
 
     type: Literal["sigmoid_difference"] = "sigmoid_difference"
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         a, b = self._pair(x)
@@ -474,7 +472,7 @@ class SigmoidProduct(_TwoSigmoids):
 
     type: Literal["sigmoid_product"] = "sigmoid_product"
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         a, b = self._pair(x)
         return a * b
 
@@ -491,7 +489,7 @@ class Arc(_StartEnd):
     type: Literal["arc"] = "arc"
     monotonic = True
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         s, e = self.start, self.end
@@ -506,7 +504,7 @@ class Arc(_StartEnd):
         """Return the half-line from ``start`` towards ``end``."""
         return (self.start, _INF) if self.start < self.end else (-_INF, self.start)
 
-    def _inverse(self, y: FloatArray) -> FloatArray:
+    def _inverse(self, y: "FloatArray") -> "FloatArray":
         import numpy as np
 
         r = self.end - self.start
@@ -527,7 +525,7 @@ class SemiEllipse(_Ordered):
 
     type: Literal["semi_ellipse"] = "semi_ellipse"
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         r = 0.5 * (self.end - self.start)
@@ -541,7 +539,9 @@ class SemiEllipse(_Ordered):
 
 
 @lru_cache(maxsize=256)
-def _parsed(text: str) -> Formula:
+def _parsed(text: str) -> "Formula":
+    from fuzzyrled.formula import parse_formula  # only rulesets with a formula need the parser
+
     return parse_formula(text)
 
 
@@ -569,7 +569,7 @@ class Function(MembershipTerm):
         return value
 
     @property
-    def parsed(self) -> Formula:
+    def parsed(self) -> "Formula":
         """The parsed formula."""
         return _parsed(self.formula)
 
@@ -578,7 +578,7 @@ class Function(MembershipTerm):
         """The names the formula reads besides ``x``."""
         return self.parsed.variables - {"x"}
 
-    def _shape(self, x: FloatArray) -> FloatArray:
+    def _shape(self, x: "FloatArray") -> "FloatArray":
         import numpy as np
 
         if self.variables:
@@ -588,7 +588,7 @@ class Function(MembershipTerm):
             )
         return np.broadcast_to(self.parsed.evaluate({"x": x}), x.shape)
 
-    def evaluate(self, env: dict[str, FloatArray]) -> FloatArray:
+    def evaluate(self, env: "dict[str, FloatArray]") -> "FloatArray":
         """Return ``height * formula`` with the names bound by ``env`` (``x`` included).
 
         Parameters

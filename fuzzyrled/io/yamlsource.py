@@ -93,8 +93,7 @@ _INVALID: Any = _Missing()  # the pending key was rejected: drop its value
 _MERGE_KEY: Any = _Missing()  # the pending key is ``<<``
 
 
-@dataclass(frozen=True, slots=True, order=True)
-class Mark:
+class Mark(NamedTuple):  # a tuple, ordered by (line, column); cheaper to define than a dataclass
     """A position in a YAML text.
 
     Attributes
@@ -369,20 +368,35 @@ def _tag_name(tag: str) -> str:
     return "!!" + tag[len(_Y) :] if tag.startswith(_Y) else tag
 
 
-@dataclass(slots=True)
 class _Frame:
-    """An open mapping or sequence."""
+    """An open mapping or sequence (a plain class: a dataclass costs ~1 ms to define)."""
 
-    container: Any
-    path: Path | None  # None inside a mapping key: such nodes are not located
-    mark: Mark
-    anchor: str | None
-    first_node: int
-    height: int = 1
-    key: Any = _NO_KEY
-    seen_names: dict[str, Mark] = field(default_factory=dict)
-    seen_keys: dict[Any, Mark] = field(default_factory=dict)
-    merge: Any = _MISSING
+    __slots__ = (
+        "anchor",
+        "container",
+        "first_node",
+        "height",
+        "key",
+        "mark",
+        "merge",
+        "path",
+        "seen_keys",
+        "seen_names",
+    )
+
+    def __init__(
+        self, container: Any, path: Path | None, mark: Mark, anchor: str | None, first_node: int
+    ) -> None:
+        self.container = container
+        self.path = path  # None inside a mapping key: such nodes are not located
+        self.mark = mark
+        self.anchor = anchor
+        self.first_node = first_node
+        self.height = 1
+        self.key: Any = _NO_KEY
+        self.seen_names: dict[str, Mark] = {}
+        self.seen_keys: dict[Any, Mark] = {}
+        self.merge: Any = _MISSING
 
 
 class _Anchor(NamedTuple):
