@@ -26,6 +26,9 @@ import math
 import numpy as np
 from numba import njit
 
+from plant.integrate import _MU_REAL as _MU_REAL_EIGEN
+from plant.integrate import _RADAU_A, _RADAU_C, _RADAU_E, _RADAU_P
+
 # ------------------------------------------------------------------ layout of the parameters
 # geo: link lengths, half-width, sonar range, sweep (1.0 / 0.0), number of obstacles
 G_L1, G_L2, G_HW, G_RANGE, G_SWEEP, G_N = range(6)
@@ -482,16 +485,8 @@ def observe(P, held, times, states, d, nearest, clearance, force):
 
 # ----------------------------------------------------------------------------------- RADAU5
 
-_S6 = 6.0**0.5
-_C = np.array([(4.0 - _S6) / 10.0, (4.0 + _S6) / 10.0, 1.0])
-_A = np.array([
-    [(88.0 - 7.0 * _S6) / 360.0, (296.0 - 169.0 * _S6) / 1800.0, (-2.0 + 3.0 * _S6) / 225.0],
-    [(296.0 + 169.0 * _S6) / 1800.0, (88.0 + 7.0 * _S6) / 360.0, (-2.0 - 3.0 * _S6) / 225.0],
-    [(16.0 - _S6) / 36.0, (16.0 + _S6) / 36.0, 1.0 / 9.0],
-])  # fmt: skip
-_E = np.array([-13.0 - 7.0 * _S6, -13.0 + 7.0 * _S6, -1.0]) / 3.0
-_MU_REAL = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)
-_POLY = np.linalg.inv(np.array([_C, _C**2, _C**3]))
+# the scheme's constants are StackedRadau's own (numba freezes them into the kernels)
+_C, _A, _E, _MU_REAL, _POLY = _RADAU_C, _RADAU_A, _RADAU_E, _MU_REAL_EIGEN, _RADAU_P
 _MAXITER = 6
 _SQRT_EPS = 1.4901161193847656e-08
 
@@ -667,6 +662,16 @@ def _newton(P, held, st, h, y0, f, z, need_f, big_inv):
 
 
 @_kernel
+def _matvec(a, v, out):
+    """``out = a v``, each entry summed left to right."""
+    for i in range(a.shape[0]):
+        acc = 0.0
+        for k in range(a.shape[1]):
+            acc += a[i, k] * v[k]
+        out[i] = acc
+
+
+@_kernel
 def _factor(st, h, err):
     if st[S_ERROLD] != st[S_ERROLD] or st[S_HOLD] != st[S_HOLD] or err == 0.0:
         multiplier = 1.0
@@ -726,11 +731,7 @@ def step(P, held, st, y, f, jac, big_inv, real_inv, q, y_old):
             ze[k] = (_E[0] * z[0, k] + _E[1] * z[1, k] + _E[2] * z[2, k]) / h
             g[0, k] = f[k] + ze[k]
             scale[k] = st[S_ATOL] + max(abs(y0[k]), abs(y1[k])) * st[S_RTOL]
-        for i in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += real_inv[i, k] * g[0, k]
-            error[0, i] = acc
+        _matvec(real_inv, g[0], error[0])
         err = _rms(error, scale)
         safety = 0.9 * (2 * _MAXITER + 1) / (2 * _MAXITER + n_iter)
         if rejected and err > 1.0:
@@ -740,11 +741,7 @@ def step(P, held, st, y, f, jac, big_inv, real_inv, q, y_old):
             _call(P, held, st, tt, row, f_e)
             for k in range(n):
                 g[0, k] = f_e[0, k] + ze[k]
-            for i in range(n):
-                acc = 0.0
-                for k in range(n):
-                    acc += real_inv[i, k] * g[0, k]
-                error[0, i] = acc
+            _matvec(real_inv, g[0], error[0])
             err = _rms(error, scale)
         if err <= 1.0:
             break

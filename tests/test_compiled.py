@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import Any
 
 import numpy as np
 import pytest
@@ -87,6 +88,18 @@ def assert_rounding_close(actual: np.ndarray, expected: np.ndarray) -> None:
     assert np.all(np.abs(actual - expected) <= 1e-13 * scale)
 
 
+def assert_same_reading(fast: Any, loop: ClosedLoop, t: np.ndarray, x: np.ndarray) -> None:
+    """The compiled readings and forces at ``(t, x)`` are numpy's, d's signed zeros included."""
+    d, nearest, clearance, forces = fast.observe(t, x)
+    reading = loop.sense(t, x)
+    np.testing.assert_allclose(d, reading.d, rtol=0, atol=1e-12)
+    # in contact d is ±0 by the side of the obstacle's centre: the same zero
+    np.testing.assert_array_equal(np.signbit(d), np.signbit(reading.d))
+    np.testing.assert_array_equal(nearest, reading.nearest)
+    np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+
+
 def states_and_times(loop: ClosedLoop, scenario: Scenario, n: int) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(0)
     x = initial_state(loop, scenario) + rng.normal(0.0, SPREAD, (n, 8))
@@ -115,12 +128,7 @@ def test_compiled_readings_and_forces_are_the_numpy_loops_to_rounding(name: str)
     fast = compiled_loop(loop)
     assert fast is not None
     x, t = states_and_times(loop, scenario, 300)
-    d, nearest, clearance, forces = fast.observe(t, x)
-    reading = loop.sense(t, x)
-    np.testing.assert_allclose(d, reading.d, rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(nearest, reading.nearest)
-    np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+    assert_same_reading(fast, loop, t, x)
 
 
 @settings(max_examples=100, deadline=None)
@@ -144,12 +152,7 @@ def test_compiled_sonar_matches_numpy_anywhere(
     fast = compiled_loop(loop)
     assert fast is not None
     x = np.array([[q[0], q[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
-    d, nearest, clearance, forces = fast.observe(np.array([t]), x)
-    reading = loop.sense(t, x)
-    np.testing.assert_allclose(d, reading.d, rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(nearest, reading.nearest)
-    np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+    assert_same_reading(fast, loop, np.array([t]), x)
 
 
 def on_the_arm(q: tuple[float, float], where: float) -> np.ndarray:
@@ -174,14 +177,7 @@ def assert_sonar_agrees(obstacles: list[dict[str, object]], q: tuple[float, floa
     fast = compiled_loop(loop)
     assert fast is not None
     x = np.array([[q[0], q[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
-    d, nearest, clearance, forces = fast.observe(np.array([t]), x)
-    reading = loop.sense(t, x)
-    np.testing.assert_allclose(d, reading.d, rtol=0, atol=1e-12)
-    # in contact d is ±0 by the side of the obstacle's centre: the same zero
-    np.testing.assert_array_equal(np.signbit(d), np.signbit(reading.d))
-    np.testing.assert_array_equal(nearest, reading.nearest)
-    np.testing.assert_allclose(clearance, reading.clearance, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(forces, loop.forces(t, x), rtol=0, atol=1e-9)
+    assert_same_reading(fast, loop, np.array([t]), x)
 
 
 @settings(max_examples=150, deadline=None)
