@@ -38,9 +38,10 @@ reaches its goal without collision. Four steps, each a function of plain data:
    ordinary :class:`~plant.scenario.Scenario` (``fuzzyrled simulate`` can rerun it).
 
 3. **Runs** -- samples ``[c·size, (c+1)·size)`` form chunk ``c`` (:func:`run_chunk`, the unit
-   of work for processes and Dask workers). Inside a chunk, the samples that share their
-   obstacles run as one batch (:func:`plant.simulate.simulate_members`: one stiff solver, the
-   plant, controller and planner vectorised over the members); samples whose obstacles differ
+   of work for processes and Dask workers). Inside a chunk of a plan that does not run
+   compiled (see below), the samples that share their obstacles run as one batch
+   (:func:`plant.simulate.simulate_members`: one stiff solver, the plant, controller and
+   planner vectorised over the members); samples whose obstacles differ
    run one by one, since the sensor is evaluated per obstacle set. Measured on a loaded 2-core
    machine: 6 members of a near-goal case, 1 s each, run as one batch in 6.3 s against 14.0 s
    one by one when they share their obstacles (19.1 s against 15.9 s when each has its own);
@@ -48,13 +49,19 @@ reaches its goal without collision. Four steps, each a function of plain data:
    16.0 s as one chunk of 8 against 28.4 s in chunks of 1, the same statuses. A batch member that
    diverges is rerun alone (the shared solver fails for all when one member blows up); a
    sample whose run raises is reported with status ``"error"``. Neither stops the sweep.
-   With the default ``simulation.batch_method: RODAS4`` every member steps on its own (see
-   :mod:`plant.integrate`), so a sample's numbers are the ones it has alone (to round-off: a
-   batch of different plants evaluates their dynamics in another arrangement), whatever its chunk
-   mates and the chunk size; with ``batch_method: method`` the members share one scipy solver
-   and its error control, and then depend on their chunk mates at the tolerance level
-   (``rtol``). Either way the results are identical whichever process or scheduler runs the
-   chunks (given the same numpy and scipy builds).
+   When a single run of the plan's configuration is compiled (:mod:`plant.compiled`: the
+   paper's controller, continuous mode, RADAU5 -- the built-in scenarios), every sample runs
+   alone, compiled: ~0.13 s for the paper's 16.8 s against ~1.5 s per member in a numpy batch
+   of 8 (16 samples of ``sweep_smoke.yaml``, ``payload, mass, R, L`` varied, one worker: 4.0 s
+   against 34.0 s as batches, the same summary). A sample's numbers are then those of
+   ``fuzzyrled simulate`` on its scenario, bit for bit. Otherwise, with the default
+   ``simulation.batch_method: RODAS4`` every member steps on its own (see
+   :mod:`plant.integrate`), so a sample's numbers are the ones it has alone with RODAS4 (to
+   round-off: a batch of different plants evaluates their dynamics in another arrangement),
+   whatever its chunk mates and the chunk size; with ``batch_method: method`` the members share
+   one scipy solver and its error control, and then depend on their chunk mates at the
+   tolerance level (``rtol``). Either way the results are identical whichever process or
+   scheduler runs the chunks (given the same numpy, scipy and numba builds).
    :func:`run_sweep` runs the chunks in this process, in a pool of processes
    (``workers``), on a Dask ``LocalCluster`` (``scheduler="local"``) or on an existing Dask
    cluster (``scheduler="tcp://HOST:PORT"``); with an output folder every finished chunk is
@@ -697,13 +704,31 @@ def _simulate_alone(
         return None, f"{type(exc).__name__}: {exc}"
 
 
+def _runs_compiled(scenario: Scenario, planner: FuzzyPlanner) -> bool:
+    """Whether a single run of ``scenario`` takes the compiled path (continuous, RADAU5).
+
+    What decides it (the controller, its gains, the ruleset, the mode, the method) is shared by
+    every sample of a plan, so either all samples of a plan run compiled or none does.
+    """
+    from plant.compiled import compiled_loop
+    from plant.simulate import ClosedLoop
+
+    if scenario.controller.rate is not None or scenario.simulation.method != "RADAU5":
+        return False
+    return compiled_loop(ClosedLoop.from_scenario(scenario, planner=planner)) is not None
+
+
 def _run_group(
     members: list[Scenario], plan: SweepPlan, planner: FuzzyPlanner
 ) -> list[tuple[SimResult | None, str, int]]:
-    """Run samples that share their obstacles as one batch (one by one as a fallback)."""
+    """Run samples that share their obstacles as one batch (one by one as a fallback).
+
+    Samples whose single run is compiled (:func:`_runs_compiled`) run one by one: that is
+    several times faster than any batch of a chunk's size.
+    """
     from plant.simulate import simulate_members
 
-    if len(members) > 1:
+    if len(members) > 1 and not _runs_compiled(members[0], planner):
         try:
             batch = simulate_members(members, duration=plan.duration, planner=planner)
         except Exception:  # noqa: BLE001 - fall back to one run per sample

@@ -321,7 +321,25 @@ def small_plan(smoke: Scenario, **options: Any) -> SweepPlan:
     return SweepPlan.create(smoke, **settings_)
 
 
-def test_a_batched_chunk_agrees_with_one_run_per_sample(smoke: Scenario) -> None:
+def test_a_compiled_plan_runs_every_sample_alone_as_simulate_does(smoke: Scenario) -> None:
+    from plant.compiled import jit_enabled
+
+    if not jit_enabled():
+        pytest.skip("numba is not installed or switched off")
+    plan = small_plan(smoke, duration=0.3)
+    record = run_chunk(plan.to_json(), 1)
+    assert {r["batch_size"] for r in record["rows"]} == {1}
+    for row in record["rows"]:
+        alone = simulate(plan.sample_scenario(row["index"]), duration=0.3).metrics
+        assert row["status"] == alone.status
+        assert row["final_error_deg"] == max(map(abs, alone.final_error_deg))
+        assert row["rhs_calls"] == alone.rhs_calls
+
+
+def test_a_batched_chunk_agrees_with_one_run_per_sample(
+    smoke: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # batches are for plans that do not run compiled
     plan = small_plan(smoke, duration=0.3)
     record = run_chunk(plan.to_json(), 1)
     assert [r["index"] for r in record["rows"]] == [2, 3]
@@ -403,6 +421,7 @@ def test_a_sample_whose_run_raises_is_reported_and_the_sweep_goes_on(
         return original(scenarios, **kwargs)
 
     monkeypatch.setattr(plant.simulate, "simulate_members", flaky)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the batch and its fallback
     rows = run_sweep(small_plan(smoke, duration=0.05), workers=1).rows
     assert [r["status"] for r in rows] == ["timeout", "error", "timeout", "timeout"]
     assert rows[1]["message"] == "RuntimeError: boom" and rows[1]["min_clearance_m"] is None
