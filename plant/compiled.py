@@ -15,6 +15,7 @@ run after an install pays a few seconds once).
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
 import os
@@ -37,10 +38,22 @@ ENV_VAR = "FUZZYRLED_JIT"
 
 
 def jit_enabled() -> bool:
-    """Whether compiled runs are possible here: numba is installed and not switched off."""
+    """Whether compiled runs are possible here: numba imports and is not switched off."""
     if os.environ.get(ENV_VAR, "1").strip().lower() in ("0", "false", "no", "off"):
         return False
-    return importlib.util.find_spec("numba") is not None
+    return _numba_imports()
+
+
+@functools.cache
+def _numba_imports() -> bool:
+    """Whether numba is installed and imports (not when, say, it does not support this numpy)."""
+    if importlib.util.find_spec("numba") is None:
+        return False
+    try:
+        import numba  # noqa: F401
+    except Exception:  # noqa: BLE001 - any failure to import means: run on numpy
+        return False
+    return True
 
 
 def unsupported(loop: ClosedLoop) -> str | None:
@@ -261,7 +274,7 @@ _EVENTS = ("block", "finished", "failed", "unhealthy")
 
 def compiled_loop(loop: ClosedLoop) -> CompiledLoop | None:
     """The compiled form of ``loop``, or None (numba off or missing, or :func:`unsupported`)."""
-    if not jit_enabled() or unsupported(loop) is not None:
+    if unsupported(loop) is not None or not jit_enabled():  # numba imported only if needed
         return None
     return CompiledLoop(_parameters(loop))
 

@@ -533,3 +533,12 @@ def test_a_compiled_run_outside_the_state_limits_diverges_as_the_numpy_run(
     assert fast.message.split(":")[0] == slow.message.split(":")[0]  # "diverged at t = …"
     assert len(fast.time) == len(slow.time) > 1
     assert np.isfinite(fast.q).all()
+
+
+def test_a_numba_that_does_not_import_means_the_numpy_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    import plant.compiled
+
+    monkeypatch.setattr(plant.compiled, "_numba_imports", lambda: False)
+    assert not jit_enabled()
+    result = simulate(VARIANTS["no_obstacle"], duration=0.05)
+    assert result.status == "timeout" and np.isfinite(result.q).all()
