@@ -540,5 +540,6 @@ def test_a_numba_that_does_not_import_means_the_numpy_path(monkeypatch: pytest.M
 
     monkeypatch.setattr(plant.compiled, "_numba_imports", lambda: False)
     assert not jit_enabled()
+    assert compiled_loop(ClosedLoop.from_scenario(VARIANTS["no_obstacle"])) is None
     result = simulate(VARIANTS["no_obstacle"], duration=0.05)
     assert result.status == "timeout" and np.isfinite(result.q).all()
