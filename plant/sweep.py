@@ -841,7 +841,7 @@ def _prepare_output(plan: SweepPlan, out: Path, resume: bool) -> dict[int, dict[
                 "--out"
             )
         if old.fingerprint() != plan.fingerprint():
-            from plant.simulate import _differences
+            from plant.loop import _differences
 
             a, b = json.loads(old.to_json()), json.loads(plan.to_json())
             a["source"] = b["source"] = None

@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 
 from plant.compiled import CompiledRadau, compiled_loop, jit_enabled, unsupported
 from plant.integrate import StackedRadau
+from plant.monitor import _Monitor
 from plant.scenario import Scenario, load_scenario
-from plant.simulate import ClosedLoop, _Monitor, initial_state, simulate
+from plant.simulate import ClosedLoop, initial_state, simulate
 
 pytestmark = pytest.mark.skipif(not jit_enabled(), reason="numba is not installed or switched off")
 
@@ -521,10 +522,11 @@ def test_advance_stops_at_a_state_outside_the_limits() -> None:
 def test_a_compiled_run_outside_the_state_limits_diverges_as_the_numpy_run(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import plant.simulate as ps
+    import plant.loop
 
-    # q̇1 reaches 0.5 rad/s some 35 ms in: "absurd" by these limits
-    monkeypatch.setattr(ps, "_STATE_LIMITS", np.array([1e3, 1e3, 0.5, 1e3, 1e5, 1e5, 1e5, 1e5]))
+    # q̇1 reaches 0.5 rad/s some 35 ms in: "absurd" by these limits (read there at call time)
+    limits = np.array([1e3, 1e3, 0.5, 1e3, 1e5, 1e5, 1e5, 1e5])
+    monkeypatch.setattr(plant.loop, "_STATE_LIMITS", limits)
     fast = simulate(VARIANTS["paper_case1"], duration=2.0)
     monkeypatch.setenv("FUZZYRLED_JIT", "0")
     slow = simulate(VARIANTS["paper_case1"], duration=2.0)

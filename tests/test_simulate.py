@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from plant.digital import _etd_coefficients, _etdrk4_step
+from plant.results import _time_to_goal
 from plant.scenario import Scenario, load_scenario
 from plant.sensing import Disc
 from plant.simulate import (
@@ -18,9 +20,6 @@ from plant.simulate import (
     Metrics,
     SimResult,
     SimulationConfigError,
-    _etd_coefficients,
-    _etdrk4_step,
-    _time_to_goal,
     check_digital,
     compute_metrics,
     initial_state,

@@ -1,0 +1,357 @@
+"""Results of a closed-loop run: the recorded series (:class:`SimResult`) and their metrics.
+
+A :class:`SimResult` holds the time series of one batch member at ``simulation.output_rate``
+(states, controller and planner outputs, distances, Lyapunov function, clearances), its status
+(``"goal" | "collision" | "diverged" | "timeout"``, data, not an exception; see
+:mod:`plant.monitor`) and its :class:`Metrics`; it is written as ``.npz`` (no pickles) or CSV.
+The runs that produce them are in :mod:`plant.simulate`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from fuzzyrled._types import BoolArray, FloatArray
+from plant.loop import _TIME_TOL
+
+if TYPE_CHECKING:
+    from plant.loop import ClosedLoop
+    from plant.monitor import _Monitor
+    from plant.scenario import Scenario
+    from plant.sensing import Obstacle
+
+__all__ = ["Metrics", "SimResult", "compute_metrics"]
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Summary numbers of one run.
+
+    Attributes
+    ----------
+    reached_goal : bool
+        The run ended with status ``"goal"``.
+    final_error_deg : tuple of float
+        ``q − q_d`` at the last sample, per joint [deg] (signed).
+    time_to_goal_s : float or None
+        Time the arm entered the goal region for the first stretch that lasted ``settle_time``.
+    min_clearance_m : float
+        Smallest clearance over the run [m]; ``inf`` without obstacles.
+    collided : bool
+        Some clearance ``≤ 0``.
+    slowdown : float or None
+        Median ``‖q̇‖`` [rad/s] while a moving obstacle's clearance is within
+        ``[ζ, planner.reaction_distance]`` (where the ruleset's obstacle terms act); None if that
+        never happens. Compare with the same run without obstacles (the median speed there is
+        that of a free run).
+    peak_voltage_V, peak_current_A : float
+        Largest ``|u_e|`` [V] and ``|I|`` [A] on either joint.
+    simulated_time_s, wall_time_s : float
+        Simulated and elapsed time [s].
+    rhs_calls : int
+        Evaluations of the (batched) right-hand side, Jacobian columns included.
+    status : str
+        ``"goal" | "collision" | "diverged" | "timeout"``.
+    """
+
+    reached_goal: bool
+    final_error_deg: tuple[float, float]
+    time_to_goal_s: float | None
+    min_clearance_m: float
+    collided: bool
+    slowdown: float | None
+    peak_voltage_V: float  # noqa: N815 - unit suffix
+    peak_current_A: float  # noqa: N815 - unit suffix
+    simulated_time_s: float
+    wall_time_s: float
+    rhs_calls: int
+    status: str
+
+    @property
+    def realtime_factor(self) -> float:
+        """How many times faster than real time the run was."""
+        return self.simulated_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready mapping (non-finite numbers become None).
+
+        Examples
+        --------
+        >>> m = Metrics(True, (0.1, -0.2), 12.0, math.inf, False, None,
+        ...             30.0, 9.0, 13.0, 1.0, 900, "goal")
+        >>> m.to_dict()["min_clearance_m"] is None
+        True
+        """
+
+        def clean(v: Any) -> Any:
+            if isinstance(v, float) and not math.isfinite(v):
+                return None
+            if isinstance(v, tuple):
+                return [clean(i) for i in v]
+            return v
+
+        return {k: clean(getattr(self, k)) for k in self.__dataclass_fields__}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Metrics:
+        """Inverse of :meth:`to_dict` (None clearance = ``inf``)."""
+        values = dict(data)
+        values["final_error_deg"] = tuple(float(v) for v in values["final_error_deg"])
+        if values["min_clearance_m"] is None:
+            values["min_clearance_m"] = math.inf
+        return cls(**values)
+
+
+_SERIES = (
+    "time",
+    "q",
+    "qd",
+    "current",
+    "i_d",
+    "voltage",
+    "f_art",
+    "d",
+    "e",
+    "lyapunov",
+    "clearance",
+    "obstacles",
+    "obstacle_clearance",
+)
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Time series and metrics of one run (recorded at ``simulation.output_rate``).
+
+    Attributes
+    ----------
+    time : ndarray, shape (T,)
+        [s].
+    q, qd : ndarray, shape (T, 2)
+        Joint angles [rad] and velocities [rad/s].
+    current, i_d : ndarray, shape (T, 2)
+        Armature current and desired current [A].
+    voltage : ndarray, shape (T, 2)
+        Controller output ``u_e`` [V] (in digital mode the value held from that sample on).
+    f_art : ndarray, shape (T, 2)
+        Planner force in effect at ``t`` (zero-order held) [N m].
+    d : ndarray, shape (T, 2)
+        Signed obstacle distance per joint at ``t`` [m].
+    e : ndarray, shape (T, 2)
+        Goal error ``q − q_d`` [rad].
+    lyapunov : ndarray, shape (T,)
+        ``V = ½ aᵀ M a + ½ ηᵀ L η`` with the true ``M`` and ``L`` [J].
+    clearance : ndarray, shape (T,)
+        Smallest clearance over links and obstacles [m] (``inf`` when none has appeared).
+    obstacles : ndarray, shape (T, n_obs, 2)
+        Obstacle reference points [m].
+    obstacle_clearance : ndarray, shape (T, n_obs)
+        Clearance of each obstacle to the nearer link [m].
+    status : str
+        ``"goal" | "collision" | "diverged" | "timeout"``.
+    metrics : Metrics
+    scenario_name : str
+    message : str
+        Why the run stopped, in words (which state diverged, ...).
+    """
+
+    time: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    current: FloatArray
+    i_d: FloatArray
+    voltage: FloatArray
+    f_art: FloatArray
+    d: FloatArray
+    e: FloatArray
+    lyapunov: FloatArray
+    clearance: FloatArray
+    obstacles: FloatArray
+    status: str
+    metrics: Metrics
+    scenario_name: str
+    obstacle_clearance: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    message: str = ""
+
+    def save_npz(self, path: str | os.PathLike[str]) -> None:
+        """Write every series, the status and the metrics to a compressed ``.npz`` file."""
+        arrays = {name: getattr(self, name) for name in _SERIES}
+        np.savez_compressed(
+            Path(path),
+            **arrays,
+            status=np.array(self.status),
+            scenario_name=np.array(self.scenario_name),
+            message=np.array(self.message),
+            metrics=np.array(json.dumps(self.metrics.to_dict())),
+        )
+
+    @classmethod
+    def load_npz(cls, path: str | os.PathLike[str]) -> SimResult:
+        """Read a file written by :meth:`save_npz` (no pickles)."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            arrays = {name: np.asarray(data[name], dtype=float) for name in _SERIES}
+            return cls(
+                **arrays,
+                status=str(data["status"]),
+                scenario_name=str(data["scenario_name"]),
+                message=str(data["message"]),
+                metrics=Metrics.from_dict(json.loads(str(data["metrics"]))),
+            )
+
+    def columns(self) -> tuple[list[str], FloatArray]:
+        """Column names and the (T, n_columns) table written by :meth:`save_csv`."""
+        names = ["t"]
+        blocks: list[FloatArray] = [self.time[:, None]]
+        for label, arr in (
+            ("q", self.q),
+            ("qd", self.qd),
+            ("I", self.current),
+            ("Id", self.i_d),
+            ("u", self.voltage),
+            ("F", self.f_art),
+            ("d", self.d),
+            ("e", self.e),
+        ):
+            names += [f"{label}1", f"{label}2"]
+            blocks.append(arr)
+        names += ["V", "clearance"]
+        blocks += [self.lyapunov[:, None], self.clearance[:, None]]
+        for k in range(self.obstacles.shape[1]):
+            names += [f"obs{k}_x", f"obs{k}_y"]
+            blocks.append(self.obstacles[:, k, :])
+        return names, np.concatenate(blocks, axis=1)
+
+    def save_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write the time series as CSV with a header row (SI units, angles in rad)."""
+        names, table = self.columns()
+        np.savetxt(
+            Path(path), table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
+        )
+
+
+def _assemble(
+    loop: ClosedLoop,
+    scenario: Scenario,
+    monitor: _Monitor,
+    rhs_calls: int,
+    wall: float,
+    member: int,
+) -> SimResult:
+    """Derived series and metrics of one batch member, from the recorded states."""
+    from plant.robust import lyapunov
+    from plant.sensing import clearances, obstacle_positions
+
+    stop = int(monitor.stop_index[member]) + 1
+    t = np.asarray(monitor.times[:stop], dtype=float)
+    x = np.stack([s[member] for s in monitor.states[:stop]]) if stop else np.zeros((0, 8))
+    f = np.stack([s[member] for s in monitor.forces[:stop]]) if stop else np.zeros((0, 2))
+    ctl = loop.control(x, f)
+    reading = loop.sense(t, x)
+    n_obs = len(loop.obstacles)
+    per_obstacle = (
+        clearances(loop.arm, x[:, 0:2], loop.obstacles, t, half_width=loop.half_width).min(axis=-2)
+        if n_obs
+        else np.zeros((len(t), 0))
+    )
+    e = x[:, 0:2] - np.asarray(loop.q_goal)
+    result = SimResult(
+        time=t,
+        q=x[:, 0:2].copy(),
+        qd=x[:, 2:4].copy(),
+        current=x[:, 4:6].copy(),
+        i_d=ctl.i_d,
+        voltage=ctl.voltage,
+        f_art=f,
+        d=reading.d,
+        e=e,
+        lyapunov=lyapunov(x[:, 0:2], ctl.a, ctl.eta, arm=loop.arm, motors=loop.motors),
+        clearance=reading.clearance,
+        obstacles=obstacle_positions(loop.obstacles, t).reshape(len(t), n_obs, 2),
+        obstacle_clearance=per_obstacle,
+        status=monitor.status[member],
+        message=monitor.message[member],
+        scenario_name=scenario.name,
+        metrics=_placeholder_metrics(),
+    )
+    metrics = compute_metrics(result, scenario, loop.obstacles, rhs_calls=rhs_calls, wall_time=wall)
+    return _with_metrics(result, metrics)
+
+
+def _placeholder_metrics() -> Metrics:
+    return Metrics(False, (0.0, 0.0), None, math.inf, False, None, 0.0, 0.0, 0.0, 0.0, 0, "")
+
+
+def _with_metrics(result: SimResult, metrics: Metrics) -> SimResult:
+    from dataclasses import replace
+
+    return replace(result, metrics=metrics)
+
+
+def _time_to_goal(t: FloatArray, in_goal: BoolArray, settle: float) -> float | None:
+    """Entry time of the first in-goal stretch lasting ``settle`` [s] (or None)."""
+    if not in_goal.any():
+        return None
+    edges = np.diff(np.concatenate([[False], in_goal, [False]]).astype(int))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    long_enough = t[ends] - t[starts] >= settle - _TIME_TOL
+    return float(t[starts[long_enough][0]]) if long_enough.any() else None
+
+
+def compute_metrics(
+    result: SimResult,
+    scenario: Scenario,
+    obstacles: Sequence[Obstacle],
+    *,
+    rhs_calls: int = 0,
+    wall_time: float = 0.0,
+) -> Metrics:
+    """Summary numbers of a run (see :class:`Metrics`)."""
+    goal = scenario.goal
+    if len(result.time) == 0:
+        return Metrics(
+            False,
+            (math.nan, math.nan),
+            None,
+            math.inf,
+            False,
+            None,
+            0.0,
+            0.0,
+            0.0,
+            wall_time,
+            rhs_calls,
+            result.status,
+        )
+    speed = np.linalg.norm(result.qd, axis=1)
+    in_goal = np.all(np.abs(result.e) < goal.tolerance, axis=1) & (speed < goal.speed_tolerance)
+    moving = np.array([o.velocity != (0.0, 0.0) for o in obstacles], dtype=bool)
+    slowdown = None
+    if moving.any():
+        c = result.obstacle_clearance[:, moving]
+        band = (scenario.planner.zeta, scenario.planner.reaction_distance)
+        near = np.any((c >= band[0]) & (c <= band[1]), axis=1)
+        if near.any():
+            slowdown = float(np.median(speed[near]))
+    finite_c = result.clearance[np.isfinite(result.clearance)]
+    return Metrics(
+        reached_goal=result.status == "goal",
+        final_error_deg=(math.degrees(result.e[-1, 0]), math.degrees(result.e[-1, 1])),
+        time_to_goal_s=_time_to_goal(result.time, in_goal, goal.settle_time),
+        min_clearance_m=float(finite_c.min()) if finite_c.size else math.inf,
+        collided=bool(np.any(result.clearance <= 0.0)),
+        slowdown=slowdown,
+        peak_voltage_V=float(np.abs(result.voltage).max()),
+        peak_current_A=float(np.abs(result.current).max()),
+        simulated_time_s=float(result.time[-1]),
+        wall_time_s=wall_time,
+        rhs_calls=rhs_calls,
+        status=result.status,
+    )
