@@ -12,7 +12,7 @@ versions there, which differ by an ulp now and then. The kernels:
 - the fuzzy planner: :func:`fuzzyrled.kernels._few` with the ruleset's policies, times ``F_max``;
 - the robust controller without tracking: :class:`plant.robust.RobustController`;
 - the plant: :meth:`plant.arm.TwoLinkArm.forward_dynamics`, :meth:`plant.motor.Motors.current_rate`,
-  :class:`plant.simulate.Disturbance`;
+  :class:`plant.loop.Disturbance`;
 - the integrator: :class:`plant.integrate.StackedRadau` for one member.
 
 The parameters travel as a tuple of float64 arrays laid out by :mod:`plant.compiled`; the index

@@ -1,6 +1,6 @@
 """Baselines beside the paper's controller, run by the same closed loop (``controller.kind``).
 
-Four controllers share the plant, the sensor and the harness (:class:`plant.simulate.ClosedLoop`):
+Four controllers share the plant, the sensor and the harness (:class:`plant.loop.ClosedLoop`):
 
 ``paper``
     The fuzzy planner's force ``F_art`` realised by the robust two-step controller

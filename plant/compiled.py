@@ -29,7 +29,7 @@ import numpy.typing as npt
 from fuzzyrled._types import FloatArray, IntArray
 
 if TYPE_CHECKING:
-    from plant.simulate import ClosedLoop
+    from plant.loop import ClosedLoop
 
 __all__ = ["CompiledLoop", "CompiledRadau", "compiled_loop", "jit_enabled", "unsupported"]
 
@@ -216,7 +216,7 @@ def _writable(x: npt.ArrayLike, shape: tuple[int, ...]) -> FloatArray:
 
 @dataclass(frozen=True, eq=False)
 class CompiledLoop:
-    """A :class:`~plant.simulate.ClosedLoop` of one member as the arrays the kernels read.
+    """A :class:`~plant.loop.ClosedLoop` of one member as the arrays the kernels read.
 
     Build it with :func:`compiled_loop` (None when the loop does not qualify or numba is off).
 

@@ -1,6 +1,6 @@
 """Figures of a simulation run: workspace snapshots, time series, energy, and an animation.
 
-Compute and draw apart: every function takes a finished :class:`~plant.simulate.SimResult` and the
+Compute and draw apart: every function takes a finished :class:`~plant.results.SimResult` and the
 :class:`~plant.scenario.Scenario` it came from (for the arm's lengths and the obstacles' shapes),
 draws on an ``ax``/``fig`` it is given or creates a :class:`matplotlib.figure.Figure` of its own
 (no pyplot state, so everything renders headless), and returns what it drew.
