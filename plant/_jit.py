@@ -795,7 +795,7 @@ def advance(P, held, st, y, f, jac, big_inv, real_inv, q, y_old, work, info):
     last step size, the one before, next output index, tb, last (0/1), block, time tolerance)``:
     output ``k`` (at ``outputs[k] <= t + tol``, before ``tb - tol`` unless ``last``) is written to
     ``samples[k]`` from the step that covers it (the step's end itself within ``tol``, else the
-    step's collocation polynomial), as :meth:`plant.simulate._ContinuousRun.emit` does. Returns
+    step's collocation polynomial), as :meth:`plant.continuous._ContinuousRun.emit` does. Returns
     after the step that brings the count of new samples to ``block``, finishes, or leaves a
     state outside ``±limits`` (NaN included); or at a failed step (nothing recorded for it).
     """
