@@ -13,6 +13,7 @@ import typer
 
 if TYPE_CHECKING:
     from fuzzyrled.model import Ruleset
+    from plant.scenario import Scenario
 
 EXIT_OK = 0
 EXIT_INVALID = 1
@@ -90,6 +91,15 @@ def load_ruleset(source: str) -> Ruleset:
         if source in builtin_names():
             return load_builtin(source)
         return load_yaml(path)  # raises the file-not-found error with the name the user gave
+
+
+def tell_compiling(scenario: Scenario) -> None:
+    """Say on stderr when a run of ``scenario`` starts by compiling the simulator's kernels."""
+    from plant.compiled import compile_note
+
+    note = compile_note(scenario)
+    if note is not None:
+        typer.echo(note, err=True)
 
 
 def stdout_is_terminal() -> bool:

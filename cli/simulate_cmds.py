@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, stdout_is_terminal, user_errors
+from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
 
 if TYPE_CHECKING:
     from plant.scenario import Scenario
@@ -93,6 +93,7 @@ def simulate(
             planner = spec.planner.model_copy(update={"ruleset": _ruleset_source(ruleset)})
             spec = spec.model_copy(update={"planner": planner})
         total = float(duration if duration is not None else spec.simulation.duration)
+        tell_compiling(spec)
         if stdout_is_terminal() and not as_json:
             with typer.progressbar(length=1000, label=f"simulating {spec.name}") as bar:
                 done = [0]

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, stdout_is_terminal, user_errors
+from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
 
 if TYPE_CHECKING:
     from plant.sweep import SweepPlan
@@ -175,6 +175,7 @@ def sweep(
         )
         kind = plan.scenario.controller.kind
         folder = out if out is not None else _default_out(plan.scenario.name, kind)
+        tell_compiling(plan.scenario)
         try:
             if stdout_is_terminal() and not as_json:
                 label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"

@@ -30,8 +30,17 @@ from fuzzyrled._types import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
+    from plant.scenario import Scenario
 
-__all__ = ["CompiledLoop", "CompiledRadau", "compiled_loop", "jit_enabled", "unsupported"]
+__all__ = [
+    "CompiledLoop",
+    "CompiledRadau",
+    "compile_note",
+    "compiled_loop",
+    "jit_enabled",
+    "kernels_cached",
+    "unsupported",
+]
 
 ENV_VAR = "FUZZYRLED_JIT"
 """Set to ``0`` to keep every run on the numpy path."""
@@ -270,6 +279,43 @@ class CompiledLoop:
 
 
 _EVENTS = ("block", "finished", "failed", "unhealthy")
+
+
+def kernels_cached() -> bool:
+    """Whether numba's disk cache holds the kernels of a compiled run for this source.
+
+    False after an install or an update of :mod:`plant._jit`: the next compiled run compiles
+    them first (~30 s here), then they are cached. True when it cannot be told (numba's cache
+    layout is not public API).
+    """
+    from plant import _jit
+
+    try:
+        kernels: tuple[Any, ...] = (_jit.linearise, _jit.advance, _jit.observe)
+        return all(bool(kernel._cache._cache_file._load_index()) for kernel in kernels)
+    except Exception:  # noqa: BLE001 - a numba whose cache looks otherwise: do not guess
+        return True
+
+
+def compile_note(scenario: Scenario) -> str | None:
+    """A line for the user when running ``scenario`` will compile the kernels first, else None.
+
+    Examples
+    --------
+    >>> from plant.scenario import Scenario
+    >>> compile_note(Scenario(name="x", controller={"kind": "apf"})) is None  # numpy path
+    True
+    """
+    from plant.loop import ClosedLoop
+
+    if scenario.controller.rate is not None:
+        return None
+    if compiled_loop(ClosedLoop.from_scenario(scenario)) is None or kernels_cached():
+        return None
+    return (
+        "compiling the simulator's kernels first: once after an install or an update "
+        "(about 30 s), then they are cached"
+    )
 
 
 def compiled_loop(loop: ClosedLoop) -> CompiledLoop | None:

@@ -545,3 +545,36 @@ def test_a_numba_that_does_not_import_means_the_numpy_path(monkeypatch: pytest.M
     assert compiled_loop(ClosedLoop.from_scenario(VARIANTS["no_obstacle"])) is None
     result = simulate(VARIANTS["no_obstacle"], duration=0.05)
     assert result.status == "timeout" and np.isfinite(result.q).all()
+
+
+def test_the_compile_note_appears_only_when_a_compiled_run_must_compile_first(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import plant.compiled
+    from plant.compiled import compile_note, kernels_cached
+
+    simulate(VARIANTS["no_obstacle"], duration=0.05)  # compiled, so now cached on disk
+    assert kernels_cached()
+    assert compile_note(VARIANTS["paper_case1"]) is None
+    monkeypatch.setattr(plant.compiled, "kernels_cached", lambda: False)
+    note = compile_note(VARIANTS["paper_case1"])
+    assert note is not None and "once" in note
+    assert compile_note(variant(controller={"kind": "apf"})) is None  # numpy path
+    assert compile_note(variant(controller={"rate": 10000.0})) is None  # digital mode
+
+
+def test_the_simulate_command_prints_the_compile_note_on_stderr(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Any
+) -> None:
+    from typer.testing import CliRunner
+
+    import plant.compiled
+    from cli.main import app
+
+    monkeypatch.setattr(plant.compiled, "kernels_cached", lambda: False)
+    args = ["simulate", "no_obstacle", "--duration", "0.05", "--out", str(tmp_path),
+            "--no-figures", "--no-animation", "--json"]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "compiling the simulator's kernels" in result.stderr
+    assert "compiling" not in result.stdout  # the JSON stays clean
