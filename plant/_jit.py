@@ -10,7 +10,8 @@ versions there, which differ by an ulp now and then. The kernels:
   :meth:`plant.sensing._Plan.general_probes` (any other set: :func:`plant.sensing._segment_core`,
   :func:`plant.sensing._box_core`), then :func:`plant.sensing._probe_reading`;
 - the fuzzy planner: :func:`fuzzyrled.kernels._few` with the ruleset's policies, times ``F_max``;
-- the robust controller without tracking: :class:`plant.robust.RobustController`;
+- the robust controller without tracking: :class:`plant.robust.RobustController`, and the
+  ``attraction_only`` and ``torque_only`` baselines of :mod:`plant.baselines`;
 - the plant: :meth:`plant.arm.TwoLinkArm.forward_dynamics`, :meth:`plant.motor.Motors.current_rate`,
   :class:`plant.loop.Disturbance`;
 - the integrator: :class:`plant.integrate.StackedRadau` for one member.
@@ -50,8 +51,10 @@ F_SIZE = 15
 (
     C_KD, C_K1, C_RHO1, C_R, C_L, C_EMF, C_KP, C_G, C_VISC, C_COUL, C_GOAL,
 ) = range(0, 22, 2)  # fmt: skip
-C_EPS1, C_RHO2, C_EPS2, C_FILTER, C_COUPLING, C_ILIM, C_ULIM, C_VCOUL = range(22, 30)
-C_SIZE = 30
+C_EPS1, C_RHO2, C_EPS2, C_FILTER, C_COUPLING, C_ILIM, C_ULIM, C_VCOUL, C_KIND = range(22, 31)
+C_SIZE = 31
+# controller kinds (``controller.kind``): the paper's, and two baselines of plant.baselines
+KIND_PAPER, KIND_ATTRACTION_ONLY, KIND_TORQUE_ONLY = 0.0, 1.0, 2.0
 # plant: per-joint pairs, then the arm's scalars
 (
     P_KT, P_EMF, P_R, P_L, P_VISC, P_COUL, P_TAU_A, P_TAU_F, P_U_A, P_U_F,
@@ -361,8 +364,13 @@ def fuzzy(meta, rows, cols, cells, d, e):
 
 @_kernel
 def forces(P, q1, q2, d1, d2):
-    """Both joints' ``F_art`` for distances ``(d1, d2)`` at angles ``(q1, q2)``."""
+    """Both joints' ``F_art`` for distances ``(d1, d2)`` at angles ``(q1, q2)``.
+
+    The ``attraction_only`` baseline senses nothing: ``d = +δ`` for both joints.
+    """
     ctl = P[10]
+    if ctl[C_KIND] == KIND_ATTRACTION_ONLY:
+        d1 = d2 = P[0][G_RANGE]
     e1, e2 = q1 - ctl[C_GOAL], q2 - ctl[C_GOAL + 1]
     f1 = fuzzy(P[2], P[3], P[4], P[5], d1, e1)
     f2 = fuzzy(P[6], P[7], P[8], P[9], d2, e2)
@@ -409,6 +417,9 @@ def rate(P, t, x, f1, f2, out):
     if c[C_COUPLING] != 0.0:
         u1 += c[C_K1] * a1
         u2 += c[C_K1 + 1] * a2
+    if c[C_KIND] == KIND_TORQUE_ONLY:  # the current command as the torque: u = R̂ I_d + N K̂_e q̇
+        u1 = c[C_R] * id1 + c[C_EMF] * qd1
+        u2 = c[C_R + 1] * id2 + c[C_EMF + 1] * qd2
     ulim = c[C_ULIM]
     u1 = min(max(u1, -ulim), ulim)
     u2 = min(max(u2, -ulim), ulim)

@@ -3,14 +3,15 @@
 At one batch member a right-hand-side call of the numpy closed loop is ~200 numpy operations on
 arrays of a few numbers, each costing a microsecond or two of dispatch: ~0.4 ms per call,
 whatever the arithmetic. For a single run of the configurations the paper studies (the fuzzy
-planner with the robust controller, any obstacles), :mod:`plant._jit` holds the closed loop
-and RADAU5 as numba kernels that follow the numpy code operation by operation; the simulator uses
-them when it can (:func:`compiled_loop`) and the numpy path otherwise. Both give the same results
-to rounding (the tests compare them), the compiled one in a few microseconds per call.
+planner with the robust controller, any obstacles; also the ``attraction_only`` and
+``torque_only`` baselines), :mod:`plant._jit` holds the closed loop and RADAU5 as numba kernels
+that follow the numpy code operation by operation; the simulator uses them when it can
+(:func:`compiled_loop`) and the numpy path otherwise. Both give the same results to rounding
+(the tests compare them), the compiled one in a few microseconds per call.
 
 When numba is not installed, or ``FUZZYRLED_JIT=0`` is set in the environment, every run takes
 the numpy path. The kernels are compiled on first use and cached on disk by numba (the first
-run after an install pays a few seconds once).
+run after an install or an update pays ~25 s once; :func:`compile_note` tells when).
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ __all__ = [
 
 ENV_VAR = "FUZZYRLED_JIT"
 """Set to ``0`` to keep every run on the numpy path."""
+
+
+_KINDS = {"paper": 0.0, "attraction_only": 1.0, "torque_only": 2.0}
+"""Controller kinds the kernels cover, as ``plant._jit``'s ``KIND_*`` codes."""
 
 
 def jit_enabled() -> bool:
@@ -82,7 +87,7 @@ def unsupported(loop: ClosedLoop) -> str | None:
 
     if loop.members is not None:
         return "batch members"
-    if loop.kind != "paper":
+    if loop.kind not in _KINDS:
         return f"controller kind {loop.kind!r}"
     if loop.gains.tracking is not None:
         return "tracking gains"
@@ -190,6 +195,7 @@ def _parameters(loop: ClosedLoop) -> tuple[FloatArray, ...]:
     ctl[j.C_ILIM] = math.inf if nm.current_limit is None else float(nm.current_limit)
     ctl[j.C_ULIM] = math.inf if nm.voltage_limit is None else float(nm.voltage_limit)
     ctl[j.C_VCOUL] = na.coulomb_velocity
+    ctl[j.C_KIND] = _KINDS[loop.kind]
 
     arm, motors, dist = loop.arm, loop.motors, loop.disturbance
     plant = np.zeros(j.P_SIZE)

@@ -77,6 +77,11 @@ VARIANTS = {
             "voltage_frequency": [2.0, 0.3],
         }
     ),
+    "attraction_only": variant(controller={"kind": "attraction_only"}),
+    "torque_only": variant(controller={"kind": "torque_only"}),
+    "torque_only_limited": variant(
+        controller={"kind": "torque_only"}, motors={"voltage_limit": 30.0}
+    ),
 }
 
 
@@ -578,3 +583,17 @@ def test_the_simulate_command_prints_the_compile_note_on_stderr(
     assert result.exit_code == 0, result.output
     assert "compiling the simulator's kernels" in result.stderr
     assert "compiling" not in result.stdout  # the JSON stays clean
+
+
+@pytest.mark.parametrize("kind", ["attraction_only", "torque_only"])
+def test_the_baselines_the_kernels_cover_run_compiled_as_on_numpy(
+    kind: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scenario = variant(controller={"kind": kind})
+    assert unsupported(ClosedLoop.from_scenario(scenario)) is None
+    fast = simulate(scenario, duration=2.0)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")
+    slow = simulate(scenario, duration=2.0)
+    assert fast.status == slow.status
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fast.voltage, slow.voltage, rtol=0, atol=1e-3)
