@@ -320,7 +320,7 @@ def compile_note(scenario: Scenario) -> str | None:
         return None
     return (
         "compiling the simulator's kernels first: once after an install or an update "
-        "(about 30 s), then they are cached"
+        "(about 25 s), then they are cached"
     )
 
 
