@@ -291,7 +291,7 @@ def kernels_cached() -> bool:
     """Whether numba's disk cache holds the kernels of a compiled run for this source.
 
     False after an install or an update of :mod:`plant._jit`: the next compiled run compiles
-    them first (~30 s here), then they are cached. True when it cannot be told (numba's cache
+    them first (~25 s here), then they are cached. True when it cannot be told (numba's cache
     layout is not public API).
     """
     from plant import _jit
