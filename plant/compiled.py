@@ -60,11 +60,16 @@ def jit_enabled() -> bool:
 
 @functools.cache
 def _numba_imports() -> bool:
-    """Whether numba is installed and imports (not when, say, it does not support this numpy)."""
+    """Whether numba and the kernels import.
+
+    Not when numba is missing, does not support this numpy, or finds no place to cache the
+    kernels (a read-only install and no writable user cache folder): then every run takes the
+    numpy path.
+    """
     if importlib.util.find_spec("numba") is None:
         return False
     try:
-        import numba  # noqa: F401
+        import plant._jit  # noqa: F401
     except Exception:  # noqa: BLE001 - any failure to import means: run on numpy
         return False
     return True

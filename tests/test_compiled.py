@@ -597,3 +597,20 @@ def test_the_baselines_the_kernels_cover_run_compiled_as_on_numpy(
     assert fast.status == slow.status
     np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-5)
     np.testing.assert_allclose(fast.voltage, slow.voltage, rtol=0, atol=1e-3)
+
+
+def test_kernels_that_fail_to_import_mean_the_numpy_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    import plant.compiled
+
+    # e.g. numba finds nowhere to cache them; a None entry makes the import raise ImportError
+    monkeypatch.setitem(sys.modules, "plant._jit", None)
+    plant.compiled._numba_imports.cache_clear()
+    try:
+        assert not jit_enabled()
+        assert compiled_loop(ClosedLoop.from_scenario(VARIANTS["no_obstacle"])) is None
+    finally:
+        monkeypatch.undo()
+        plant.compiled._numba_imports.cache_clear()
+    assert jit_enabled()
