@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 import fuzzyrled
-from fuzzyrled.kernels import FactorisedRuleset
+from fuzzyrled.factorised import FactorisedRuleset
 from fuzzyrled.model import Ruleset
 from fuzzyrled.rules import simple_conjunction
 
@@ -413,7 +413,7 @@ _MEMORY_SCRIPT = """
 import resource, sys, tracemalloc
 import numpy as np
 import fuzzyrled
-from fuzzyrled.kernels import FactorisedRuleset
+from fuzzyrled.factorised import FactorisedRuleset
 n = int(sys.argv[1]); which = sys.argv[2]
 rs = fuzzyrled.load_builtin("rled_avoidance")
 rng = np.random.default_rng(0)

@@ -51,7 +51,7 @@ def measure(*, quick: bool) -> dict[str, Any]:
     import numpy as np
 
     import fuzzyrled
-    from fuzzyrled.kernels import FactorisedRuleset
+    from fuzzyrled.factorised import FactorisedRuleset
     from plant.compiled import compiled_loop
     from plant.scenario import load_scenario
     from plant.simulate import ClosedLoop, initial_state, simulate

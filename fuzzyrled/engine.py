@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
 from fuzzyrled.defuzzify import universe
 from fuzzyrled.errors import InputError, suggest
+from fuzzyrled.factorised import FactorisedRuleset
 from fuzzyrled.inference import (
     CompiledOutput,
     OutputKind,
@@ -56,7 +57,6 @@ from fuzzyrled.inference import (
     memberships,
     strengths,
 )
-from fuzzyrled.kernels import FactorisedRuleset
 from fuzzyrled.model import InputVariable, Ruleset
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, simple_conjunction
 from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm

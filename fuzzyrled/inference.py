@@ -44,9 +44,9 @@ from numpy.typing import ArrayLike
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
 from fuzzyrled.errors import NoRuleFiredError
-from fuzzyrled.kernels import PiecewiseLinearTable
 from fuzzyrled.model import Activation, InputVariable, OutputVariable
 from fuzzyrled.norms import HEDGES, SNORMS, TNORMS, reduce_snorm, reduce_tnorm
+from fuzzyrled.piecewise import PiecewiseLinearTable
 from fuzzyrled.terms import Function, MembershipTerm
 
 # An antecedent program: ("p", k) | ("not", prog) | ("and", progs) | ("or", progs)

@@ -1,20 +1,12 @@
-"""Fast kernels of a compiled controller: piecewise-linear tables and the factorised form.
+"""Fast kernel of a compiled controller: the factorised weighted average of a two-input table.
 
-Piecewise-linear membership tables, and the factorised weighted average of a two-input rule table.
-
-Pure functions and frozen tables over plain arrays; :mod:`fuzzyrled.engine` builds them once per
-compiled controller and calls them on batches (:mod:`plant.planner` calls them too).
-
-**Piecewise-linear memberships.** Triangles, trapezoids and point lists are linear between their
-breakpoints. A :class:`PiecewiseLinearTable` merges the breakpoints ``b_0 < … < b_{P-1}`` of all
-terms of one variable into ``P + 1`` cells (``(-inf, b_0)``, ``[b_0, b_1)``, …,
-``[b_{P-1}, inf)``) and stores, per cell ``k`` and term ``t``, the membership at the cell's left
-end (``left``) and its limit at the right end (``right``). A batch of inputs is located by
-counting the breakpoints at or below each value (one comparison per breakpoint, or one
-``searchsorted``), and every membership is the convex combination
-``μ_t(x) = (1 − s) left[k, t] + s right[k, t]`` with ``s = (x − b_{k−1}) / (b_k − b_{k−1})``:
-no cancellation, so each membership keeps its relative accuracy. A vertical side (a breakpoint
-and its ``nextafter``) gives a one-point cell, handled exactly.
+Pure functions and frozen tables over plain arrays, built on the piecewise-linear membership
+tables of :mod:`fuzzyrled.piecewise` (cells, their ends ``left`` and ``right``, the position
+``s`` inside a cell). :class:`~fuzzyrled.factorised.FactorisedRuleset` builds them from a ruleset
+that qualifies; :mod:`fuzzyrled.engine` builds that once per compiled controller and calls it on
+batches (:mod:`plant.planner` calls it too). :class:`PiecewiseLinearTable`, :func:`locate` and
+:class:`FactorisedRuleset` are re-exported here, where they lived before they had modules of
+their own.
 
 **The factorised weighted average.** For two inputs with membership vectors ``μ_r``, ``μ_c``,
 rule-weight table ``W`` and weighted-level table ``F`` (``W[i, j]`` = summed weights of the rules
@@ -44,10 +36,14 @@ bits: a point gives the same result alone as inside any batch (the tests check i
 
 Examples
 --------
->>> from fuzzyrled.terms import Triangle
->>> table = PiecewiseLinearTable.from_terms([Triangle(a=0, b=1, c=2), Triangle(a=1, b=2, c=3)])
->>> table.memberships(np.array([0.5, 1.5, 2.0])).tolist()
-[[0.5, 0.0], [0.5, 0.5], [0.0, 1.0]]
+>>> from fuzzyrled.terms import Trapezoid
+>>> t = PiecewiseLinearTable.from_terms([Trapezoid(a="-inf", b="-inf", c=0, d=1),
+...                                      Trapezoid(a=0, b=1, c="inf", d="inf")])
+>>> table = BilinearTable.from_arrays(t, t, weights=np.ones((2, 2)),
+...                                   levels=np.array([[0.0, 1.0], [1.0, 2.0]]))
+>>> value, fired = bilinear_weighted_average(table, [0.5, 2.0], [0.25, -1.0])
+>>> value.tolist(), fired.tolist()
+([[0.75, 1.0]], [[True, True]])
 """
 
 from __future__ import annotations
@@ -55,17 +51,18 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
+from fuzzyrled import piecewise
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
+from fuzzyrled.piecewise import PiecewiseLinearTable, _count, _readonly, locate
 
 if TYPE_CHECKING:
-    from fuzzyrled.model import Ruleset
-    from fuzzyrled.terms_base import TermBase
+    from fuzzyrled.factorised import FactorisedRuleset
 
 __all__ = [
     "CHUNK",
@@ -81,306 +78,15 @@ CHUNK = 32_768
 """Points evaluated at a time by :func:`bilinear_weighted_average`: about twenty live arrays of
 this length (256 KiB each) stay within the second- and third-level caches."""
 
-_COMPARE_MAX = 24
-"""Up to this many breakpoints a cell is found by one comparison per breakpoint (cheaper than a
-binary search per point); beyond it, by :func:`numpy.searchsorted`."""
-
-_SMALL = 2048
-"""Below this many points, :func:`numpy.searchsorted` (one call) beats the comparisons (2 calls
-per breakpoint; measured crossover near 2,000 points for the paper's 8 breakpoints): the choice
-changes the cost, never the cell."""
-
 FEW = 8
-"""Up to this many points, :func:`bilinear_weighted_average` and :class:`FactorisedRuleset` work on
-Python floats (see the module docstring): the same bits, without numpy's per-call overhead."""
+"""Up to this many points, :func:`bilinear_weighted_average` and
+:class:`~fuzzyrled.factorised.FactorisedRuleset` work on Python floats (see the module docstring):
+the same bits, without numpy's per-call overhead."""
 
 _FRESH = 4096
 """Below this many points (and above :data:`FEW`), :func:`bilinear_weighted_average` works on
 fresh temporaries with one gather per output (fewer numpy calls than the scratch-buffer passes,
 which pay off on long batches; measured crossover near 4,000 points)."""
-
-Int8Array = npt.NDArray[np.int8]
-
-
-# ------------------------------------------------------------------ piecewise-linear tables
-
-
-def _value_right(xs: FloatArray, ys: FloatArray, p: FloatArray) -> FloatArray:
-    """Right-continuous value at ``p`` of the piecewise-linear function through ``(xs, ys)``.
-
-    End values hold outside ``[xs[0], xs[-1]]``; at a repeated ``x`` (a vertical step) the value
-    after the step.
-    """
-    j = np.searchsorted(xs, p, side="right") - 1
-    inner = (j >= 0) & (j < len(xs) - 1)
-    jj = np.clip(j, 0, len(xs) - 2)
-    x0, x1, y0, y1 = xs[jj], xs[jj + 1], ys[jj], ys[jj + 1]
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        on = y0 + (y1 - y0) * ((p - x0) / (x1 - x0))
-    out: FloatArray = np.where(inner, on, np.where(j < 0, ys[0], ys[-1]))
-    return out
-
-
-def _value_left(xs: FloatArray, ys: FloatArray, p: FloatArray) -> FloatArray:
-    """Left limit at ``p`` of the piecewise-linear function through ``(xs, ys)``."""
-    j = np.searchsorted(xs, p, side="left") - 1
-    inner = (j >= 0) & (j < len(xs) - 1)
-    jj = np.clip(j, 0, len(xs) - 2)
-    x0, x1, y0, y1 = xs[jj], xs[jj + 1], ys[jj], ys[jj + 1]
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        on = np.where(p == x1, y1, y0 + (y1 - y0) * ((p - x0) / (x1 - x0)))
-    out: FloatArray = np.where(inner, on, np.where(j < 0, ys[0], ys[-1]))
-    return out
-
-
-def _readonly(a: npt.ArrayLike) -> FloatArray:
-    arr: FloatArray = np.ascontiguousarray(a, dtype=np.float64)
-    arr.flags.writeable = False
-    return arr
-
-
-@dataclass(frozen=True, eq=False)
-class PiecewiseLinearTable:
-    """All memberships of one variable's piecewise-linear terms as a table over cells.
-
-    Build it with :meth:`from_terms` (or :meth:`from_points`); see the module docstring.
-
-    Attributes
-    ----------
-    breakpoints : ndarray, shape (P,)
-        Sorted distinct breakpoints of all terms, in the variable's unit.
-    origin : ndarray, shape (P + 1,)
-        Left end of each cell (``breakpoints[0]`` for the first, unbounded one).
-    inv_width : ndarray, shape (P + 1,)
-        ``1 / width`` of each cell, 0 for the two unbounded cells and for one-point cells.
-    left, right : ndarray, shape (P + 1, T)
-        Membership of each term at the left end of each cell and its limit at the right end.
-
-    Examples
-    --------
-    >>> from fuzzyrled.terms import Trapezoid, Triangle
-    >>> table = PiecewiseLinearTable.from_terms(
-    ...     [Trapezoid(a="-inf", b="-inf", c=0, d=1), Triangle(a=0, b=1, c=2)])
-    >>> table.breakpoints.tolist(), table.n_cells, table.n_terms
-    ([0.0, 1.0, 2.0], 4, 2)
-    >>> table.memberships(np.array([-5.0, 0.25, 1.5, 9.0])).tolist()
-    [[1.0, 0.0], [0.75, 0.25], [0.0, 0.5], [0.0, 0.0]]
-    """
-
-    breakpoints: FloatArray
-    origin: FloatArray
-    inv_width: FloatArray
-    left: FloatArray
-    right: FloatArray
-    _left_t: FloatArray = field(init=False, repr=False)  # (T, P + 1): rows per term
-    _right_t: FloatArray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_left_t", _readonly(self.left.T))
-        object.__setattr__(self, "_right_t", _readonly(self.right.T))
-
-    @property
-    def n_cells(self) -> int:
-        """Number of cells, ``P + 1``."""
-        return int(self.origin.shape[0])
-
-    @property
-    def n_terms(self) -> int:
-        """Number of terms T."""
-        return int(self.left.shape[1])
-
-    @classmethod
-    def from_terms(cls, terms: Sequence[TermBase]) -> PiecewiseLinearTable | None:
-        """Table of ``terms`` (in order), or None when one of them is not piecewise linear.
-
-        Parameters
-        ----------
-        terms : sequence of TermBase
-            The terms of one variable; each must give :meth:`~TermBase.piecewise_linear`.
-
-        Returns
-        -------
-        PiecewiseLinearTable or None
-            None for an empty sequence or a curved / Sugeno term.
-
-        Examples
-        --------
-        >>> from fuzzyrled.terms import Gaussian, Triangle
-        >>> PiecewiseLinearTable.from_terms([Gaussian(mean=0, sigma=1)]) is None
-        True
-        >>> PiecewiseLinearTable.from_terms([Triangle(a=0, b=1, c=2)]).n_cells
-        4
-        """
-        points = []
-        for term in terms:
-            pl = term.piecewise_linear()
-            if pl is None:
-                return None
-            points.append(pl)
-        if not points:
-            return None
-        return cls.from_points(points)
-
-    @classmethod
-    def from_points(cls, points: Sequence[tuple[FloatArray, FloatArray]]) -> PiecewiseLinearTable:
-        """Table of piecewise-linear functions given by their breakpoints.
-
-        Parameters
-        ----------
-        points : sequence of (xs, ys), each ndarray of shape (P_t,)
-            Non-decreasing finite ``xs`` (a repeated x is a vertical step) and the values there;
-            end values hold outside. At least one function, each with at least one point.
-
-        Returns
-        -------
-        PiecewiseLinearTable
-
-        Examples
-        --------
-        >>> t = PiecewiseLinearTable.from_points([(np.array([0.0, 0.0, 1.0]),
-        ...                                        np.array([0.0, 1.0, 0.0]))])
-        >>> t.memberships(np.array([-0.5, 0.0, 0.5])).ravel().tolist()
-        [0.0, 1.0, 0.5]
-        """
-        curves = [(np.asarray(x, dtype=float), np.asarray(y, dtype=float)) for x, y in points]
-        bp = np.unique(np.concatenate([x for x, _ in curves]))
-        n = bp.shape[0]
-        starts = np.concatenate([bp[:1], bp])  # left end of each cell; cell 0 is (-inf, bp[0])
-        ends = np.concatenate([bp, bp[-1:]])
-        with np.errstate(divide="ignore", over="ignore"):
-            inv = 1.0 / (ends - starts)
-        inv[0] = inv[-1] = 0.0
-        inv[~np.isfinite(inv)] = 0.0  # one-point cells [p, nextafter(p)) hold only x == p
-        left = np.empty((n + 1, len(curves)))
-        right = np.empty_like(left)
-        for t, (xs, ys) in enumerate(curves):
-            left[0, t] = right[0, t] = ys[0]
-            left[1:, t] = _value_right(xs, ys, bp)
-            right[1:n, t] = _value_left(xs, ys, bp[1:])
-            right[n, t] = left[n, t]
-        one_point = inv == 0.0
-        right[one_point] = left[one_point]  # s = 0 there: the cell's value is its left end
-        return cls(
-            breakpoints=_readonly(bp),
-            origin=_readonly(starts),
-            inv_width=_readonly(inv),
-            left=_readonly(left),
-            right=_readonly(right),
-        )
-
-    def locate(self, x: FloatArray) -> tuple[IntArray, FloatArray]:
-        """Cell of each point and its position inside the cell.
-
-        Parameters
-        ----------
-        x : ndarray, shape (N,)
-            Crisp values (finite, or NaN: a NaN lands in some cell with a NaN position).
-
-        Returns
-        -------
-        cell : ndarray of int, shape (N,)
-            Number of breakpoints ``<= x``, in ``[0, P]``.
-        s : ndarray, shape (N,)
-            ``(x − origin[cell]) · inv_width[cell]``, in ``[0, 1)`` (0 in the unbounded and
-            one-point cells).
-
-        Examples
-        --------
-        >>> from fuzzyrled.terms import Triangle
-        >>> table = PiecewiseLinearTable.from_terms([Triangle(a=0, b=1, c=2)])
-        >>> cell, s = table.locate(np.array([-1.0, 0.5, 1.0, 7.0]))
-        >>> cell.tolist(), (s + 0.0).tolist()
-        ([0, 1, 2, 3], [0.0, 0.5, 0.0, 0.0])
-        """
-        cell = locate(self.breakpoints, x)
-        s = x - self.origin.take(cell)  # take: the same gather, faster than fancy indexing
-        s *= self.inv_width.take(cell)
-        return cell, s
-
-    def term_memberships(self, x: FloatArray) -> FloatArray:
-        """Membership of every term at every point, one row per term: shape (T, N).
-
-        The numbers of :meth:`memberships` (the same operations), transposed.
-
-        Examples
-        --------
-        >>> from fuzzyrled.terms import Triangle
-        >>> table = PiecewiseLinearTable.from_terms([Triangle(a=0, b=1, c=2)])
-        >>> table.term_memberships(np.array([0.25, 1.0])).tolist()
-        [[0.25, 1.0]]
-        """
-        cell, s = self.locate(np.asarray(x, dtype=float).reshape(-1))
-        mu: FloatArray = self._left_t.take(cell, axis=1) * (1.0 - s)
-        mu += self._right_t.take(cell, axis=1) * s
-        return mu
-
-    def memberships(self, x: FloatArray) -> FloatArray:
-        """Membership of every term at every point, shape (N, T).
-
-        Parameters
-        ----------
-        x : ndarray, shape (N,)
-            Crisp values in the variable's unit (NaN gives NaN memberships).
-
-        Returns
-        -------
-        ndarray, shape (N, T)
-            Equal to ``term.membership(x)`` of each term to a few ulps.
-
-        Examples
-        --------
-        >>> from fuzzyrled.terms import Triangle
-        >>> table = PiecewiseLinearTable.from_terms([Triangle(a=0, b=1, c=2)])
-        >>> table.memberships(np.array([0.25, 1.0])).tolist()
-        [[0.25], [1.0]]
-        """
-        cell, s = self.locate(np.asarray(x, dtype=float).reshape(-1))
-        s2 = s[:, None]
-        mu: FloatArray = self.left.take(cell, axis=0) * (1.0 - s2)
-        mu += self.right.take(cell, axis=0) * s2
-        return mu
-
-
-def locate(breakpoints: FloatArray, x: FloatArray) -> IntArray:
-    """Number of ``breakpoints`` at or below each ``x`` (``searchsorted(..., side="right")``).
-
-    Parameters
-    ----------
-    breakpoints : ndarray, shape (P,)
-        Sorted, distinct.
-    x : ndarray, shape (N,)
-        Values; a NaN gets some cell in ``[0, P]`` (its position in the cell is NaN anyway).
-
-    Returns
-    -------
-    ndarray of int, shape (N,)
-        In ``[0, P]``.
-
-    Examples
-    --------
-    >>> locate(np.array([0.0, 1.0, 2.0]), np.array([-1.0, 0.0, 1.5, 2.0])).tolist()
-    [0, 1, 2, 3]
-    """
-    n, p = x.shape[0], breakpoints.shape[0]
-    if n < _SMALL or p > _COMPARE_MAX:
-        cell: IntArray = breakpoints.searchsorted(x, side="right")
-        return cell
-    acc = np.empty(n, dtype=np.int8)
-    flag = np.empty(n, dtype=np.bool_)
-    _count(breakpoints, x, acc, flag)
-    return acc.astype(np.intp)
-
-
-def _count(breakpoints: FloatArray, x: FloatArray, acc: Int8Array, flag: BoolArray) -> None:
-    """``acc = #(breakpoints <= x)`` by one comparison per breakpoint (``P < 128``)."""
-    np.greater_equal(x, breakpoints[0], out=acc.view(np.bool_))
-    counts = flag.view(np.int8)
-    for p in breakpoints[1:]:
-        np.greater_equal(x, p, out=flag)
-        np.add(acc, counts, out=acc)
-
-
-# ------------------------------------------------------------------ the factorised form
 
 Kind = Literal["average", "sum"]
 DenKind = Literal["constant", "cell", "bilinear"]
@@ -565,7 +271,8 @@ def _cells(table: BilinearTable, x: FloatArray, work: _Work) -> IntArray:
     n = x.shape[1]
     rows, cols = table.rows.breakpoints, table.cols.breakpoints
     n_cols = table.cols.n_cells
-    if n < _SMALL or max(rows.shape[0], cols.shape[0]) > _COMPARE_MAX or n_cols > 1000:
+    small, compare_max = piecewise._SMALL, piecewise._COMPARE_MAX  # tunable there, at call time
+    if n < small or max(rows.shape[0], cols.shape[0]) > compare_max or n_cols > 1000:
         cell = locate(rows, x[0])
         cell *= n_cols
         cell += locate(cols, x[1])
@@ -709,7 +416,7 @@ def _bilinear(
 
 @dataclass(frozen=True)
 class _Policies:
-    """What :meth:`FactorisedRuleset.__call__` applies around the kernel, per input / output."""
+    """What :meth:`~fuzzyrled.factorised.FactorisedRuleset.__call__` applies around the kernel."""
 
     clamp: tuple[tuple[float, float] | None, tuple[float, float] | None]
     fill: tuple[float, ...]
@@ -804,266 +511,14 @@ def _chunk(
         np.copyto(out, np.nan, where=work.flag[:n])
 
 
-# ------------------------------------------------------------------ from a ruleset
+def __getattr__(name: str) -> Any:
+    """:class:`~fuzzyrled.factorised.FactorisedRuleset`, re-exported on first use.
 
-
-@dataclass(frozen=True, eq=False)
-class FactorisedRuleset:
-    """The factorised form of a ruleset that qualifies for it.
-
-    A ruleset qualifies when it has two inputs whose terms are all piecewise linear, the
-    ``product`` conjunction, the ``general`` activation, and only rules that are un-hedged
-    conjunctions of one term of each input with un-hedged consequents on outputs whose terms are
-    all constants, defuzzified by a weighted average or sum without an aggregation operator.
-
-    Attributes
-    ----------
-    inputs : tuple of str
-        ``(row input, column input)``: the ruleset's inputs in order.
-    outputs : tuple of str
-        Output names in order (the rows of :attr:`table`).
-    table : BilinearTable
-    clamp : tuple of (float, float) or None
-        Per input, the range its values are clamped to (``out_of_range: clamp``), else None.
-    fill : tuple of float
-        Per output, what :meth:`__call__` returns where no rule fired: the ``default`` (policy
-        ``default``) or NaN (policy ``nan``).
-    clip : tuple of (float, float) or None
-        Per output, its range when ``clip`` is set, else None.
-    policy_lean : bool
-        Whether :meth:`__call__` gives exactly what the compiled controller's call gives for
-        finite inputs: every input clamps or ignores its range (no ``error``), every output's
-        no-fire policy is ``default`` or ``nan`` (no ``hold``, no ``error``).
-
-    Examples
-    --------
-    >>> import fuzzyrled
-    >>> fr = FactorisedRuleset.from_ruleset(fuzzyrled.load_builtin("rled_avoidance"))
-    >>> value, fired = fr.evaluate(np.array([-2.8, 0.2]), np.array([-2.0, 0.1]))
-    >>> value.round(3).tolist()
-    [[0.5, 0.917]]
+    Lazily, since :mod:`fuzzyrled.factorised` imports this module.
     """
+    if name == "FactorisedRuleset":
+        from fuzzyrled.factorised import FactorisedRuleset
 
-    inputs: tuple[str, str]
-    outputs: tuple[str, ...]
-    table: BilinearTable
-    clamp: tuple[tuple[float, float] | None, tuple[float, float] | None] = (None, None)
-    fill: tuple[float, ...] = ()
-    clip: tuple[tuple[float, float] | None, ...] = ()
-    policy_lean: bool = False
-    _policies: _Policies = field(init=False, repr=False)
-    _policies_unclamped: _Policies = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        policies = _Policies(clamp=self.clamp, fill=self.fill, clip=self.clip)
-        object.__setattr__(self, "_policies", policies)
-        unclamped = _Policies(clamp=(None, None), fill=self.fill, clip=self.clip)
-        object.__setattr__(self, "_policies_unclamped", unclamped)
-
-    @classmethod
-    def from_ruleset(cls, ruleset: Ruleset) -> FactorisedRuleset | None:
-        """Factorised form of ``ruleset``, or None when it does not qualify (see the class).
-
-        Parameters
-        ----------
-        ruleset : Ruleset
-            A validated ruleset.
-
-        Returns
-        -------
-        FactorisedRuleset or None
-
-        Examples
-        --------
-        >>> import fuzzyrled
-        >>> FactorisedRuleset.from_ruleset(fuzzyrled.load_builtin("tipper")) is None
-        True
-        """
-        from fuzzyrled.rules import simple_conjunction
-        from fuzzyrled.terms import Constant
-
-        ops = ruleset.operators
-        rules = [s.rule for s in ruleset.parsed_rules]
-        if (
-            len(ruleset.inputs) != 2
-            or not rules
-            or ops.and_ != "product"
-            or ops.activation.type != "general"
-        ):
-            return None
-        row_name, col_name = tuple(ruleset.inputs)
-        names = {row_name, col_name}
-        cells: list[tuple[int, int]] = []
-        row_terms = ruleset.inputs[row_name].term_names
-        col_terms = ruleset.inputs[col_name].term_names
-        for rule in rules:
-            terms = simple_conjunction(rule)
-            if terms is None or set(terms) != names or any(a.hedges for a in rule.consequents):
-                return None
-            cells.append((row_terms.index(terms[row_name]), col_terms.index(terms[col_name])))
-        kinds: list[Kind] = []
-        for name, var in ruleset.outputs.items():
-            defuzzifier = ruleset.output_defuzzifier(name)
-            if defuzzifier.type not in ("weighted_average", "weighted_sum"):
-                return None
-            if ruleset.output_aggregation(name) or not all(
-                isinstance(t, Constant) for t in var.terms.values()
-            ):
-                return None
-            kinds.append("sum" if defuzzifier.type == "weighted_sum" else "average")
-        rows = PiecewiseLinearTable.from_terms(list(ruleset.inputs[row_name].terms.values()))
-        cols = PiecewiseLinearTable.from_terms(list(ruleset.inputs[col_name].terms.values()))
-        if rows is None or cols is None:
-            return None
-        outputs = tuple(ruleset.outputs)
-        w = np.zeros((len(outputs), len(row_terms), len(col_terms)))
-        f = np.zeros_like(w)
-        for (i, j), rule in zip(cells, rules, strict=True):
-            for a in rule.consequents:
-                o = outputs.index(a.variable)
-                term = ruleset.outputs[a.variable].terms[a.term]
-                assert isinstance(term, Constant)  # checked above
-                weight = rule.weight * a.weight
-                w[o, i, j] += weight
-                f[o, i, j] += weight * term.value
-        table = BilinearTable.from_arrays(rows, cols, weights=w, levels=f, kinds=kinds)
-        in_vars = [ruleset.inputs[row_name], ruleset.inputs[col_name]]
-        out_vars = [ruleset.outputs[name] for name in outputs]
-        clamp = tuple(
-            (float(v.range[0]), float(v.range[1])) if v.out_of_range == "clamp" else None
-            for v in in_vars
-        )
-        return cls(
-            inputs=(row_name, col_name),
-            outputs=outputs,
-            table=table,
-            clamp=(clamp[0], clamp[1]),
-            fill=tuple(
-                float(v.default) if v.no_fire == "default" else math.nan for v in out_vars
-            ),
-            clip=tuple(
-                (float(v.range[0]), float(v.range[1])) if v.clip else None for v in out_vars
-            ),
-            policy_lean=all(v.out_of_range != "error" for v in in_vars)
-            and all(v.no_fire in ("default", "nan") for v in out_vars),
-        )
-
-    def __call__(self, x_row: npt.ArrayLike, x_col: npt.ArrayLike) -> FloatArray:
-        """Outputs with the ruleset's input and no-fire policies, shape (O, N).
-
-        Meant for callers that checked :attr:`policy_lean` once and pass finite values: then the
-        result is the compiled controller's (clamped inputs, the default where no rule fired,
-        clipped outputs), without its per-call checks.
-
-        Parameters
-        ----------
-        x_row, x_col : array_like, shape (N,)
-            Finite values of the row and the column input.
-
-        Returns
-        -------
-        ndarray, shape (O, N)
-
-        Examples
-        --------
-        >>> import fuzzyrled
-        >>> fr = FactorisedRuleset.from_ruleset(fuzzyrled.load_builtin("rled_avoidance"))
-        >>> fr(np.array([-9.0]), np.array([-2.0])).tolist()   # d clamped to -2.8: rule 1
-        [[0.5]]
-        """
-        return self._outputs(x_row, x_col, clamp=True)
-
-    def with_policies(self, x_row: npt.ArrayLike, x_col: npt.ArrayLike) -> FloatArray:
-        """Outputs with the no-fire and clip policies, for inputs already clamped: (O, N).
-
-        What :meth:`__call__` does after clamping; the compiled controller calls it on the
-        inputs it has checked and clamped itself.
-
-        Parameters
-        ----------
-        x_row, x_col : array_like, shape (N,)
-            Values of the row and the column input, within their ranges where those clamp
-            (NaN: no rule fires, the output takes its ``no_fire`` value).
-
-        Returns
-        -------
-        ndarray, shape (O, N)
-
-        Examples
-        --------
-        >>> import fuzzyrled
-        >>> fr = FactorisedRuleset.from_ruleset(fuzzyrled.load_builtin("rled_avoidance"))
-        >>> fr.with_policies([np.nan], [0.0]).tolist()   # nothing fires: the default
-        [[0.0]]
-        """
-        return self._outputs(x_row, x_col, clamp=False)
-
-    def few_outputs(
-        self, x_row: Sequence[float], x_col: Sequence[float], *, clamp: bool = True
-    ) -> list[list[float]]:
-        """:meth:`__call__` for a few points given as Python floats: per output, a list.
-
-        The same bits as :meth:`__call__` on arrays (see the module docstring), for callers
-        that hold Python floats (the compiled controller called with scalars).
-
-        Parameters
-        ----------
-        x_row, x_col : sequence of float, length N
-            Values of the row and the column input (finite, or NaN: nothing fires).
-        clamp : bool
-            Clamp them first (as :meth:`__call__`); False when they are clamped already.
-
-        Returns
-        -------
-        list of list of float
-            ``O`` lists of ``N`` values.
-
-        Examples
-        --------
-        >>> import fuzzyrled
-        >>> fr = FactorisedRuleset.from_ruleset(fuzzyrled.load_builtin("rled_avoidance"))
-        >>> fr.few_outputs([-9.0], [-2.0])
-        [[0.5]]
-        """
-        policies = self._policies if clamp else self._policies_unclamped
-        return _few(self.table.few, x_row, x_col, policies)[0]
-
-    def _outputs(self, x_row: npt.ArrayLike, x_col: npt.ArrayLike, *, clamp: bool) -> FloatArray:
-        xr = np.asarray(x_row, dtype=np.float64).reshape(-1)
-        xc = np.asarray(x_col, dtype=np.float64).reshape(-1)
-        n = xr.shape[0]
-        if n <= FEW and xc.shape == xr.shape:
-            values = self.few_outputs(xr.tolist(), xc.tolist(), clamp=clamp)
-            return np.array(values, dtype=np.float64).reshape(len(values), n)
-        xs = [xr, xc]
-        for i, bounds in enumerate(self.clamp):
-            if clamp and bounds is not None:
-                xs[i] = np.minimum(np.maximum(xs[i], bounds[0]), bounds[1])
-        value, fired = bilinear_weighted_average(self.table, xs[0], xs[1])
-        for o, (fill, clip) in enumerate(zip(self.fill, self.clip, strict=True)):
-            if fill == fill:  # not NaN: the default where nothing fired
-                np.copyto(value[o], fill, where=~fired[o])
-            if clip is not None:
-                np.clip(value[o], clip[0], clip[1], out=value[o])
-        return value
-
-    def evaluate(
-        self, x_row: npt.ArrayLike, x_col: npt.ArrayLike, *, chunk: int = CHUNK
-    ) -> tuple[FloatArray, BoolArray]:
-        """Raw outputs before the no-fire policy: see :func:`bilinear_weighted_average`.
-
-        Parameters
-        ----------
-        x_row, x_col : array_like, shape (N,)
-            Values of the two inputs, already checked and clamped as the ruleset says.
-        chunk : int
-            Points per pass.
-
-        Returns
-        -------
-        value : ndarray, shape (O, N)
-            NaN where no rule of that output fired.
-        fired : ndarray of bool, shape (O, N)
-        """
-        return bilinear_weighted_average(self.table, x_row, x_col, chunk=chunk)
-
+        globals()[name] = FactorisedRuleset
+        return FactorisedRuleset
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -35,7 +35,7 @@ from fuzzyrled.errors import InputError, expected_one_of
 from .arm import ShapeCache, spread
 
 if TYPE_CHECKING:
-    from fuzzyrled.kernels import FactorisedRuleset
+    from fuzzyrled.factorised import FactorisedRuleset
     from fuzzyrled.model import Ruleset
 
 __all__ = ["FuzzyPlanner", "PointController"]
@@ -53,7 +53,7 @@ class _Lean:
 def _lean(ctl: PointController, d_input: str, e_input: str, output: str) -> _Lean | None:
     """The kernel the planner may call instead of ``ctl`` (see the module docstring), or None."""
     from fuzzyrled.engine import Controller
-    from fuzzyrled.kernels import FactorisedRuleset
+    from fuzzyrled.factorised import FactorisedRuleset
 
     if not isinstance(ctl, Controller):
         return None
