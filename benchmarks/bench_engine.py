@@ -8,7 +8,7 @@ Measured in one run, repetitions interleaved (case A, B, C, A, B, C, ...), media
 spread (min and max) of the repetitions:
 
 - batch inference of the paper's ruleset (30 rules, product t-norm, weighted average): points/s
-  of our factorised kernel (:class:`fuzzyrled.kernels.FactorisedRuleset`), of the compiled
+  of our factorised kernel (:class:`fuzzyrled.factorised.FactorisedRuleset`), of the compiled
   controller's call and of its general path, of a plain numpy outer-product reference written
   here, of pyfuzzylite 8.0.6 vectorised, of simpful (point by point: it has no batch call) and
   of scikit-fuzzy's control API (point by point; Mamdani only, so the nearest it offers: output

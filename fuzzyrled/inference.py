@@ -162,7 +162,7 @@ class InputPlan:
     """How the strength kernel evaluates the propositions on one input variable.
 
     ``props`` lists ``(proposition, term, hedges)`` (term ``-1``: the ``any`` hedge). ``table``
-    is the variable's :class:`~fuzzyrled.kernels.PiecewiseLinearTable` when every term of it is
+    is the variable's :class:`~fuzzyrled.piecewise.PiecewiseLinearTable` when every term of it is
     piecewise linear and at least two are read: one cell look-up then gives all memberships
     (equal to the terms' formulas to a few ulps); otherwise each term read is evaluated once.
     """

@@ -7,8 +7,8 @@ path to rounding, and mostly to the bit: sin, cos and tanh are libm's here and n
 versions there, which differ by an ulp now and then. The kernels:
 
 - the sonar: :meth:`plant.sensing._Plan.disc_probes` (discs) and
-  :meth:`plant.sensing._Plan.general_probes` (any other set: :func:`plant.sensing._segment_core`,
-  :func:`plant.sensing._box_core`), then :func:`plant.sensing._probe_reading`;
+  :meth:`plant.sensing._Plan.general_probes` (any other set: :func:`plant.geometry._segment_core`,
+  :func:`plant.geometry._box_core`), then :func:`plant.sensing._probe_reading`;
 - the fuzzy planner: :func:`fuzzyrled.kernels._few` with the ruleset's policies, times ``F_max``;
 - the robust controller without tracking: :class:`plant.robust.RobustController`, and the
   ``attraction_only`` and ``torque_only`` baselines of :mod:`plant.baselines`;

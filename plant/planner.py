@@ -11,7 +11,7 @@ A positive force turns the joint counter-clockwise ("left"). When both joints sh
 controller, a batch of ``N`` states is evaluated in one call on ``2 N`` points.
 
 When a controller is a compiled :class:`fuzzyrled.engine.Controller` whose ruleset has the
-factorised form (:class:`fuzzyrled.kernels.FactorisedRuleset`: the paper's table qualifies) and
+factorised form (:class:`fuzzyrled.factorised.FactorisedRuleset`: the paper's table qualifies) and
 policies that need no per-call checks, the planner calls that kernel directly, with the same
 numbers as the controller's call but without its argument checks (the planner's inputs are
 arrays it built itself); non-finite inputs still go through the controller, which refuses them.
