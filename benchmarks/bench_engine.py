@@ -22,7 +22,8 @@ spread (min and max) of the repetitions:
   the conformance suite uses, ``benchmarks/conformance.py``), ours and pyfuzzylite vectorised
   interleaved, medians, and the smallest ratio over the engines;
 - memory of a batch of 10 M points (tracemalloc peak, in a subprocess);
-- start-up time of ``fuzzyrled --help`` and ``fuzzyrled validate`` (subprocess, median of N).
+- start-up time of ``fuzzyrled --help`` and ``fuzzyrled validate`` (subprocess, median of N),
+  with bytecode cached (as Python usually runs) and with none written (``PYTHONDONTWRITEBYTECODE``).
 
 Every peer is checked against ours on the batch (largest difference printed). A peer that is not
 installed is reported as missing. Prints a table and writes ``benchmarks/results/engine.json``.
@@ -38,6 +39,7 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from collections.abc import Callable
@@ -454,14 +456,25 @@ def startup_section(reps: int) -> dict[str, Any]:
     commands = {"fuzzyrled --help": [exe, "--help"],
                 "fuzzyrled validate": [exe, "validate", str(ruleset)]}
     out: dict[str, Any] = {}
-    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-    for name, cmd in commands.items():
-        samples = []
-        for _ in range(reps):
-            start = time.perf_counter()
-            subprocess.run(cmd, capture_output=True, check=False, env=env)
-            samples.append(time.perf_counter() - start)
-        out[name] = summary(samples)
+    # as Python usually runs (bytecode cached: a private cache folder, warmed by one run), and
+    # with no bytecode written at all (every start compiles our modules: CI's setting)
+    cache = tempfile.mkdtemp(prefix="fuzzyrled-pycache-")
+    cached = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    cached["PYTHONPYCACHEPREFIX"] = cache
+    envs = {"": cached, ", no bytecode": dict(os.environ, PYTHONDONTWRITEBYTECODE="1")}
+    try:
+        for name, cmd in commands.items():
+            subprocess.run(cmd, capture_output=True, check=False, env=cached)  # warm the cache
+            samples: dict[str, list[float]] = {label: [] for label in envs}
+            for _ in range(reps):  # interleaved
+                for label, env in envs.items():
+                    start = time.perf_counter()
+                    subprocess.run(cmd, capture_output=True, check=False, env=env)
+                    samples[label].append(time.perf_counter() - start)
+            for label, values in samples.items():
+                out[name + label] = summary(values)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
     return out
 
 
@@ -530,7 +543,7 @@ def print_report(report: dict[str, Any]) -> None:
                   f"{mem['inputs_bytes'] / 2**20:.0f} MiB)", end="")
     print()
     for name, row in report["startup_s"].items():
-        print(f"start-up {name:<22} {row['median']:.3f} s (min {row['min']:.3f}, max "
+        print(f"start-up {name:<34} {row['median']:.3f} s (min {row['min']:.3f}, max "
               f"{row['max']:.3f})")
 
 
