@@ -86,10 +86,7 @@ class _Monitor:
         self.forces.append(np.where(active[:, None], f_art, 0.0))
         if reading is None or not active.all():
             reading = self.loop.sense(t, x_rec)
-        err = np.abs(x_rec[:, 0:2] - np.asarray(self.loop.q_goal))
-        in_goal = np.all(err < self.goal.tolerance, axis=1) & (
-            np.linalg.norm(x_rec[:, 2:4], axis=1) < self.goal.speed_tolerance
-        )
+        in_goal = self._in_goal(x_rec)
         self.goal_since = np.where(
             in_goal, np.where(np.isnan(self.goal_since), t, self.goal_since), np.nan
         )
@@ -108,6 +105,14 @@ class _Monitor:
                     f"goal reached at t = {self.goal_since[b]:.4f} s, settled at t = {t:.4f} s",
                 )
 
+    def _in_goal(self, x: FloatArray) -> BoolArray:
+        """Rows of states ``x (..., 8)`` within the goal's angle and speed tolerances."""
+        err = np.abs(x[..., 0:2] - np.asarray(self.loop.q_goal))
+        in_goal: BoolArray = np.all(err < self.goal.tolerance, axis=-1) & (
+            np.linalg.norm(x[..., 2:4], axis=-1) < self.goal.speed_tolerance
+        )
+        return in_goal
+
     def observe_quiet(
         self, times: FloatArray, states: FloatArray, forces: FloatArray, reading: SensorReading
     ) -> int:
@@ -125,10 +130,7 @@ class _Monitor:
         k_all = times.shape[0]
         with np.errstate(invalid="ignore"):
             bad = ~_healthy(states)
-            err = np.abs(states[..., 0:2] - np.asarray(self.loop.q_goal))
-            in_goal = np.all(err < self.goal.tolerance, axis=-1) & (
-                np.linalg.norm(states[..., 2:4], axis=-1) < self.goal.speed_tolerance
-            )
+            in_goal = self._in_goal(states)
         index = np.arange(k_all)[:, None]
         start = np.maximum.accumulate(np.where(in_goal, -1, index), axis=0) + 1
         first = np.where(np.isnan(self.goal_since), times[0], self.goal_since)
