@@ -653,11 +653,7 @@ def _newton(P, held, st, h, y0, f, z, need_f, big_inv):
             for k in range(n):
                 acc = _A[i, 0] * out[0, k] + _A[i, 1] * out[1, k] + _A[i, 2] * out[2, k]
                 residual[i * n + k] = h * acc - z[i, k]
-        for r in range(3 * n):
-            acc = 0.0
-            for c in range(3 * n):
-                acc += big_inv[r, c] * residual[c]
-            dz[r // n, r % n] = acc
+        _matvec(big_inv, residual, dz.reshape(3 * n))  # stage-major, as the residual
         norm = _rms(dz, scale)
         if old == old:
             rate = norm / old
@@ -680,6 +676,14 @@ def _matvec(a, v, out):
         for k in range(a.shape[1]):
             acc += a[i, k] * v[k]
         out[i] = acc
+
+
+@_kernel
+def _collocation(q, y_old, x, out):
+    """The collocation polynomial ``y_old + Σ_k q_k x^k`` at ``x`` (in step units) into ``out``."""
+    x2, x3 = x * x, math.pow(x, 3.0)
+    for k in range(y_old.shape[0]):
+        out[k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
 
 
 @_kernel
@@ -722,10 +726,9 @@ def step(P, held, st, y, f, jac, big_inv, real_inv, q, y_old):
             z[:, :] = 0.0
         else:
             for c in range(3):
-                x = (t + h * _C[c] - st[S_TOLD]) / st[S_HOLD]
-                x2, x3 = x * x, math.pow(x, 3.0)
+                _collocation(q, y_old, (t + h * _C[c] - st[S_TOLD]) / st[S_HOLD], z[c])
                 for k in range(n):
-                    z[c, k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k] - y0[k]
+                    z[c, k] -= y0[k]
         _matrices(st, jac, h, big_inv, real_inv)
         converged, n_iter, rate = _newton(P, held, st, h, y0, f, z, need_f, big_inv)
         need_f = st[S_HASF] == 0.0
@@ -788,10 +791,7 @@ def step(P, held, st, y, f, jac, big_inv, real_inv, q, y_old):
 def dense(q, t_old, h_old, y_old, times, out):
     """The last step's collocation polynomial at ``times (K,)`` into ``out (K, n)``."""
     for c in range(times.shape[0]):
-        x = (times[c] - t_old) / h_old
-        x2, x3 = x * x, math.pow(x, 3.0)
-        for k in range(y_old.shape[0]):
-            out[c, k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
+        _collocation(q, y_old, (times[c] - t_old) / h_old, out[c])
 
 
 # event codes of ``advance``
@@ -830,10 +830,7 @@ def advance(P, held, st, y, f, jac, big_inv, real_inv, q, y_old, work, info):
             if abs(outputs[nxt] - t) <= tol:
                 samples[nxt] = y
             else:
-                x = (outputs[nxt] - st[S_TOLD]) / st[S_HOLD]
-                x2, x3 = x * x, math.pow(x, 3.0)
-                for k in range(n):
-                    samples[nxt, k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
+                _collocation(q, y_old, (outputs[nxt] - st[S_TOLD]) / st[S_HOLD], samples[nxt])
             nxt += 1
         healthy = True
         for k in range(n):
