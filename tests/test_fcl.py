@@ -177,3 +177,21 @@ def test_fcl_cannot_express_an_activation_method() -> None:
 @pytest.mark.parametrize("path", broken_files(".fcl"), ids=lambda p: p.stem)
 def test_broken_fcl_file_fails_with_located_message(path: Path) -> None:
     check_broken_file(path)
+
+
+@pytest.mark.parametrize(
+    ("points", "column", "message"),
+    [
+        ("(0, 1) (10, 0;", 29, "the last point is not closed with ')'"),
+        ("(0, 1) (10 0);", 28, "',' here, got '0'"),
+        ("(0, 1)) (10, 0);", 23, "'(' here, got ')'"),
+        ("(0, 1) (10, );", 29, "a number here, got ')'"),
+    ],
+)
+def test_a_malformed_point_list_is_reported_where_it_breaks(
+    points: str, column: int, message: str
+) -> None:
+    text = SINGLETONS.replace("(0, 1) (10, 0);", points, 1)
+    with pytest.raises(RulesetError) as info:
+        fcl.loads(text, "hand.fcl")
+    assert f"hand.fcl:13:{column}: expected points (x, y) (x, y) ...: {message}" in str(info.value)

@@ -199,6 +199,32 @@ def _values(words: list[_Tok], loc: Locations) -> list[float] | None:
     return None if any(v is None for v in values) else [v for v in values if v is not None]
 
 
+_POINT_SHAPE = ("(", "number", ",", "number", ")")
+
+
+def _point_values(body: list[_Tok], loc: Locations) -> list[float] | None:
+    """``x1, y1, x2, y2, ...`` of a term body ``(x, y) (x, y) ...``, or None.
+
+    None after reporting the first token out of shape: an unclosed or misplaced parenthesis, a
+    missing comma, a missing number.
+    """
+    for i, tok in enumerate(body):
+        want = _POINT_SHAPE[i % len(_POINT_SHAPE)]
+        if not (tok.kind == "number" if want == "number" else tok.text == want):
+            expected = "a number" if want == "number" else f"'{want}'"
+            loc.problem(
+                f"expected points (x, y) (x, y) ...: {expected} here, got '{tok.text}'",
+                tok.line, tok.column,
+            )  # fmt: skip
+            return None
+    if len(body) % len(_POINT_SHAPE):
+        last = body[-1]
+        loc.problem("expected points (x, y) (x, y) ...: the last point is not closed with ')'",
+                    last.line, last.column)  # fmt: skip
+        return None
+    return _values(body, loc)
+
+
 def _term(st: _Statement, inputs: list[str], loc: Locations) -> tuple[str, dict[str, Any]] | None:
     words = st.words
     if len(words) < 3 or words[1].text != ":=":
@@ -207,9 +233,8 @@ def _term(st: _Statement, inputs: list[str], loc: Locations) -> tuple[str, dict[
     name, body = words[0].text, words[2:]
     first = body[0]
     if first.text == "(":
-        values = _values(body, loc)
-        if values is None or len(values) % 2:
-            loc.problem("expected points (x, y) (x, y) ...", first.line, first.column)
+        values = _point_values(body, loc)
+        if values is None:
             return None
         return name, {"type": "points", "points": list(zip(values[::2], values[1::2], strict=True))}
     if first.kind == "number" and len(body) == 1:
