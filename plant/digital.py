@@ -55,11 +55,11 @@ def _etd_coefficients(z: FloatArray, h: float) -> tuple[FloatArray, ...]:
 
 def _etd_coefficients_flat(z: FloatArray, h: float) -> tuple[FloatArray, ...]:
     roots = np.exp(1j * np.pi * (np.arange(1, 33) - 0.5) / 32)
-    lr = z[:, None] + roots[None, :]
+    lr = z[:, None].astype(np.complex128) + roots[None, :]
     e_lr = np.exp(lr)
 
     def mean(values: npt.NDArray[np.complex128]) -> FloatArray:
-        return np.asarray(np.real(np.mean(values, axis=1)), dtype=float)
+        return np.real(np.mean(values, axis=1)).astype(np.float64)
 
     q = h * mean((np.exp(lr / 2) - 1) / lr)
     f1 = h * mean((-4 - lr + e_lr * (4 - 3 * lr + lr**2)) / lr**3)
