@@ -279,6 +279,7 @@ def test_a_member_that_blows_up_diverges_alone_and_the_other_is_untouched(
     base = near_goal(simulation={"method": "RODAS4", "stop_at_goal": False})
     members = [base, _moved(base, (-50.0, 30.0))]
     states = _states(members)
+    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the patch lives on the numpy path
     alone = simulate(base, duration=0.5)
     original = ClosedLoop.plant_rate
 
@@ -288,7 +289,6 @@ def test_a_member_that_blows_up_diverges_alone_and_the_other_is_untouched(
             out[..., 1, 2:4] += 5000.0 * y[..., 1, 2:4] + 1.0
         return out
 
-    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the patch lives on the numpy path
     monkeypatch.setattr(ClosedLoop, "plant_rate", unstable)
     good, bad = simulate_batch(base, states, duration=0.5)
     assert (good.status, bad.status) == ("timeout", "diverged")
