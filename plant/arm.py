@@ -439,10 +439,17 @@ class TwoLinkArm:
 
     def _coefficients(self) -> _Coefficients:
         """Lumped constants, computed once per arm (the dataclass is frozen)."""
-        return self._k
+        return self.coefficients
 
     @cached_property
-    def _k(self) -> _Coefficients:
+    def coefficients(self) -> _Coefficients:
+        """Lumped constants ``(α, β, δ, g1, g2)`` of the equations of motion (module docstring).
+
+        Examples
+        --------
+        >>> round(TwoLinkArm().coefficients.delta, 3)
+        2.783
+        """
         l1, l2 = (float(v) for v in self.lengths)
         m1, m2 = (float(v) for v in self.masses)
         r1, r2 = (l1, l2) if self.com is None else (float(v) for v in self.com)
@@ -569,7 +576,7 @@ class TwoLinkArm:
 
     @cached_property
     def _dynamics(self) -> _Dynamics:
-        k = self._k
+        k = self.coefficients
         return _Dynamics(
             angle_rows=_constant([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
             velocity_rows=_constant(

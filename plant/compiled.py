@@ -190,7 +190,7 @@ def _parameters(loop: ClosedLoop) -> tuple[FloatArray, ...]:
     for index, values in (
         (j.C_KD, kd), (j.C_K1, nm.torque_constant), (j.C_RHO1, rho1), (j.C_R, nm.resistance),
         (j.C_L, nm.inductance), (j.C_EMF, nm.emf_constant), (j.C_KP, kp),
-        (j.C_G, (na._k.g1, na._k.g2)), (j.C_VISC, na.viscous), (j.C_COUL, na.coulomb),
+        (j.C_G, (na.coefficients.g1, na.coefficients.g2)), (j.C_VISC, na.viscous), (j.C_COUL, na.coulomb),
         (j.C_GOAL, loop.q_goal),
     ):  # fmt: skip
         ctl[index : index + 2] = _pair(values)
@@ -212,7 +212,7 @@ def _parameters(loop: ClosedLoop) -> tuple[FloatArray, ...]:
         (j.P_U_F, dist.voltage_frequency),
     ):  # fmt: skip
         plant[index : index + 2] = _pair(values)
-    k = arm._k
+    k = arm.coefficients
     plant[j.P_ALPHA], plant[j.P_BETA], plant[j.P_DELTA] = k.alpha, k.beta, k.delta
     plant[j.P_G1], plant[j.P_G2], plant[j.P_VCOUL] = k.g1, k.g2, arm.coulomb_velocity
     return (geo, _array(obs), *joint1, *joint2, ctl, plant)

@@ -19,21 +19,20 @@ Runs start from :func:`plant.simulate.simulate` and its batch forms.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
-from plant.loop import _TIME_TOL, ClosedLoop, SimulationConfigError
-from plant.monitor import _Counter, _healthy, _Monitor
+from plant.loop import ClosedLoop, SimulationConfigError
 
 if TYPE_CHECKING:
     from plant.arm import TwoLinkArm
+    from plant.params import Row
     from plant.scenario import Scenario
 
-__all__ = ["check_digital"]
+__all__ = ["check_digital", "etd_coefficients"]
 
 _CURRENT_LOOP_LIMIT = 1.0
 """Accept limit of ``(R + K_P + ρ₂²/ε₂)·T_s/L`` (the sampled loop is unstable at 2)."""
@@ -41,6 +40,29 @@ _DAMPING_LIMIT = 1.0
 """Accept limit of ``T_s λ_max(M⁻¹ D)`` for the sampled damping (unstable at 2)."""
 _SUBSTEP_LIMIT = 0.5
 """Accept limit of ``h R / L`` for a plant substep."""
+
+
+def etd_coefficients(row: Row, h: float) -> tuple[FloatArray, ...]:
+    """ETDRK4's coefficients for a plant substep ``h`` [s] of ``row``'s true plant.
+
+    The stiff linear part is ``λ = (0, 0, 0, 0, −R₁/L₁, −R₂/L₂)`` (the armature circuits).
+    Returns ``(e^{λh}, e^{λh/2}, Q, f1, f2, f3, λ)``, each of shape (6,), as
+    :func:`plant.kernels.digital.etdrk4_step` takes them.
+
+    Examples
+    --------
+    >>> from plant.loop import ClosedLoop
+    >>> from plant.params import row
+    >>> from plant.scenario import Scenario
+    >>> c = etd_coefficients(row(ClosedLoop.from_scenario(Scenario(name="x"))), 1e-4)
+    >>> [round(float(v), 6) for v in (c[0][0], c[0][4], c[1][4])]
+    [1.0, 0.967216, 0.983471]
+    """
+    m = row.motor
+    lam = np.array([0.0, 0.0, 0.0, 0.0, -m.resistance[0] / m.inductance[0],
+                    -m.resistance[1] / m.inductance[1]])  # fmt: skip
+    coeffs = _etd_coefficients(lam * h, h)
+    return tuple(np.ascontiguousarray(c, dtype=np.float64) for c in coeffs) + (lam,)
 
 
 def _etd_coefficients(z: FloatArray, h: float) -> tuple[FloatArray, ...]:
@@ -157,115 +179,3 @@ def _max_damping_rate(arm: TwoLinkArm, damping: FloatArray) -> float:
     trace = a * damping[1] + d * damping[0]
     disc = np.sqrt(np.maximum(trace**2 - 4.0 * det * damping[0] * damping[1], 0.0))
     return float(np.max((trace + disc) / (2.0 * det)))
-
-
-def _run_digital(
-    loop: ClosedLoop,
-    scenario: Scenario,
-    x0: FloatArray,
-    t_end: float,
-    monitor: _Monitor,
-    counter: _Counter,
-    progress: Callable[[float], None] | None,
-    substeps: int,
-) -> None:
-    rate = float(scenario.controller.rate)  # type: ignore[arg-type]
-    ts = 1.0 / rate
-    h = ts / substeps
-    batch = x0.shape[0]
-    pole = loop.electrical_pole  # (2,) or (B, 2) per member
-    lam = np.concatenate([np.zeros((*pole.shape[:-1], 4)), -pole], axis=-1)
-    coeffs = _etd_coefficients(lam * h, h)
-    decay = math.exp(-ts / scenario.controller.id_filter)
-    planner_rate = scenario.planner.rate
-    n_samples = int(round(t_end * rate))
-    out_period = 1.0 / scenario.simulation.output_rate
-    plan_period = 1.0 / planner_rate if planner_rate is not None else 0.0
-    next_out, next_plan = 0.0, 0.0
-    x = x0.copy()
-    force = np.zeros((batch, 2))
-    for k in range(n_samples + 1):
-        t = k * ts
-        if t >= next_plan - _TIME_TOL:  # every sample when the planner has no rate of its own
-            force = loop.forces(t, x)
-            while next_plan <= t + _TIME_TOL and plan_period > 0.0:
-                next_plan += plan_period
-        if t >= next_out - _TIME_TOL or k == n_samples:
-            monitor.observe(t, x, force)
-            while next_out <= t + _TIME_TOL:
-                next_out += out_period
-            if progress is not None:
-                progress(t)
-        active = monitor.active
-        if k == n_samples or not active.any():
-            return
-        ctl = loop.control(x, force)
-        y = x[:, 0:6]
-        if scenario.simulation.digital_integrator == "etdrk4":
-            for s in range(substeps):
-                y = _etdrk4_step(loop, t + s * h, h, y, ctl.voltage, lam, coeffs, counter)
-        else:
-            y = _reference_step(loop, scenario, t, ts, y, ctl.voltage, counter)
-        z = ctl.i_d + (x[:, 6:8] - ctl.i_d) * decay
-        x_new = np.concatenate([y, z], axis=-1)
-        bad = ~_healthy(x_new) & active
-        for b in np.flatnonzero(bad):
-            monitor.diverge(int(b), t + ts, x_new[b])
-        x = np.where((active & ~bad)[:, None], x_new, x)
-
-
-def _etdrk4_step(
-    loop: ClosedLoop,
-    t: float,
-    h: float,
-    y: FloatArray,
-    voltage: FloatArray,
-    lam: FloatArray,
-    coeffs: tuple[FloatArray, ...],
-    counter: _Counter,
-) -> FloatArray:
-    """One ETDRK4 substep of the plant ``y' = λ y + N(t, y)`` with the voltage held."""
-    e, e2, q, f1, f2, f3 = coeffs
-
-    def nonlinear(tt: float, yy: FloatArray) -> FloatArray:
-        counter.calls += 1
-        out: FloatArray = loop.plant_rate(tt, yy, voltage) - lam * yy
-        return out
-
-    nv = nonlinear(t, y)
-    a = e2 * y + q * nv
-    na = nonlinear(t + h / 2, a)
-    b = e2 * y + q * na
-    nb = nonlinear(t + h / 2, b)
-    c = e2 * a + q * (2 * nb - nv)
-    nc = nonlinear(t + h, c)
-    out: FloatArray = e * y + f1 * nv + 2 * f2 * (na + nb) + f3 * nc
-    return out
-
-
-def _reference_step(
-    loop: ClosedLoop,
-    scenario: Scenario,
-    t: float,
-    ts: float,
-    y: FloatArray,
-    voltage: FloatArray,
-    counter: _Counter,
-) -> FloatArray:
-    """Plant over one sample with ``solve_ivp`` (``simulation.method``, rtol, atol): a reference.
-
-    Our methods (RADAU5, RODAS4) are replaced by scipy's Radau here.
-    """
-    from scipy.integrate import solve_ivp
-
-    shape = y.shape
-
-    def rhs(tt: float, yy: FloatArray) -> FloatArray:
-        counter.calls += 1
-        return loop.plant_rate(tt, yy.reshape(shape), voltage).reshape(-1)
-
-    sim = scenario.simulation
-    method = "Radau" if sim.method in ("RADAU5", "RODAS4") else sim.method  # ours: scipy's kin
-    sol = solve_ivp(rhs, (t, t + ts), y.reshape(-1), method=method, rtol=sim.rtol, atol=sim.atol)
-    out: FloatArray = np.asarray(sol.y[:, -1]).reshape(shape)
-    return out

@@ -603,24 +603,31 @@ def initial_state(loop: ClosedLoop, scenario: Scenario) -> FloatArray:
 
 
 def initial_states(loop: ClosedLoop, scenarios: Sequence[Scenario]) -> FloatArray:
-    """Initial states of a batch, shape (B, 8): member ``b`` starts as ``scenarios[b]`` says.
+    """Initial states ``(B, 8)`` of ``loop`` started as each of ``scenarios`` says.
 
-    As :func:`initial_state`, for every member at once (``loop`` from
-    :meth:`ClosedLoop.from_scenarios` of the same scenarios).
+    As :func:`initial_state`, for several starts of one closed loop at once.
 
     Examples
     --------
     >>> from plant.scenario import Scenario
     >>> pair = [Scenario(name="a"), Scenario(name="b", start={"q_deg": [0.0, 0.0]})]
-    >>> initial_states(ClosedLoop.from_scenarios(pair), pair)[:, 0].round(4).tolist()
+    >>> initial_states(ClosedLoop.from_scenario(pair[0]), pair)[:, 0].round(4).tolist()
     [1.6, 0.0]
     """
+    from plant import params
+    from plant.kernels.control import desired_current
+    from plant.runner import RowRun, needs_python_planner
+
+    row = params.row(loop)
     x = np.zeros((len(scenarios), 8))
-    x[:, 0:2] = [s.start.q for s in scenarios]
-    x[:, 2:4] = [s.start.qd for s in scenarios]
-    i_d = loop.control(x, loop.forces(0.0, x)).i_d
-    x[:, 6:8] = i_d
-    given = np.array([s.start.current is not None for s in scenarios])
-    current = np.array([s.start.current or (0.0, 0.0) for s in scenarios], dtype=float)
-    x[:, 4:6] = np.where(given[:, None], current, i_d)
+    for b, s in enumerate(scenarios):
+        x[b, 0:2], x[b, 2:4] = s.start.q, s.start.qd
+        if needs_python_planner(loop):
+            f1, f2 = RowRun.force_of(loop, row, 0.0, x[b])
+        else:
+            from plant.kernels.planner import forces
+
+            f1, f2 = forces(row, x[b, 0], x[b, 1], 0.0)[:2]
+        x[b, 6:8] = desired_current(row.controller, x[b, 0], x[b, 1], x[b, 2], x[b, 3], f1, f2)[:2]
+        x[b, 4:6] = x[b, 6:8] if s.start.current is None else s.start.current
     return x

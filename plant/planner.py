@@ -151,6 +151,11 @@ class FuzzyPlanner:
         object.__setattr__(self, "_lean", tuple(lean))
         object.__setattr__(self, "_lean_shared", lean[0] if self.shared else None)
 
+    def table(self, joint: int) -> _Lean | None:
+        """Joint ``joint``'s factorised table (what :mod:`plant.params` packs), or None."""
+        lean: _Lean | None = self._lean[joint]  # type: ignore[attr-defined]
+        return lean
+
     @property
     def shared(self) -> bool:
         """Whether both joints use the same controller object (one call per evaluation)."""

@@ -25,6 +25,7 @@ from plant.loop import _TIME_TOL
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
     from plant.monitor import _Monitor
+    from plant.params import Row
     from plant.scenario import Scenario
     from plant.sensing import Obstacle
 
@@ -238,46 +239,48 @@ class SimResult:
 
 
 def _assemble(
+    row: Row,
     loop: ClosedLoop,
     scenario: Scenario,
     monitor: _Monitor,
     rhs_calls: int,
     wall: float,
-    member: int,
 ) -> SimResult:
-    """Derived series and metrics of one batch member, from the recorded states."""
-    from plant.robust import lyapunov
-    from plant.sensing import clearances, obstacle_positions
+    """Derived series and metrics of one member, from its recorded states (by the kernels)."""
+    from plant.kernels import loop as k_loop
+    from plant.sensing import obstacle_positions
 
-    stop = int(monitor.stop_index[member]) + 1
-    t = np.asarray(monitor.times[:stop], dtype=float)
-    x = np.stack([s[member] for s in monitor.states[:stop]]) if stop else np.zeros((0, 8))
-    f = np.stack([s[member] for s in monitor.forces[:stop]]) if stop else np.zeros((0, 2))
-    ctl = loop.control(x, f)
-    reading = loop.sense(t, x)
-    n_obs = len(loop.obstacles)
-    per_obstacle = (
-        clearances(loop.arm, x[:, 0:2], loop.obstacles, t, half_width=loop.half_width).min(axis=-2)
-        if n_obs
-        else np.zeros((len(t), 0))
-    )
-    e = x[:, 0:2] - np.asarray(loop.q_goal)
+    stop = int(monitor.stop_index[0]) + 1
+    t = np.ascontiguousarray(monitor.times[:stop], dtype=float)
+    x = np.stack([s[0] for s in monitor.states[:stop]]) if stop else np.zeros((0, 8))
+    f = np.stack([s[0] for s in monitor.forces[:stop]]) if stop else np.zeros((0, 2))
+    x, f = np.ascontiguousarray(x), np.ascontiguousarray(f)
+    k, n_obs = len(t), len(loop.obstacles)
+    signals = np.empty((k, 12))  # u, I_d, İ_d, a, η, γ_2 per joint
+    k_loop.record(row, x, f, signals)
+    d, nearest, clearance = np.empty((k, 2)), np.empty((k, 2), dtype=np.intp), np.empty(k)
+    k_loop.observe(row, np.full(2, np.nan), t, x, d, nearest, clearance, np.empty((k, 2)))
+    per_link = np.empty((k, 2, n_obs))
+    k_loop.obstacle_clearances(row, t, x, per_link)
+    lyapunov = np.empty(k)
+    a, eta = np.ascontiguousarray(signals[:, 6:8]), np.ascontiguousarray(signals[:, 8:10])
+    k_loop.lyapunov(row, x, a, eta, lyapunov)
     result = SimResult(
         time=t,
         q=x[:, 0:2].copy(),
         qd=x[:, 2:4].copy(),
         current=x[:, 4:6].copy(),
-        i_d=ctl.i_d,
-        voltage=ctl.voltage,
+        i_d=signals[:, 2:4].copy(),
+        voltage=signals[:, 0:2].copy(),
         f_art=f,
-        d=reading.d,
-        e=e,
-        lyapunov=lyapunov(x[:, 0:2], ctl.a, ctl.eta, arm=loop.arm, motors=loop.motors),
-        clearance=reading.clearance,
-        obstacles=obstacle_positions(loop.obstacles, t).reshape(len(t), n_obs, 2),
-        obstacle_clearance=per_obstacle,
-        status=monitor.status[member],
-        message=monitor.message[member],
+        d=d,
+        e=x[:, 0:2] - np.asarray(loop.q_goal),
+        lyapunov=lyapunov,
+        clearance=clearance,
+        obstacles=obstacle_positions(loop.obstacles, t).reshape(k, n_obs, 2),
+        obstacle_clearance=per_link.min(axis=1) if n_obs else np.zeros((k, 0)),
+        status=monitor.status[0],
+        message=monitor.message[0],
         scenario_name=scenario.name,
         metrics=_placeholder_metrics(),
     )

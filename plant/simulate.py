@@ -1,75 +1,53 @@
 """Running the closed loop of the RLED arm: the entry points.
 
-The state ``x (B, 8) = [q, q̇, I, z]`` (one row per batch member), the right-hand side and the
-batches of different plants are described in :mod:`plant.loop`; the continuous mode's runs live
-in :mod:`plant.continuous`, the digital mode (``controller.rate`` set) in :mod:`plant.digital`;
-the statuses a run stops with in :mod:`plant.monitor`; the results and metrics in
-:mod:`plant.results`. Every public name of
-those modules that users import from here (``ClosedLoop``, ``SimResult``, ``check_digital``, ...)
-is re-exported.
+Every run goes through the kernels of :mod:`plant.kernels` (one implementation of the closed
+loop): :func:`simulate` runs one scenario, :func:`simulate_batch` copies of it from different
+initial states, :func:`simulate_members` scenarios that differ in anything but the simulation
+settings. A batch is a loop over rows, each with its own parameters and its own solver
+(:class:`plant.runner.RowRun`), run on all cores (threads: the kernels release the GIL), so a
+member gives the same bits alone and in any batch.
 
 Continuous mode (``controller.rate: null``, the paper's analysis): the robust controller is part
-of the right-hand side. The fuzzy planner is sampled at ``planner.rate`` (zero-order hold): each
-planner interval is integrated by the solver ``simulation.method`` — RADAU5 by default
-(:class:`plant.integrate.StackedRadau`: Radau IIA of order 5 whose three stages go through the
-closed loop as three rows of one call), RODAS4 (:class:`plant.integrate.MemberRosenbrock`), or
-one of scipy's :class:`~scipy.integrate.OdeSolver` classes (BDF, LSODA, Radau, ...) — driven
-step by step so that each restart gets the previous interval's step size as ``first_step``.
-With ``planner.rate: null`` the planner is evaluated inside the right-hand side too. The
-Jacobian is a forward difference whose 9 rows (the state and its 8 perturbations, for the whole
-batch) go through the closed loop in one call.
-
-In a batch (:func:`simulate_batch`) a member that stops at the goal or in a collision is no
-longer recorded but goes on being integrated, so that the solver keeps its history (a restart
-costs a stiff solver dozens of small steps); a diverged member is frozen and the solver
-restarted without it; a failed solver step stops every member.
-
-Batches (``simulation.batch_method``): by default a batch of two or more members is integrated
-by RODAS4 on per-member steps (:mod:`plant.integrate`): each member keeps its own time, step
-size and error control while every right-hand-side call evaluates all of them, so a member's
-result is bit for bit the one it has alone with ``method: RODAS4``, and one member's kinks do not
-cut the others' steps. ``batch_method: method`` integrates the flattened batch with ``method``
-on one shared step instead (what the members' results then depend on: the whole batch).
-Members may differ in their true plant (:func:`simulate_members`, :class:`plant.loop.Members`).
+of the right-hand side, integrated by RADAU5 (:mod:`plant.kernels.radau`); the fuzzy planner is
+evaluated inside the right-hand side, or sampled at ``planner.rate`` with a zero-order hold (the
+solver restarts at each sample: the force jumps there). Digital mode (``controller.rate`` set,
+:mod:`plant.digital`): the controller is sampled too, the plant integrated by ETDRK4 substeps.
 
 Cost: the stiff modes (current loop ``(R + K_P + ρ₂²/ε₂)/L`` ≈ 8,000 1/s, the robust damping
-``M⁻¹ρ₁²/ε₁`` up to ≈ 1,000 1/s) make an explicit method useless. Right-hand-side calls per
-simulated second on the paper's case with the planner inside the right-hand side, and the
-largest joint-angle deviation from a reference run (BDF at rtol 1e-9), at ``atol = rtol/100``
-(``benchmarks/tolerance_study.py``): RADAU5 240 calls/s at rtol 1e-5 (4e-7 rad), 390 at 1e-6
-(3e-8 rad); BDF 660 at 1e-6 (1.4e-6 rad); RODAS4 840 at 1e-5 (9e-8 rad) — but for a batch they
-are calls for every member at once, each on its own steps. A 100-Hz zero-order-held planner
-costs ~10x more: each sample restarts the solver and its force step excites the current loop,
-which must be resolved again.
+``M⁻¹ρ₁²/ε₁`` up to ≈ 1,000 1/s) make an explicit method useless. RADAU5 takes ~240
+right-hand-side calls per simulated second of the paper's case at rtol 1e-5
+(``benchmarks/tolerance_study.py``), a few microseconds each.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import threading
 import time as _time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
-from plant.continuous import _ContinuousRun, _MemberRun
-from plant.digital import _run_digital, check_digital
+from plant.digital import check_digital
 
 # STATE_NAMES, compute_metrics: public but not in __all__, re-exported by the ``X as X`` form
 from plant.loop import STATE_NAMES as STATE_NAMES
 from plant.loop import (
     ClosedLoop,
     Disturbance,
-    Members,
     SimulationConfigError,
     initial_state,
     initial_states,
 )
-from plant.monitor import _Counter, _healthy, _Monitor
+from plant.monitor import _healthy
 from plant.results import Metrics, SimResult, _assemble
 from plant.results import compute_metrics as compute_metrics
+from plant.runner import RowRun
 
 if TYPE_CHECKING:
     from plant.planner import FuzzyPlanner
@@ -78,7 +56,6 @@ if TYPE_CHECKING:
 __all__ = [
     "ClosedLoop",
     "Disturbance",
-    "Members",
     "Metrics",
     "SimResult",
     "SimulationConfigError",
@@ -137,11 +114,10 @@ def simulate_batch(
     duration: float | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> list[SimResult]:
-    """Run B copies of a scenario's closed loop together, from different initial states.
+    """Run B copies of a scenario's closed loop, from different initial states, on all cores.
 
-    The copies share one integrator (one step-size sequence, a block-diagonal Jacobian): each
-    right-hand-side call evaluates the whole batch at once. A member that stops (goal,
-    collision, divergence) is frozen while the others go on.
+    Each copy is a row of its own (its own solver and step sizes, see :mod:`plant.runner`): a
+    copy's result is bit for bit the one it has alone.
 
     Parameters
     ----------
@@ -158,7 +134,7 @@ def simulate_batch(
     Returns
     -------
     list of SimResult
-        One per member; ``rhs_calls`` and ``wall_time_s`` are those of the whole batch.
+        One per member; ``wall_time_s`` is that of the whole batch.
 
     Raises
     ------
@@ -185,7 +161,7 @@ def simulate_batch(
             raise SimulationConfigError(
                 f"initial_states: expected finite states of shape (B, 8), got shape {x0.shape}"
             )
-    return _run(loop, [scenario] * x0.shape[0], x0, t_end, progress, started)
+    return _run([loop] * x0.shape[0], [scenario] * x0.shape[0], x0, t_end, progress, started)
 
 
 def simulate_members(
@@ -195,15 +171,11 @@ def simulate_members(
     progress: Callable[[float], None] | None = None,
     planner: FuzzyPlanner | None = None,
 ) -> list[SimResult]:
-    """Run B scenarios that differ in their true plant, obstacles or start, as one batch.
+    """Run B scenarios as one batch, on all cores.
 
-    The members may differ in their true link masses and payload, their motors' ``R`` and
-    ``L``, their obstacles and their start (:meth:`ClosedLoop.from_scenarios` lists the
-    fields); the controller, its nominal model, the planner, the goal and the simulation
-    settings are shared. As in :func:`simulate_batch`, one stiff solver integrates the batch
-    (one step-size sequence, the error norm taken over the whole batch), so a member's result
-    agrees with its own run to the solver's tolerance, not bit for bit, and depends on its
-    batch mates at that level.
+    Each member is a row of its own (its own parameters, solver and step sizes), so it gives
+    the bits it gives alone, whatever its batch mates. Members whose planner section equals the
+    first member's share ``planner`` (compiled once).
 
     Parameters
     ----------
@@ -214,13 +186,13 @@ def simulate_members(
     progress : callable, optional
         Called with the simulated time [s] at every recorded sample.
     planner : FuzzyPlanner, optional
-        An already compiled planner for the shared ruleset (default: compile the first
-        scenario's).
+        An already compiled planner for the members whose planner section is the first
+        member's (default: compile the first scenario's).
 
     Returns
     -------
     list of SimResult
-        One per member, in order; ``rhs_calls`` and ``wall_time_s`` are those of the batch.
+        One per member, in order; ``wall_time_s`` is that of the batch.
 
     Raises
     ------
@@ -238,8 +210,16 @@ def simulate_members(
         raise SimulationConfigError("simulate_members: expected at least one scenario, got none")
     t_end = _end_time(scenarios[0], duration)
     started = _time.perf_counter()
-    loop = ClosedLoop.from_scenarios(scenarios, planner=planner)
-    return _run(loop, scenarios, initial_states(loop, scenarios), t_end, progress, started)
+    first = scenarios[0]
+    shared = planner if planner is not None else first.build_planner()
+    loops = [
+        ClosedLoop.from_scenario(
+            s, planner=shared if s.planner == first.planner else None
+        )
+        for s in scenarios
+    ]
+    x0 = np.concatenate([initial_state(loop, s) for loop, s in zip(loops, scenarios, strict=True)])
+    return _run(loops, scenarios, x0, t_end, progress, started)
 
 
 def _end_time(scenario: Scenario, duration: float | None) -> float:
@@ -248,37 +228,55 @@ def _end_time(scenario: Scenario, duration: float | None) -> float:
     return float(duration if duration is not None else scenario.simulation.duration)
 
 
+class _Progress:
+    """A batch's progress: the least time every member has recorded, reported as it grows."""
+
+    def __init__(self, callback: Callable[[float], None], batch: int) -> None:
+        self.callback, self.times, self.lock = callback, [0.0] * batch, threading.Lock()
+        self.reported = -math.inf
+
+    def member(self, b: int) -> Callable[[float], None]:
+        def report(t: float) -> None:
+            with self.lock:
+                self.times[b] = t
+                least = min(self.times)
+                if least > self.reported:
+                    self.reported = least
+                    self.callback(least)
+
+        return report
+
+
 def _run(
-    loop: ClosedLoop,
+    loops: Sequence[ClosedLoop],
     scenarios: Sequence[Scenario],
     x0: FloatArray,
     t_end: float,
     progress: Callable[[float], None] | None,
     started: float,
 ) -> list[SimResult]:
-    """Integrate a batch (member ``b`` described by ``scenarios[b]``) and assemble results."""
-    scenario = scenarios[0]
-    monitor = _Monitor(loop, scenario, batch=x0.shape[0])
-    counter = _Counter()
-    if scenario.controller.rate is not None:
-        if loop.members is None:
-            substeps = check_digital(scenario, loop)
-        else:
-            substeps = max(check_digital(s, loop.member(b)) for b, s in enumerate(scenarios))
-        _run_digital(loop, scenario, x0, t_end, monitor, counter, progress, substeps)
-    elif _per_member(scenario, x0.shape[0]):
-        _MemberRun(loop, scenario, x0, t_end, monitor, counter, progress).run()
+    """Run member ``b`` (``loops[b]``, ``scenarios[b]``, from ``x0[b]``); assemble results."""
+    batch = x0.shape[0]
+    substeps = [
+        check_digital(s, loop) if s.controller.rate is not None else 1
+        for loop, s in zip(loops, scenarios, strict=True)
+    ]
+    if batch == 1 or progress is None:
+        reporters: list[Callable[[float], None] | None] = [progress] * batch
     else:
-        _ContinuousRun(loop, scenario, x0, t_end, monitor, counter, progress).run()
-    monitor.finish(monitor.times[-1] if monitor.times else 0.0)
+        tracker = _Progress(progress, batch)
+        reporters = [tracker.member(b) for b in range(batch)]
+    runs = [
+        RowRun(loops[b], scenarios[b], x0[b], t_end, reporters[b], substeps[b])
+        for b in range(batch)
+    ]
+    if batch == 1:
+        runs[0].run()
+    else:
+        with ThreadPoolExecutor(max_workers=min(batch, os.cpu_count() or 1)) as pool:
+            list(pool.map(RowRun.run, runs))
     wall = _time.perf_counter() - started
     return [
-        _assemble(loop.member(b), scenarios[b], monitor, counter.calls, wall, member=b)
-        for b in range(x0.shape[0])
+        _assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall)
+        for b, run in enumerate(runs)
     ]
-
-
-def _per_member(scenario: Scenario, batch: int) -> bool:
-    """Whether the continuous mode runs on per-member RODAS4 steps."""
-    sim = scenario.simulation
-    return sim.method == "RODAS4" or (batch > 1 and sim.batch_method == "RODAS4")

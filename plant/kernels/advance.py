@@ -1,0 +1,122 @@
+"""The continuous mode's inner loop: RADAU5 steps until a block of outputs is covered.
+
+One call of :func:`advance` takes many steps, samples the output times each step covers from
+its collocation polynomial, holds the planner's force between its samples when the planner has
+a rate (the solver restarts at each: the right-hand side jumps there), and returns at the first
+of: a block of new samples, the end, a failed step, a state outside the absurdity limits, or a
+planner sample whose force must be computed outside the kernels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fuzzyrled.jit import kernel
+from plant.kernels.planner import forces
+from plant.kernels.radau import FAILED, FINISHED, RUNNING, collocation, step
+
+BLOCK, END, FAILURE, UNHEALTHY, PLAN = 0, 1, 2, 3, 4
+"""Why :func:`advance` returned."""
+
+PLANNER = np.dtype([
+    ("period", "f8"), ("next", "f8"), ("index", "i8"), ("in_kernel", "b1"), ("pending", "b1"),
+])  # fmt: skip
+"""The planner's schedule: sample period [s] (0: evaluated inside the right-hand side), the next
+sample's time and index, whether the kernels compute its force (else :data:`PLAN` is returned
+and the caller writes ``held``), and whether a sample is due before the next step."""
+
+
+@kernel
+def _start_interval(row, held, s, y, plan, t_end, tol):
+    """At a planner sample: the held force, the next sample, a restarted solver. False: PLAN."""
+    if not plan.in_kernel and not plan.pending:
+        plan.pending = True
+        return False
+    if plan.in_kernel:
+        f1, f2 = forces(row, y[0], y[1], s.t)[:2]
+        held[0], held[1] = f1, f2
+    plan.pending = False
+    plan.index += 1
+    plan.next = plan.index * plan.period
+    s.t_bound = min(plan.next, t_end) if plan.next < t_end - tol else t_end
+    s.has_f = False  # the right-hand side jumped: a fresh start, the Jacobian kept
+    s.has_q = False
+    s.h_old = s.err_old = math.nan
+    s.status = RUNNING
+    return True
+
+
+@kernel
+def advance(row, held, st, y, work, outputs, samples, sample_forces, limits, plan, t_end,
+            first, block, tol):  # fmt: skip
+    """Step ``y (8,)`` until ``block`` new output samples, the end, or trouble.
+
+    Parameters
+    ----------
+    row : plant.params.Row
+    held : ndarray, shape (2,)
+        The planner's force while it is sampled; NaN: evaluated inside the right-hand side.
+    st : ndarray of plant.kernels.radau.SOLVER, shape (1,)
+        The solver; its ``t_bound`` is the current planner interval's end.
+    y : ndarray, shape (8,)
+        The state, advanced in place.
+    work : plant.params.RadauWork
+    outputs : ndarray, shape (M,)
+        Output times [s]; ``samples (M, 8)`` and ``sample_forces (M, 2)`` receive the states
+        and the held forces at them.
+    limits : ndarray, shape (8,)
+        A state beyond ``±limits`` (or not finite) is unhealthy.
+    plan : ndarray of PLANNER, shape (1,)
+    t_end : float
+        End of the run [s].
+    first : int
+        The next output to sample.
+    block : int
+        Return once this many outputs are sampled.
+    tol : float
+        Time tolerance [s].
+
+    Returns
+    -------
+    (event, next_output, step, step_before)
+        Why it returned (:data:`BLOCK`, :data:`END`, :data:`FAILURE`, :data:`UNHEALTHY`,
+        :data:`PLAN`), one past the last output sampled, and the last two accepted step sizes
+        of this call (-1: none).
+    """
+    s, p = st[0], plan[0]
+    n = y.shape[0]
+    nxt = first
+    last_step, before = -1.0, -1.0
+    while True:
+        if p.period > 0.0 and (p.pending or s.t >= p.next - tol) and s.t < t_end - tol:
+            if not _start_interval(row, held, s, y, p, t_end, tol):
+                return PLAN, nxt, last_step, before
+        # the samples at the interval's start (a planner sample: after its force is known)
+        while nxt < outputs.shape[0] and abs(outputs[nxt] - s.t) <= tol:
+            samples[nxt] = y
+            sample_forces[nxt, 0], sample_forces[nxt, 1] = held[0], held[1]
+            nxt += 1
+        if s.status == FINISHED:
+            return END, nxt, last_step, before
+        if nxt - first >= block:
+            return BLOCK, nxt, last_step, before
+        step(row, held, s, y, work)
+        if s.status == FAILED:
+            return FAILURE, nxt, last_step, before
+        before, last_step = last_step, s.step
+        t = s.t
+        ends_run = s.t_bound >= t_end - tol
+        while nxt < outputs.shape[0] and outputs[nxt] < t - tol:
+            collocation(work, (outputs[nxt] - s.t_old) / s.h_old, samples[nxt])
+            sample_forces[nxt, 0], sample_forces[nxt, 1] = held[0], held[1]
+            nxt += 1
+        for k in range(n):
+            if not abs(y[k]) <= limits[k]:
+                return UNHEALTHY, nxt, last_step, before
+        if s.status == FINISHED and not ends_run:
+            s.status = RUNNING  # the end of a planner interval, not of the run
+            s.t = s.t_bound
+        if not math.isfinite(s.t):
+            return FAILURE, nxt, last_step, before

@@ -1,0 +1,144 @@
+"""The digital mode: a sampled controller, its voltage held, the plant integrated by ETDRK4.
+
+At every controller sample ``t_k = k T_s`` (the kernel :func:`advance_digital`): the planner's
+force is refreshed when a planner sample is due, the output is recorded when one is due, the
+controller's voltage is computed and held, the plant ``[q, q̇, I]`` is integrated over the sample
+with ``substeps`` steps of the exponential Runge-Kutta scheme ETDRK4 (Cox & Matthews 2002; the
+stiff linear part ``−(R/L) I`` of the armature circuit integrated exactly, the coefficients
+``coeffs`` from :func:`plant.digital.etd_coefficients`), and the filter state takes its exact
+discretisation ``z ← I_d + (z − I_d) e^{−T_s/τ_f}``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fuzzyrled.jit import kernel
+from plant.kernels.control import control
+from plant.kernels.loop import plant_rate
+from plant.kernels.planner import forces
+
+BLOCK, END, UNHEALTHY, PLAN = 0, 1, 3, 4
+"""Why :func:`advance_digital` returned (the codes of :mod:`plant.kernels.advance`)."""
+
+DIGITAL = np.dtype([
+    ("k", "i8"), ("n_samples", "i8"), ("ts", "f8"), ("substeps", "i8"), ("decay", "f8"),
+    ("plan_period", "f8"), ("next_plan", "f8"), ("out_period", "f8"), ("next_out", "f8"),
+    ("in_kernel", "b1"), ("pending", "b1"), ("calls", "i8"),
+])  # fmt: skip
+"""The digital run's scalars: the next controller sample ``k`` of ``n_samples``, ``T_s`` [s],
+plant substeps per sample, the filter's decay per sample, the planner's period (0: at every
+controller sample) and next sample time, the output period and next time, whether the kernels
+compute the planner's force (else :data:`PLAN` is returned and the caller writes ``held``),
+whether a planner sample waits for it, and plant-rate calls so far."""
+
+
+@kernel
+def _nonlinear(row, t, y, u1, u2, lam, out):
+    """``N(t, y) = f(t, y) − λ y``: the plant rate less its stiff linear part."""
+    plant_rate(row, t, y, u1, u2, out)
+    for k in range(6):
+        out[k] -= lam[k] * y[k]
+
+
+@kernel
+def etdrk4_step(row, t, h, y, u1, u2, coeffs, out):
+    """One ETDRK4 substep of the plant ``y (6,)`` over ``h`` with the voltage ``u`` held."""
+    e, e2, q, f1, f2, f3, lam = coeffs
+    nv, na, nb, nc = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    a, b, c = np.empty(6), np.empty(6), np.empty(6)
+    _nonlinear(row, t, y, u1, u2, lam, nv)
+    for k in range(6):
+        a[k] = e2[k] * y[k] + q[k] * nv[k]
+    _nonlinear(row, t + h / 2, a, u1, u2, lam, na)
+    for k in range(6):
+        b[k] = e2[k] * y[k] + q[k] * na[k]
+    _nonlinear(row, t + h / 2, b, u1, u2, lam, nb)
+    for k in range(6):
+        c[k] = e2[k] * a[k] + q[k] * (2 * nb[k] - nv[k])
+    _nonlinear(row, t + h, c, u1, u2, lam, nc)
+    for k in range(6):
+        out[k] = e[k] * y[k] + f1[k] * nv[k] + 2 * f2[k] * (na[k] + nb[k]) + f3[k] * nc[k]
+
+
+@kernel
+def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, limits, first,
+                    block, tol, bad):  # fmt: skip
+    """Run controller samples on ``x (8,)`` until ``block`` outputs, the end, or trouble.
+
+    Parameters
+    ----------
+    row : plant.params.Row
+    held : ndarray, shape (2,)
+        The planner's force in effect (written here when the kernels compute it).
+    st : ndarray of DIGITAL, shape (1,)
+    x : ndarray, shape (8,)
+        The state at sample ``st.k``, advanced in place.
+    coeffs : tuple of ndarray, each shape (6,)
+        ETDRK4's ``(e^{λh}, e^{λh/2}, Q, f1, f2, f3, λ)`` per plant component.
+    times, samples, sample_forces : ndarray, shapes (M,), (M, 8), (M, 2)
+        The recorded outputs: time, state and force in effect.
+    limits : ndarray, shape (8,)
+        A state beyond ``±limits`` (or not finite) is unhealthy.
+    first : int
+        The next output index.
+    block : int
+        Return once this many outputs are recorded.
+    tol : float
+        Time tolerance [s].
+    bad : ndarray, shape (8,)
+        Receives the unhealthy state (``x`` keeps the last healthy one).
+
+    Returns
+    -------
+    (event, next_output)
+    """
+    s = st[0]
+    m = first
+    y = np.empty(6)
+    y_new = np.empty(6)
+    while True:
+        if m - first >= block:
+            return BLOCK, m
+        t = s.k * s.ts
+        if t >= s.next_plan - tol or s.pending:
+            if s.in_kernel:
+                f1, f2 = forces(row, x[0], x[1], t)[:2]
+                held[0], held[1] = f1, f2
+            elif not s.pending:
+                s.pending = True
+                return PLAN, m
+            s.pending = False
+            while s.next_plan <= t + tol and s.plan_period > 0.0:
+                s.next_plan += s.plan_period
+        if t >= s.next_out - tol or s.k == s.n_samples:
+            times[m] = t
+            samples[m] = x
+            sample_forces[m, 0], sample_forces[m, 1] = held[0], held[1]
+            m += 1
+            while s.next_out <= t + tol:
+                s.next_out += s.out_period
+        if s.k == s.n_samples:
+            return END, m
+        u1, u2, id1, id2, _, _, _, _, _, _, _, _ = control(row.controller, x, held[0], held[1])
+        h = s.ts / s.substeps
+        for k in range(6):
+            y[k] = x[k]
+        for j in range(s.substeps):
+            etdrk4_step(row, t + j * h, h, y, u1, u2, coeffs, y_new)
+            y[:] = y_new
+        s.calls += 4 * s.substeps
+        healthy = True
+        for k in range(6):
+            bad[k] = y[k]
+            if not abs(y[k]) <= limits[k]:
+                healthy = False
+        bad[6] = id1 + (x[6] - id1) * s.decay
+        bad[7] = id2 + (x[7] - id2) * s.decay
+        for k in range(6, 8):
+            if not abs(bad[k]) <= limits[k]:
+                healthy = False
+        if not healthy:
+            return UNHEALTHY, m
+        x[:] = bad
+        s.k += 1

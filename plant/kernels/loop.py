@@ -1,0 +1,123 @@
+"""The closed loop of one row: its right-hand side and what is recorded at a sample.
+
+State ``x (8,) = [q1, q2, q̇1, q̇2, I1, I2, z1, z2]``: joint angles [rad] and velocities
+[rad/s], armature currents [A], and the state ``z`` [A] of the filter that gives ``İ_d``. A row
+is a :class:`plant.params.Row`: its true arm and motors, its controller (with the nominal
+model), disturbances, sensor, obstacles and planner tables::
+
+    q̈ = M⁻¹(τ − C q̇ − G − F − τ_d),  τ = N K_T I        (kernels.arm, kernels.motor)
+    İ = (u_e − u_d − R I − N K_e q̇)/L
+    ż = İ_d = (I_d − z)/τ_f                               (kernels.control)
+
+with ``τ_d = A_τ sin(2π f_τ t)`` and ``u_d = A_u sin(2π f_u t)`` per joint.
+"""
+
+from __future__ import annotations
+
+import math
+
+from fuzzyrled.jit import kernel
+from plant.kernels import arm as arm_k
+from plant.kernels import motor as motor_k
+from plant.kernels.control import control
+from plant.kernels.geometry import clearance, link_obstacle, links
+from plant.kernels.planner import forces
+
+_TWO_PI = 2.0 * math.pi
+
+
+@kernel
+def disturbance(dist, t):
+    """``(τ_d1, τ_d2, u_d1, u_d2)`` at time ``t`` [s]."""
+    return (
+        dist.torque_amplitude[0] * math.sin(_TWO_PI * dist.torque_frequency[0] * t),
+        dist.torque_amplitude[1] * math.sin(_TWO_PI * dist.torque_frequency[1] * t),
+        dist.voltage_amplitude[0] * math.sin(_TWO_PI * dist.voltage_frequency[0] * t),
+        dist.voltage_amplitude[1] * math.sin(_TWO_PI * dist.voltage_frequency[1] * t),
+    )
+
+
+@kernel
+def plant_rate(row, t, y, u1, u2, out):
+    """Derivative of the plant ``y = [q, q̇, I]`` (``y[:6]``) under voltage ``u``, into ``out``."""
+    tau_d1, tau_d2, u_d1, u_d2 = disturbance(row.disturbance, t)
+    tau1, tau2 = motor_k.torque(row.motor, y[4], y[5])
+    acc1, acc2 = arm_k.forward_dynamics(
+        row.arm, y[0], y[1], y[2], y[3], tau1 - tau_d1, tau2 - tau_d2
+    )
+    di1, di2 = motor_k.current_rate(row.motor, y[4], y[5], y[2], y[3], u1, u2, u_d1, u_d2)
+    out[0], out[1], out[2], out[3], out[4], out[5] = y[2], y[3], acc1, acc2, di1, di2
+
+
+@kernel
+def rate(row, t, x, f1, f2, out):
+    """Continuous closed-loop derivative ``out (8,)`` at ``x (8,)``, ``t`` with force ``f``."""
+    u1, u2, _, _, idr1, idr2, _, _, _, _, _, _ = control(row.controller, x, f1, f2)
+    plant_rate(row, t, x, u1, u2, out)
+    out[6], out[7] = idr1, idr2
+
+
+@kernel
+def rates(row, held, times, states, out):
+    """:func:`rate` of every state ``states (R, 8)`` at ``times (R,)`` into ``out (R, 8)``.
+
+    The planner's force is ``held (2,)`` when it holds numbers (a sampled planner), else it is
+    evaluated at each state. A state with a non-finite entry gets NaN.
+    """
+    for r in range(states.shape[0]):
+        x = states[r]
+        finite = True
+        for k in range(8):
+            if not math.isfinite(x[k]):
+                finite = False
+        if not finite:
+            out[r, :] = math.nan
+            continue
+        if held[0] == held[0]:
+            f1, f2 = held[0], held[1]
+        else:
+            f1, f2 = forces(row, x[0], x[1], times[r])[:2]
+        rate(row, times[r], x, f1, f2, out[r])
+
+
+@kernel
+def observe(row, held, times, states, d, nearest, clearance, force):
+    """Readings and forces at output samples ``states (K, 8)``, ``times (K,)``."""
+    for k in range(states.shape[0]):
+        x = states[k]
+        f1, f2, d1, d2, k1, k2, c = forces(row, x[0], x[1], times[k])
+        d[k, 0], d[k, 1], nearest[k, 0], nearest[k, 1], clearance[k] = d1, d2, k1, k2, c
+        if held[0] == held[0]:
+            f1, f2 = held[0], held[1]
+        force[k, 0], force[k, 1] = f1, f2
+
+
+@kernel
+def record(row, states, forces_in, out):
+    """Controller signals at samples: ``out (K, 12)`` = :func:`plant.kernels.control.control`."""
+    for k in range(states.shape[0]):
+        values = control(row.controller, states[k], forces_in[k, 0], forces_in[k, 1])
+        for j in range(12):
+            out[k, j] = values[j]
+
+
+@kernel
+def obstacle_clearances(row, times, states, out):
+    """Clearance of each link to each obstacle at samples: ``out (K, 2, n)`` [m]."""
+    sensor, obstacles = row.sensor, row.obstacles
+    for k in range(states.shape[0]):
+        u1x, u1y, u2x, u2y = links(sensor.l1, sensor.l2, states[k, 0], states[k, 1])
+        for i in range(obstacles.shape[0]):
+            d1 = link_obstacle(obstacles[i], 0.0, 0.0, u1x, u1y, times[k])[0]
+            d2 = link_obstacle(obstacles[i], u1x, u1y, u2x, u2y, times[k])[0]
+            out[k, 0, i] = clearance(obstacles[i], d1, sensor.half_width, times[k])
+            out[k, 1, i] = clearance(obstacles[i], d2, sensor.half_width, times[k])
+
+
+@kernel
+def lyapunov(row, states, a, eta, out):
+    """``V = ½ aᵀ M(q) a + ½ ηᵀ L η`` [J] at samples (the true arm and motors)."""
+    ell = row.motor.inductance
+    for k in range(states.shape[0]):
+        kinetic = arm_k.kinetic_energy(row.arm, states[k, 1], a[k, 0], a[k, 1])
+        out[k] = kinetic + 0.5 * (ell[0] * eta[k, 0] * eta[k, 0] + ell[1] * eta[k, 1] * eta[k, 1])

@@ -1,0 +1,338 @@
+"""RADAU5 for the closed loop of one row: step, dense output, and many steps per call.
+
+Radau IIA of order 5 (Hairer & Wanner, *Solving Ordinary Differential Equations II*, §IV.8; the
+scheme and step-size control of :class:`scipy.integrate.Radau`): three collocation stages at
+``c = ((4 − √6)/10, (4 + √6)/10, 1)`` solved by simplified Newton iterations with a frozen
+forward-difference Jacobian, an embedded third-order error estimate filtered through
+``(μ/h − J)⁻¹``, and a predictive step-size controller. The solver's scalars live in one record
+of dtype :data:`SOLVER` (a one-element structured array, changed in place), its arrays in a
+:class:`plant.params.RadauWork`. The right-hand side is :func:`plant.kernels.loop.rates` of the
+row, with the planner's force ``held (2,)`` when it is sampled (NaN: evaluated at each state).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fuzzyrled.jit import kernel
+from plant.kernels.loop import rates
+
+_S6 = 6.0**0.5
+C = np.array([(4.0 - _S6) / 10.0, (4.0 + _S6) / 10.0, 1.0])
+"""Stage abscissae."""
+A = np.array([
+    [(88.0 - 7.0 * _S6) / 360.0, (296.0 - 169.0 * _S6) / 1800.0, (-2.0 + 3.0 * _S6) / 225.0],
+    [(296.0 + 169.0 * _S6) / 1800.0, (88.0 + 7.0 * _S6) / 360.0, (-2.0 - 3.0 * _S6) / 225.0],
+    [(16.0 - _S6) / 36.0, (16.0 + _S6) / 36.0, 1.0 / 9.0],
+])  # fmt: skip
+"""The Butcher matrix."""
+E = np.array([-13.0 - 7.0 * _S6, -13.0 + 7.0 * _S6, -1.0]) / 3.0
+"""Weights of the embedded error estimate."""
+MU_REAL = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)
+"""The real eigenvalue of ``A⁻¹``."""
+P = np.linalg.inv(np.array([C, C**2, C**3]))
+"""Collocation polynomial ``y₀ + Σ_k Q_k x^k`` through the stages: ``Q = Zᵀ P``."""
+MAXITER = 6
+_SQRT_EPS = 1.4901161193847656e-08
+
+SOLVER = np.dtype([
+    ("t", "f8"), ("t_bound", "f8"), ("h", "f8"), ("h_old", "f8"), ("err_old", "f8"),
+    ("inverted_at", "f8"), ("t_old", "f8"), ("has_f", "b1"), ("jac_current", "b1"),
+    ("has_q", "b1"), ("rtol", "f8"), ("atol", "f8"), ("newton_tol", "f8"), ("calls", "i8"),
+    ("step", "f8"), ("status", "i8"),
+])  # fmt: skip
+"""The solver's scalars: time, end, next and last step sizes, the last error, the step size the
+inverses were made for (NaN: none), the last step's start, flags (f at ``y`` known, Jacobian
+current, a collocation polynomial exists), tolerances, right-hand-side calls (a stacked call
+counts once), the last accepted step and the status (:data:`RUNNING`, ...)."""
+RUNNING, FINISHED, FAILED = 0, 1, 2
+
+
+def new_solver(t0: float, t_bound: float, rtol: float, atol: float) -> np.ndarray:
+    """A fresh :data:`SOLVER` record (a one-element array) for a run from ``t0`` to ``t_bound``."""
+    st = np.zeros(1, dtype=SOLVER)
+    s = st[0]
+    s["t"], s["t_bound"], s["t_old"] = t0, t_bound, t0
+    s["h_old"] = s["err_old"] = s["inverted_at"] = math.nan
+    s["rtol"], s["atol"] = rtol, atol
+    s["newton_tol"] = max(10 * np.finfo(float).eps / rtol, min(0.03, rtol**0.5))
+    return st
+
+
+@kernel
+def _call(row, held, s, times, states, out):
+    s.calls += 1
+    rates(row, held, times, states, out)
+
+
+@kernel
+def linearise(row, held, s, y, work):
+    """``f`` (unless known) and ``∂f/∂y`` by forward differences, in one stacked call."""
+    n = y.shape[0]
+    states = np.empty((n + 1, n))
+    dy = np.empty(n)
+    for k in range(n):
+        dy[k] = _SQRT_EPS * max(abs(y[k]), 1.0)
+    for r in range(n + 1):
+        states[r] = y
+    for k in range(n):
+        states[1 + k, k] += dy[k]
+    times = np.full(n + 1, s.t)
+    out = np.empty((n + 1, n))
+    _call(row, held, s, times, states, out)
+    if not s.has_f:
+        work.f[:] = out[0]
+        s.has_f = True
+    for i in range(n):
+        for k in range(n):
+            work.jac[i, k] = (out[1 + k, i] - out[0, i]) / dy[k]
+    s.jac_current = True
+    s.inverted_at = math.nan
+
+
+@kernel
+def invert(a, out):
+    """``out = a⁻¹`` by Gauss-Jordan elimination with partial pivoting (``a`` is overwritten).
+
+    A singular matrix gives NaN: the Newton iteration then fails and the step is cut.
+    """
+    n = a.shape[0]
+    out[:, :] = 0.0
+    for k in range(n):
+        out[k, k] = 1.0
+    for col in range(n):
+        pivot, best = col, abs(a[col, col])
+        for r in range(col + 1, n):
+            if abs(a[r, col]) > best:
+                pivot, best = r, abs(a[r, col])
+        if not best > 0.0:
+            out[:, :] = math.nan
+            return
+        if pivot != col:
+            for c in range(n):
+                a[col, c], a[pivot, c] = a[pivot, c], a[col, c]
+                out[col, c], out[pivot, c] = out[pivot, c], out[col, c]
+        d = a[col, col]
+        for c in range(n):
+            a[col, c] /= d
+            out[col, c] /= d
+        for r in range(n):
+            if r != col:
+                factor = a[r, col]
+                if factor != 0.0:
+                    for c in range(n):
+                        a[r, c] -= factor * a[col, c]
+                        out[r, c] -= factor * out[col, c]
+
+
+@kernel
+def _matrices(s, work, h):
+    """``(I − h A ⊗ J)⁻¹`` and ``(μ/h − J)⁻¹`` for step size ``h`` (kept while ``h`` holds)."""
+    if s.inverted_at == h:
+        return
+    jac = work.jac
+    n = jac.shape[0]
+    big = np.empty((3 * n, 3 * n))
+    for i in range(3):
+        for j in range(3):
+            for k in range(n):
+                for m in range(n):
+                    big[i * n + k, j * n + m] = (1.0 if i == j and k == m else 0.0) - h * (
+                        A[i, j] * jac[k, m]
+                    )
+    invert(big, work.big_inv)
+    real = np.empty((n, n))
+    mu = MU_REAL / h
+    for k in range(n):
+        for m in range(n):
+            real[k, m] = (mu if k == m else 0.0) - jac[k, m]
+    invert(real, work.real_inv)
+    s.inverted_at = h
+
+
+@kernel
+def _rms(v, scale):
+    """RMS of ``v (m, n) / scale (n,)`` over every entry; inf if it is not finite."""
+    total = 0.0
+    m, n = v.shape
+    for i in range(m):
+        for k in range(n):
+            w = v[i, k] / scale[k]
+            total += w * w
+    out = math.sqrt(total / (m * n))
+    return out if math.isfinite(out) else math.inf
+
+
+@kernel
+def matvec(a, v, out):
+    """``out = a v``, each entry summed left to right."""
+    for i in range(a.shape[0]):
+        acc = 0.0
+        for k in range(a.shape[1]):
+            acc += a[i, k] * v[k]
+        out[i] = acc
+
+
+@kernel
+def _newton(row, held, s, h, y0, z, need_f, work):
+    """Simplified Newton iterations on ``z (3, n)``; returns (converged, iterations, rate)."""
+    n = y0.shape[0]
+    t = s.t
+    scale = np.empty(n)
+    for k in range(n):
+        scale[k] = s.atol + abs(y0[k]) * s.rtol
+    times = np.empty(4)
+    for i in range(3):
+        times[i] = t + C[i] * h
+    times[3] = t
+    states = np.empty((4, n))
+    out = np.empty((4, n))
+    residual = np.empty(3 * n)
+    dz = np.empty((3, n))
+    rate = math.nan
+    old = math.nan
+    for it in range(MAXITER):
+        for i in range(3):
+            for k in range(n):
+                states[i, k] = y0[k] + z[i, k]
+        if need_f:  # f at the step's start rides along as a fourth row
+            states[3] = y0
+            _call(row, held, s, times, states, out)
+            work.f[:] = out[3]
+            s.has_f = True
+            need_f = False
+        else:
+            _call(row, held, s, times[:3], states[:3], out[:3])
+        for i in range(3):
+            for k in range(n):
+                if not math.isfinite(out[i, k]):
+                    return False, it + 1, rate
+        for i in range(3):
+            for k in range(n):
+                acc = A[i, 0] * out[0, k] + A[i, 1] * out[1, k] + A[i, 2] * out[2, k]
+                residual[i * n + k] = h * acc - z[i, k]
+        matvec(work.big_inv, residual, dz.reshape(3 * n))  # stage-major, as the residual
+        norm = _rms(dz, scale)
+        if old == old:
+            rate = norm / old
+            if rate >= 1.0 or rate ** (MAXITER - it) / (1.0 - rate) * norm > s.newton_tol:
+                return False, it + 1, rate
+        for i in range(3):
+            for k in range(n):
+                z[i, k] += dz[i, k]
+        if norm == 0.0 or (rate == rate and rate / (1.0 - rate) * norm < s.newton_tol):
+            return True, it + 1, rate
+        old = norm
+    return False, MAXITER, rate
+
+
+@kernel
+def collocation(work, x, out):
+    """The last step's collocation polynomial ``y_old + Σ_k q_k x^k`` at ``x`` (step units)."""
+    q, y_old = work.q, work.y_old
+    x2, x3 = x * x, math.pow(x, 3.0)
+    for k in range(y_old.shape[0]):
+        out[k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
+
+
+@kernel
+def _factor(s, h, err):
+    if s.err_old != s.err_old or s.h_old != s.h_old or err == 0.0:
+        multiplier = 1.0
+    else:
+        multiplier = h / s.h_old * (s.err_old / err) ** 0.25
+    return min(1.0, multiplier) * err**-0.25 if err > 0.0 else math.inf
+
+
+@kernel
+def step(row, held, s, y, work):
+    """One accepted RADAU5 step of ``y (n,)`` in place (or ``s.status = FAILED``)."""
+    n = y.shape[0]
+    t = s.t
+    h = min(s.h, s.t_bound - t)
+    need_f = not s.has_f
+    rejected = False
+    z = np.empty((3, n))
+    y0 = y.copy()
+    y1 = np.empty(n)
+    g = np.empty(n)
+    error = np.empty((1, n))
+    scale = np.empty(n)
+    ze = np.empty(n)
+    state = np.empty((1, n))
+    f_e = np.empty((1, n))
+    tt = np.empty(1)
+    n_iter = 0
+    rate = math.nan
+    err = 0.0
+    safety = 0.0
+    while True:
+        if h < 16.0 * np.spacing(max(abs(t), 1.0)):
+            s.status = FAILED
+            s.step = h
+            return
+        if not s.has_q or s.h_old != s.h_old:
+            z[:, :] = 0.0
+        else:  # the previous step's polynomial extrapolated
+            for c in range(3):
+                collocation(work, (t + h * C[c] - s.t_old) / s.h_old, z[c])
+                for k in range(n):
+                    z[c, k] -= y0[k]
+        _matrices(s, work, h)
+        converged, n_iter, rate = _newton(row, held, s, h, y0, z, need_f, work)
+        need_f = not s.has_f
+        if not converged:
+            if not s.jac_current:
+                linearise(row, held, s, y0, work)
+            else:
+                h *= 0.5
+                s.inverted_at = math.nan
+            continue
+        _matrices(s, work, h)
+        f = work.f
+        for k in range(n):
+            y1[k] = y0[k] + z[2, k]
+            ze[k] = (E[0] * z[0, k] + E[1] * z[1, k] + E[2] * z[2, k]) / h
+            g[k] = f[k] + ze[k]
+            scale[k] = s.atol + max(abs(y0[k]), abs(y1[k])) * s.rtol
+        matvec(work.real_inv, g, error[0])
+        err = _rms(error, scale)
+        safety = 0.9 * (2 * MAXITER + 1) / (2 * MAXITER + n_iter)
+        if rejected and err > 1.0:
+            for k in range(n):
+                state[0, k] = y0[k] + error[0, k]
+            tt[0] = t
+            _call(row, held, s, tt, state, f_e)
+            for k in range(n):
+                g[k] = f_e[0, k] + ze[k]
+            matvec(work.real_inv, g, error[0])
+            err = _rms(error, scale)
+        if err <= 1.0:
+            break
+        h *= max(0.2, safety * _factor(s, h, err))
+        s.inverted_at = math.nan
+        rejected = True
+    recompute = n_iter > 2 and rate == rate and rate > 1e-3
+    factor = min(10.0, safety * _factor(s, h, err))
+    if not recompute and factor < 1.2:
+        factor = 1.0
+    s.h_old, s.err_old = h, err
+    s.t_old = t
+    work.y_old[:] = y0
+    for j in range(3):
+        for k in range(n):
+            work.q[j, k] = z[0, k] * P[0, j] + z[1, k] * P[1, j] + z[2, k] * P[2, j]
+    s.has_q = True
+    s.t = t + h if h < s.t_bound - t else s.t_bound
+    y[:] = y1
+    s.step = h
+    s.h = h * factor
+    s.has_f = False
+    if recompute:
+        linearise(row, held, s, y, work)
+    else:
+        s.jac_current = False
+    if s.t >= s.t_bound:
+        s.status = FINISHED

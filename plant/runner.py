@@ -1,0 +1,266 @@
+"""One run of one row: the kernels driven block by block, the samples handed to the monitor.
+
+:class:`RowRun` owns one member's record (:func:`plant.params.row`), its solver state and its
+:class:`plant.monitor._Monitor`. It calls :func:`plant.kernels.advance.advance` (continuous mode)
+or :func:`plant.kernels.digital.advance_digital` (digital mode) for a block of output samples at
+a time, senses those samples in one kernel call, lets the monitor decide whether the member
+stops, and repeats. A planner whose ruleset has no factorised table (any other ruleset the
+engine runs) is evaluated here, through :class:`fuzzyrled.engine.Controller`'s reference path,
+at each of its samples; such a planner needs ``planner.rate``. Every other computation happens
+in the kernels, so a member gives the same numbers alone and in a batch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fuzzyrled._types import FloatArray
+from plant.loop import _STATE_LIMITS, _TIME_TOL, SimulationConfigError
+from plant.monitor import _healthy, _Monitor
+
+if TYPE_CHECKING:
+    from plant.loop import ClosedLoop
+    from plant.params import Row
+    from plant.scenario import Scenario
+
+__all__ = ["RowRun", "needs_python_planner", "sample_times"]
+
+BLOCK = 32
+"""Output samples per kernel call (at 100 Hz: 0.32 s). The run goes at most one block past the
+sample at which the monitor stops it; those samples are not recorded."""
+
+
+def sample_times(rate: float, t_end: float) -> FloatArray:
+    """Output times ``k / rate`` up to ``t_end`` (and ``t_end`` itself)."""
+    n = int(math.floor(t_end * rate + 1e-9))
+    times = np.arange(n + 1) / rate
+    if t_end - times[-1] > _TIME_TOL:
+        times = np.append(times, t_end)
+    return times
+
+
+def needs_python_planner(loop: ClosedLoop) -> bool:
+    """Whether the planner's forces are computed outside the kernels (no factorised table)."""
+    if loop.kind == "apf":
+        return False
+    return loop.planner.table(0) is None or loop.planner.table(1) is None
+
+
+class RowRun:
+    """The run of one member from ``x0 (8,)`` to ``t_end``.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The member's closed loop (one member).
+    scenario : Scenario
+        Its scenario (goal, simulation settings, rates).
+    x0 : ndarray, shape (8,)
+    t_end : float
+        [s]
+    progress : callable, optional
+        Called with each recorded sample's time [s].
+    substeps : int
+        Digital mode: plant substeps per controller sample (:func:`plant.digital.check_digital`).
+    """
+
+    def __init__(
+        self,
+        loop: ClosedLoop,
+        scenario: Scenario,
+        x0: FloatArray,
+        t_end: float,
+        progress: Callable[[float], None] | None = None,
+        substeps: int = 1,
+    ) -> None:
+        from plant import params
+
+        self.loop, self.scenario, self.progress = loop, scenario, progress
+        self.row: Row = params.row(loop)
+        self.sim = scenario.simulation
+        self.t_end = float(t_end)
+        self.x = np.array(x0, dtype=np.float64).reshape(8)
+        self.monitor = _Monitor(loop, scenario, batch=1)
+        self.python_planner = needs_python_planner(loop)
+        self.held = np.full(2, np.nan)
+        self.calls = 0
+        self.substeps = substeps
+        self.limits = np.array(_STATE_LIMITS, dtype=np.float64)
+        rate = scenario.planner.rate
+        if self.python_planner and rate is None and scenario.controller.rate is None:
+            raise SimulationConfigError(
+                "planner: its ruleset has no two-input factorised table, so the simulator "
+                "evaluates it between kernel calls and needs planner.rate (e.g. 1000 Hz); "
+                "set planner.rate"
+            )
+
+    # ----------------------------------------------------------------- the planner outside
+
+    @staticmethod
+    def force_of(loop: ClosedLoop, row: Row, t: float, x: FloatArray) -> FloatArray:
+        """The planner's force at ``(t, x)`` through the ruleset's reference path."""
+        from plant.kernels.planner import forces
+
+        d1, d2 = forces(row, float(x[0]), float(x[1]), float(t))[2:4]
+        if loop.kind == "attraction_only":
+            d1 = d2 = loop.sonar_range
+        e = x[0:2] - np.asarray(loop.q_goal)
+        out: FloatArray = np.asarray(loop.planner(np.array([d1, d2]), e), dtype=float)
+        return out.reshape(2)
+
+    def planner_force(self, t: float, x: FloatArray) -> FloatArray:
+        """The planner's force at ``(t, x)`` through the ruleset's reference path."""
+        return self.force_of(self.loop, self.row, t, x)
+
+    # ------------------------------------------------------------------ recording
+
+    def observe(self, times: FloatArray, states: FloatArray, held: FloatArray | None) -> None:
+        """Hand output samples ``states (K, 8)`` at ``times (K,)`` to the monitor in order."""
+        from plant.kernels import loop as k_loop
+        from plant.sensing import SensorReading
+
+        k = len(times)
+        safe = np.ascontiguousarray(np.where(_healthy(states)[..., None], states, 0.0))
+        d, force = np.empty((k, 2)), np.empty((k, 2))
+        nearest, clearance = np.empty((k, 2), dtype=np.intp), np.empty(k)
+        k_loop.observe(
+            self.row, np.full(2, np.nan), np.ascontiguousarray(times), safe, d, nearest,
+            clearance, force,
+        )  # fmt: skip
+        if held is not None:
+            force = held
+        reading = SensorReading(
+            d=d[:, None], clearance=clearance[:, None], nearest=nearest[:, None],
+            collided=clearance[:, None] <= 0.0,
+        )  # fmt: skip
+        forces, batch = force[:, None], states[:, None]
+        done = 0
+        listed = times.tolist()
+        while done < k:
+            part = SensorReading(
+                d=reading.d[done:], clearance=reading.clearance[done:],
+                nearest=reading.nearest[done:], collided=reading.collided[done:],
+            )  # fmt: skip
+            m = self.monitor.observe_quiet(times[done:], batch[done:], forces[done:], part)
+            if self.progress is not None:
+                for t in listed[done : done + m]:
+                    self.progress(t)
+            done += m
+            if done == k:
+                break
+            one = SensorReading(
+                d=reading.d[done], clearance=reading.clearance[done],
+                nearest=reading.nearest[done], collided=reading.collided[done],
+            )  # fmt: skip
+            self.monitor.observe(listed[done], batch[done], forces[done].copy(), one)
+            if self.progress is not None:
+                self.progress(listed[done])
+            done += 1
+            if not self.monitor.active[0]:
+                return
+
+    # ------------------------------------------------------------------- the runs
+
+    def run(self) -> _Monitor:
+        """Run to the end or until the monitor stops the member; return the monitor."""
+        if self.scenario.controller.rate is not None:
+            self._run_digital()
+        else:
+            self._run_continuous()
+        self.monitor.finish(self.monitor.times[-1] if self.monitor.times else 0.0)
+        return self.monitor
+
+    def _run_continuous(self) -> None:
+        from plant.kernels import radau
+        from plant.kernels.advance import FAILURE, PLAN, PLANNER, UNHEALTHY, advance
+        from plant.params import RadauWork
+
+        outputs = sample_times(self.sim.output_rate, self.t_end)
+        samples, sample_forces = np.empty((len(outputs), 8)), np.empty((len(outputs), 2))
+        rate = self.scenario.planner.rate
+        plan = np.zeros(1, dtype=PLANNER)
+        plan[0]["in_kernel"] = not self.python_planner
+        st = radau.new_solver(0.0, self.t_end, self.sim.rtol, self.sim.atol)
+        y, work, held = self.x, RadauWork.zeros(8), self.held
+        if rate is not None:  # the first planner sample, before the first step
+            period = 1.0 / rate
+            plan[0]["period"], plan[0]["index"], plan[0]["next"] = period, 1, period
+            held[:] = self._force(0.0, y)
+            st[0]["t_bound"] = min(period, self.t_end)
+        radau.linearise(self.row, held, st[0], y, work)
+        st[0]["h"] = min(1e-5, float(st[0]["t_bound"]))
+        nxt = 0
+        while True:
+            event, stop, _, _ = advance(
+                self.row, held, st, y, work, outputs, samples, sample_forces, self.limits, plan,
+                self.t_end, nxt, BLOCK, _TIME_TOL,
+            )  # fmt: skip
+            if stop > nxt:
+                self.observe(
+                    outputs[nxt:stop], samples[nxt:stop],
+                    sample_forces[nxt:stop] if rate is not None else None,
+                )  # fmt: skip
+                nxt = stop
+            t = float(st[0]["t"])
+            if event == PLAN:
+                held[:] = self._force(t, y)
+                continue
+            if event == FAILURE and self.monitor.active[0]:
+                self.monitor.diverge(
+                    0, t, y.copy(),
+                    f"RADAU5 failed: step size {float(st[0]['step']):.3g} s below round-off",
+                )  # fmt: skip
+            elif event == UNHEALTHY:
+                self.monitor.diverge(0, t, y.copy())
+            if event != 0 or not self.monitor.active[0]:  # anything but a full block
+                break
+        self.calls = int(st[0]["calls"])
+
+    def _force(self, t: float, y: FloatArray) -> FloatArray:
+        if self.python_planner:
+            return self.planner_force(t, y)
+        from plant.kernels.planner import forces
+
+        f1, f2 = forces(self.row, float(y[0]), float(y[1]), float(t))[:2]
+        return np.array([f1, f2])
+
+    def _run_digital(self) -> None:
+        from plant.digital import etd_coefficients
+        from plant.kernels.digital import DIGITAL, PLAN, UNHEALTHY, advance_digital
+
+        rate = float(self.scenario.controller.rate)  # type: ignore[arg-type]
+        ts = 1.0 / rate
+        n_samples = int(round(self.t_end * rate))
+        st = np.zeros(1, dtype=DIGITAL)
+        s = st[0]
+        s["n_samples"], s["ts"], s["substeps"] = n_samples, ts, self.substeps
+        s["decay"] = math.exp(-ts / self.scenario.controller.id_filter)
+        planner_rate = self.scenario.planner.rate
+        s["plan_period"] = 0.0 if planner_rate is None else 1.0 / planner_rate
+        s["out_period"] = 1.0 / self.sim.output_rate
+        s["in_kernel"] = not self.python_planner
+        coeffs = etd_coefficients(self.row, ts / self.substeps)
+        m = n_samples + 2 + int(self.t_end * self.sim.output_rate)
+        times, samples, sample_forces = np.empty(m), np.empty((m, 8)), np.empty((m, 2))
+        x, held, bad = self.x, np.zeros(2), np.empty(8)
+        nxt = 0
+        while True:
+            event, stop = advance_digital(
+                self.row, held, st, x, coeffs, times, samples, sample_forces, self.limits, nxt,
+                BLOCK, _TIME_TOL, bad,
+            )  # fmt: skip
+            if stop > nxt:
+                self.observe(times[nxt:stop], samples[nxt:stop], sample_forces[nxt:stop])
+                nxt = stop
+            if event == PLAN:
+                held[:] = self.planner_force(float(st[0]["k"]) * ts, x)
+                continue
+            if event == UNHEALTHY and self.monitor.active[0]:
+                self.monitor.diverge(0, (float(st[0]["k"]) + 1) * ts, bad.copy())
+            if event != 0 or not self.monitor.active[0]:
+                break
+        self.calls = int(st[0]["calls"])
