@@ -16,9 +16,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-import plant.loop
 from fuzzyrled._types import BoolArray, FloatArray
-from plant.loop import _STATE_UNITS, _TIME_TOL, STATE_NAMES
+from plant.loop import STATE_LIMITS, STATE_NAMES, STATE_UNITS, TIME_TOL
 
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
@@ -61,17 +60,15 @@ class _Monitor:
         if self.status[b] != "running":
             return
         if x is not None:
-            reason = _divergence_reason(x) or reason
+            reason = divergence_reason(x) or reason
         self._set(b, "diverged")
         self.message[b] = f"diverged at t = {t:.4f} s: {reason}"
         self.stop_index[b] = len(self.times) - 1
 
-    def observe(
-        self, t: float, x: FloatArray, f_art: FloatArray, reading: SensorReading | None = None
-    ) -> None:
+    def observe(self, t: float, x: FloatArray, f_art: FloatArray, reading: SensorReading) -> None:
         """Record an output sample ``x (B, 8)`` with the force in effect; update statuses.
 
-        ``reading`` is the sensor reading at ``(t, x)`` when the caller already has it.
+        ``reading`` is the sensor reading at ``(t, x)``.
         """
         bad = ~_healthy(x)
         for b in np.flatnonzero(bad & self.active):
@@ -84,13 +81,11 @@ class _Monitor:
         x_rec = np.where(active[:, None], x, previous)
         self.states.append(x_rec)
         self.forces.append(np.where(active[:, None], f_art, 0.0))
-        if reading is None or not active.all():
-            reading = self.loop.sense(t, x_rec)
         in_goal = self._in_goal(x_rec)
         self.goal_since = np.where(
             in_goal, np.where(np.isnan(self.goal_since), t, self.goal_since), np.nan
         )
-        settled = in_goal & (t - self.goal_since >= self.goal.settle_time - _TIME_TOL)
+        settled = in_goal & (t - self.goal_since >= self.goal.settle_time - TIME_TOL)
         for b in np.flatnonzero(active):
             if reading.collided[b] and self.sim.stop_on_collision:
                 self._stop(
@@ -136,7 +131,7 @@ class _Monitor:
         first = np.where(np.isnan(self.goal_since), times[0], self.goal_since)
         since = np.where(start == 0, first, times[np.minimum(start, k_all - 1)])
         since = np.where(in_goal, since, np.nan)
-        settled = in_goal & (times[:, None] - since >= self.goal.settle_time - _TIME_TOL)
+        settled = in_goal & (times[:, None] - since >= self.goal.settle_time - TIME_TOL)
         event = bad.copy()
         if self.sim.stop_on_collision:
             event |= reading.collided
@@ -157,7 +152,7 @@ class _Monitor:
         for b, status in enumerate(self.status):
             if status == "running":
                 settled = not np.isnan(self.goal_since[b]) and (
-                    t - self.goal_since[b] >= self.goal.settle_time - _TIME_TOL
+                    t - self.goal_since[b] >= self.goal.settle_time - TIME_TOL
                 )
                 self._set(b, "goal" if settled else "timeout")
                 self.message[b] = (
@@ -171,21 +166,20 @@ class _Monitor:
 def _healthy(x: FloatArray) -> BoolArray:
     """Rows of ``x (B, 8)`` that are finite and within the absurdity limits."""
     # NaN and ±inf fail the comparison: finite and within the limits in one test
-    ok: BoolArray = np.all(np.abs(x) <= plant.loop._STATE_LIMITS, axis=-1)
+    ok: BoolArray = np.all(np.abs(x) <= STATE_LIMITS, axis=-1)
     return ok
 
 
-def _divergence_reason(x: FloatArray) -> str:
-    """Which component of one state ``x (8,)`` is non-finite or absurd."""
-    limits = plant.loop._STATE_LIMITS
+def divergence_reason(x: FloatArray, limits: tuple[float, ...] = STATE_LIMITS) -> str:
+    """Which component of one state ``x (8,)`` is non-finite or beyond ``limits``."""
     for k in range(8):
         v = float(x[k])
         if not math.isfinite(v):
             return f"state {STATE_NAMES[k]} is {v}"
         if abs(v) > limits[k]:
             return (
-                f"state {STATE_NAMES[k]} = {v:.4g} {_STATE_UNITS[k]} exceeds "
-                f"{limits[k]:g} {_STATE_UNITS[k]}"
+                f"state {STATE_NAMES[k]} = {v:.4g} {STATE_UNITS[k]} exceeds "
+                f"{limits[k]:g} {STATE_UNITS[k]}"
             )
     return ""
 

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fuzzyrled._types import BoolArray, FloatArray
-from plant.loop import _TIME_TOL
+from plant.loop import TIME_TOL
 
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
@@ -304,7 +304,7 @@ def _time_to_goal(t: FloatArray, in_goal: BoolArray, settle: float) -> float | N
         return None
     edges = np.diff(np.concatenate([[False], in_goal, [False]]).astype(int))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-    long_enough = t[ends] - t[starts] >= settle - _TIME_TOL
+    long_enough = t[ends] - t[starts] >= settle - TIME_TOL
     return float(t[starts[long_enough][0]]) if long_enough.any() else None
 
 

@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fuzzyrled._types import FloatArray
-from plant.loop import _STATE_LIMITS, _TIME_TOL, SimulationConfigError
-from plant.monitor import _healthy, _Monitor
+from plant.loop import STATE_LIMITS, TIME_TOL, SimulationConfigError
+from plant.monitor import _healthy, _Monitor, divergence_reason
 
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
@@ -38,7 +38,7 @@ def sample_times(rate: float, t_end: float) -> FloatArray:
     """Output times ``k / rate`` up to ``t_end`` (and ``t_end`` itself)."""
     n = int(math.floor(t_end * rate + 1e-9))
     times = np.arange(n + 1) / rate
-    if t_end - times[-1] > _TIME_TOL:
+    if t_end - times[-1] > TIME_TOL:
         times = np.append(times, t_end)
     return times
 
@@ -89,7 +89,7 @@ class RowRun:
         self.held = np.full(2, np.nan)
         self.calls = 0
         self.substeps = substeps
-        self.limits = np.array(_STATE_LIMITS, dtype=np.float64)
+        self.limits = np.array(STATE_LIMITS, dtype=np.float64)  # read here: tests may set it
         rate = scenario.planner.rate
         if self.python_planner and rate is None and scenario.controller.rate is None:
             raise SimulationConfigError(
@@ -197,7 +197,7 @@ class RowRun:
         while True:
             event, stop, _, _ = advance(
                 self.row, held, st, y, work, outputs, samples, sample_forces, self.limits, plan,
-                self.t_end, nxt, BLOCK, _TIME_TOL,
+                self.t_end, nxt, BLOCK, TIME_TOL,
             )  # fmt: skip
             if stop > nxt:
                 self.observe(
@@ -215,7 +215,7 @@ class RowRun:
                     f"RADAU5 failed: step size {float(st[0]['step']):.3g} s below round-off",
                 )  # fmt: skip
             elif event == UNHEALTHY:
-                self.monitor.diverge(0, t, y.copy())
+                self.monitor.diverge(0, t, None, divergence_reason(y, tuple(self.limits)))
             if event != 0 or not self.monitor.active[0]:  # anything but a full block
                 break
         self.calls = int(st[0]["calls"])
@@ -251,7 +251,7 @@ class RowRun:
         while True:
             event, stop = advance_digital(
                 self.row, held, st, x, coeffs, times, samples, sample_forces, self.limits, nxt,
-                BLOCK, _TIME_TOL, bad,
+                BLOCK, TIME_TOL, bad,
             )  # fmt: skip
             if stop > nxt:
                 self.observe(times[nxt:stop], samples[nxt:stop], sample_forces[nxt:stop])
@@ -260,7 +260,8 @@ class RowRun:
                 held[:] = self.planner_force(float(st[0]["k"]) * ts, x)
                 continue
             if event == UNHEALTHY and self.monitor.active[0]:
-                self.monitor.diverge(0, (float(st[0]["k"]) + 1) * ts, bad.copy())
+                t_bad = (float(st[0]["k"]) + 1) * ts
+                self.monitor.diverge(0, t_bad, None, divergence_reason(bad, tuple(self.limits)))
             if event != 0 or not self.monitor.active[0]:
                 break
         self.calls = int(st[0]["calls"])

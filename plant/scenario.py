@@ -334,19 +334,11 @@ class SimulationSpec(_Spec):
     """How the closed loop is integrated and when it stops."""
 
     duration: Positive = Field(30.0, description="simulated time [s]")
-    method: Literal[
-        "BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853", "RODAS4", "RADAU5"
-    ] = Field(
+    method: Literal["RADAU5"] = Field(
         "RADAU5",
-        description="ODE method of the continuous mode: a scipy solver (BDF: fewest "
-        "right-hand-side calls of scipy's on the paper's case, LSODA 1.6x, Radau 2.4x), or "
-        "ours (plant.integrate): RODAS4 (per-member steps) or RADAU5 (Radau IIA with the "
-        "stages stacked in one call: the fewest calls)",
-    )
-    batch_method: Literal["RODAS4", "method"] = Field(
-        "RODAS4",
-        description="continuous mode, batches of 2 or more: RODAS4 on per-member steps (each "
-        "member's result is the one it has alone), or `method` with one step for all",
+        description="the integrator of the continuous mode: RADAU5 (Radau IIA of order 5, "
+        "compiled with the closed loop, plant.kernels.radau); scipy's solvers are its test "
+        "oracles",
     )
     rtol: Positive = Field(1e-6, description="relative tolerance")
     atol: Positive = Field(1e-8, description="absolute tolerance")
@@ -355,10 +347,6 @@ class SimulationSpec(_Spec):
     stop_at_goal: bool = Field(True, description="stop once the goal is reached and settled")
     substeps: Annotated[int, Field(ge=1)] | None = Field(
         None, description="digital mode: plant substeps per controller sample; null = automatic"
-    )
-    digital_integrator: Literal["etdrk4", "reference"] = Field(
-        "etdrk4",
-        description="digital mode: exponential RK4 substeps, or `method` with rtol/atol per sample",
     )
 
 

@@ -705,17 +705,8 @@ def _simulate_alone(
 
 
 def _runs_compiled(scenario: Scenario, planner: FuzzyPlanner) -> bool:
-    """Whether a single run of ``scenario`` takes the compiled path (continuous, RADAU5).
-
-    What decides it (the controller, its gains, the ruleset, the mode, the method) is shared by
-    every sample of a plan, so either all samples of a plan run compiled or none does.
-    """
-    from plant.compiled import compiled_loop
-    from plant.simulate import ClosedLoop
-
-    if scenario.controller.rate is not None or scenario.simulation.method != "RADAU5":
-        return False
-    return compiled_loop(ClosedLoop.from_scenario(scenario, planner=planner)) is not None
+    """Every run is compiled (:mod:`plant.kernels`): each sample runs alone."""
+    return True
 
 
 def _run_group(

@@ -11,7 +11,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from plant.digital import _etd_coefficients, _etdrk4_step
+from plant import params
+from plant.digital import _etd_coefficients
+from plant.kernels import loop as k_loop
+from plant.kernels.control import control
 from plant.results import _time_to_goal
 from plant.scenario import Scenario, load_scenario
 from plant.sensing import Disc
@@ -159,18 +162,42 @@ def plant_states(result: SimResult) -> np.ndarray:
     return np.concatenate([result.q, result.qd, result.current], axis=1)
 
 
+def _sampled_loop_by_scipy(scenario: Scenario, duration: float) -> np.ndarray:
+    """The digital loop with each sample's plant integrated by scipy's Radau at rtol 1e-10."""
+    from scipy.integrate import solve_ivp
+
+    loop = ClosedLoop.from_scenario(scenario)
+    row = params.row(loop)
+    rate = float(scenario.controller.rate)  # type: ignore[arg-type]
+    ts, decay = 1.0 / rate, math.exp(-1.0 / rate / scenario.controller.id_filter)
+    x = initial_state(loop, scenario)[0]
+    out = [x[:6].copy()]
+    for k in range(int(round(duration * rate))):
+        f1, f2 = 0.0, 0.0
+        from plant.kernels.planner import forces
+
+        f1, f2 = forces(row, x[0], x[1], k * ts)[:2]
+        u1, u2, id1, id2 = control(row.controller, x, f1, f2)[:4]
+
+        def rhs(t: float, y: np.ndarray, u1: float = u1, u2: float = u2) -> np.ndarray:
+            dy = np.empty(6)
+            k_loop.plant_rate(row, t, y, u1, u2, dy)
+            return dy
+
+        sol = solve_ivp(rhs, (k * ts, (k + 1) * ts), x[:6], method="Radau", rtol=1e-10,
+                        atol=1e-12)  # fmt: skip
+        x = np.concatenate([sol.y[:, -1], [id1 + (x[6] - id1) * decay, id2 + (x[7] - id2) * decay]])
+        out.append(x[:6].copy())
+    return np.array(out)
+
+
 def test_digital_substeps_converge_at_fourth_order() -> None:
     # error over the whole record against a tight Radau integration of the same sampled loop
-    reference = simulate(
-        low_gain_digital(
-            500.0, digital_integrator="reference", method="Radau", rtol=1e-9, atol=1e-11
-        ),
-        duration=0.04,
-    )
+    reference = _sampled_loop_by_scipy(low_gain_digital(500.0), 0.04)
     errors = [
         np.abs(
             plant_states(simulate(low_gain_digital(500.0, substeps=n), duration=0.04))
-            - plant_states(reference)
+            - reference
         ).max()
         for n in (2, 4, 8)
     ]
@@ -230,23 +257,6 @@ def test_etd_coefficients_reduce_to_rk4_weights_and_match_the_closed_forms() -> 
     np.testing.assert_allclose([e[1], e2[1], q[1], f1[1], f2[1], f3[1]], exact, rtol=1e-12)
 
 
-def test_etdrk4_integrates_a_held_armature_circuit_exactly() -> None:
-    # y' = λ y + c with λ = −R/L: one step of any size equals the exponential solution
-    lam = np.array([0.0, 0.0, 0.0, 0.0, -333.0, -250.0])
-    c = np.array([0.1, -0.2, 0.0, 0.0, 50.0, -20.0])
-    loop = SimpleNamespace(plant_rate=lambda t, y, u: lam * y + c)
-    counter = SimpleNamespace(calls=0)
-    y0 = np.array([[0.3, 0.2, 0.0, 0.0, 1.0, -2.0]])
-    h = 4e-3
-    y1 = _etdrk4_step(
-        loop, 0.0, h, y0, np.zeros((1, 2)), lam, _etd_coefficients(lam * h, h), counter
-    )  # type: ignore[arg-type]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        exact = np.where(lam == 0, y0 + c * h, np.exp(lam * h) * y0 + c / lam * np.expm1(lam * h))
-    np.testing.assert_allclose(y1, exact, rtol=1e-13, atol=1e-15)
-    assert counter.calls == 4
-
-
 # ------------------------------------------------------------------------- stops and status
 
 
@@ -284,21 +294,15 @@ def test_without_stop_on_collision_the_run_goes_on() -> None:
     assert result.metrics.collided
 
 
-def test_a_blowing_up_plant_is_reported_as_diverged_without_nan(
+def test_a_state_beyond_the_absurdity_limits_is_reported_as_diverged_without_nan(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    original = ClosedLoop.plant_rate
-
-    def unstable(self: ClosedLoop, t: Any, y: np.ndarray, voltage: np.ndarray) -> np.ndarray:
-        out = original(self, t, y, voltage)
-        out[..., 2:4] += 5000.0 * y[..., 2:4] + 1.0  # violent negative damping
-        return out
-
-    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the patch lives on the numpy path
-    monkeypatch.setattr(ClosedLoop, "plant_rate", unstable)
+    # limits that the run's own currents exceed: the divergence path, not a real blow-up
+    monkeypatch.setattr("plant.runner.STATE_LIMITS", (1e3, 1e3, 1e3, 1e3, 0.5, 0.5, 1e5, 1e5))
     result = simulate(near_goal(), duration=1.0)
     assert result.status == "diverged"
     assert result.message.startswith("diverged at t = ")
+    assert "I[" in result.message and "exceeds 0.5 A" in result.message
     assert result.time[-1] < 1.0
     for series in every_series(result):
         assert np.all(np.isfinite(series))
@@ -325,32 +329,26 @@ def test_an_invalid_duration_is_refused() -> None:
 # ------------------------------------------------------------------------- batched closed loop
 
 
-def test_the_closed_loop_rate_is_the_same_for_a_batch_and_row_by_row() -> None:
-    scenario = near_goal(obstacles=[{"shape": "disc", "center": (2.0, 0.5), "radius": 0.2}])
-    loop = ClosedLoop.from_scenario(scenario)
-    rng = np.random.default_rng(0)
-    x = initial_state(loop, scenario) + rng.normal(0.0, 0.3, size=(5, 8))
-    f = loop.forces(0.3, x)
-    batch = loop.rate(0.3, x, f)
-    rows = np.stack([loop.rate(0.3, x[i : i + 1], f[i : i + 1])[0] for i in range(5)])
-    np.testing.assert_allclose(batch, rows, rtol=1e-13, atol=1e-12)
-    assert batch.shape == (5, 8)
-
-
 def test_at_rest_held_against_gravity_only_the_planner_force_accelerates() -> None:
     # q̇ = 0, I = I_d and an exact nominal model: q̈ = M⁻¹ F_art (the sign convention)
     scenario = near_goal()
     loop = ClosedLoop.from_scenario(scenario)
-    x = np.zeros((1, 8))
-    x[0, :2] = (0.4, -0.3)
-    f = np.array([[3.0, -1.0]])
-    i_d = loop.control(x, f).i_d
-    x[0, 4:6] = i_d[0]
-    x[0, 6:8] = i_d[0]
-    qdd = loop.rate(0.0, x, f)[0, 2:4]
-    np.testing.assert_allclose(
-        qdd, np.linalg.solve(loop.arm.mass_matrix(x[0, :2]), f[0]), rtol=1e-9
-    )
+    row = params.row(loop)
+    x = np.zeros(8)
+    x[:2] = (0.4, -0.3)
+    f = np.array([3.0, -1.0])
+    i_d = np.array(control(row.controller, x, f[0], f[1])[2:4])
+    x[4:6] = x[6:8] = i_d
+    out = np.empty((1, 8))
+    k_loop.rates(row, f, np.zeros(1), x[None], out)
+    l1, l2 = loop.arm.lengths
+    m1, m2 = loop.arm.masses
+    c2 = math.cos(x[1])  # point masses at the link ends (Spong et al. §7.4)
+    m = np.array([
+        [m1 * l1**2 + m2 * (l1**2 + 2 * l1 * l2 * c2 + l2**2), m2 * (l1 * l2 * c2 + l2**2)],
+        [m2 * (l1 * l2 * c2 + l2**2), m2 * l2**2],
+    ])  # fmt: skip
+    np.testing.assert_allclose(out[0, 2:4], np.linalg.solve(m, f), rtol=1e-9)
 
 
 # ------------------------------------------------------------------------- files and metrics
@@ -454,7 +452,7 @@ def test_slowdown_is_the_median_speed_near_a_moving_obstacle_only() -> None:
 # ------------------------------------------------------------------------- batches and solvers
 
 
-def test_a_batch_run_agrees_with_one_run_per_member() -> None:
+def test_a_batch_member_gives_the_bits_it_gives_alone() -> None:
     base = near_goal(simulation={"stop_at_goal": False})
     moved = base.model_copy(
         update={"start": base.start.model_copy(update={"q_deg": (-50.0, 30.0)})}
@@ -462,9 +460,10 @@ def test_a_batch_run_agrees_with_one_run_per_member() -> None:
     x0 = np.concatenate([initial_state(ClosedLoop.from_scenario(s), s) for s in (base, moved)])
     batch = simulate_batch(base, x0, duration=0.15)
     alone = [simulate(base, duration=0.15), simulate(moved, duration=0.15)]
-    for together, single in zip(batch, alone, strict=True):
-        np.testing.assert_allclose(together.q, single.q, atol=2e-6)
-        np.testing.assert_allclose(together.current, single.current, atol=2e-4)
+    for together, single in zip(batch, alone, strict=True):  # the same bits, by construction
+        np.testing.assert_array_equal(together.q, single.q)
+        np.testing.assert_array_equal(together.current, single.current)
+        np.testing.assert_array_equal(together.voltage, single.voltage)
 
 
 def test_a_stopped_member_is_frozen_while_the_others_go_on() -> None:
@@ -486,10 +485,37 @@ def test_badly_shaped_initial_states_are_refused() -> None:
         simulate_batch(near_goal(), np.zeros((2, 6)), duration=0.1)
 
 
-def test_the_stiff_solvers_agree() -> None:
-    runs = {
-        name: simulate(near_goal(simulation={"method": name, "stop_at_goal": False}), duration=0.15)
-        for name in ("BDF", "LSODA", "Radau")
-    }
-    np.testing.assert_allclose(runs["LSODA"].q, runs["BDF"].q, atol=1e-5)
-    np.testing.assert_allclose(runs["Radau"].q, runs["BDF"].q, atol=1e-5)
+def test_radau5_agrees_with_scipys_radau_on_the_closed_loop() -> None:
+    # the oracle: scipy's Radau at rtol 1e-10 on the same (compiled) right-hand side
+    from scipy.integrate import solve_ivp
+
+    scenario = near_goal(
+        obstacles=[{"shape": "disc", "center": (2.0, 0.5), "radius": 0.2, "velocity": (0.1, 0.0)}],
+        simulation={"stop_at_goal": False, "rtol": 1e-8, "atol": 1e-10},
+    )
+    ours = simulate(scenario, duration=0.3)
+    loop = ClosedLoop.from_scenario(scenario)
+    row = params.row(loop)
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        out = np.empty((1, 8))
+        k_loop.rates(row, np.full(2, np.nan), np.array([t]), y[None], out)
+        return out[0]
+
+    ref = solve_ivp(rhs, (0.0, 0.3), initial_state(loop, scenario)[0], method="Radau",
+                    t_eval=ours.time, rtol=1e-10, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(ours.q, ref.y[0:2].T, atol=2e-7)
+    np.testing.assert_allclose(ours.current, ref.y[4:6].T, atol=2e-5)
+
+
+def test_radau5_error_falls_with_the_tolerance() -> None:
+    base = near_goal(simulation={"stop_at_goal": False, "rtol": 1e-11, "atol": 1e-13})
+    reference = simulate(base, duration=0.3)
+
+    def error(rtol: float) -> float:
+        sim = {"stop_at_goal": False, "rtol": rtol, "atol": rtol / 100}
+        run = simulate(near_goal(simulation=sim), duration=0.3)
+        return float(np.abs(run.q - reference.q).max())
+
+    coarse, fine = error(1e-4), error(1e-7)
+    assert fine < coarse / 30.0, (coarse, fine)

@@ -19,15 +19,29 @@ check sees only each kernel's file, not the files whose kernels it calls).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from fuzzyrled import jit
 
+__all__ = ["compile_note"]
 
-def _guard() -> None:
-    here = Path(__file__).parent
-    sources = [*here.glob("*.py"), Path(jit.__file__)]
-    jit.guard_cache(sources, here / "__pycache__")
+_HERE = Path(__file__).parent
+_SOURCES = [*_HERE.glob("*.py"), Path(jit.__file__)]
+jit.guard_cache(_SOURCES, _HERE / "__pycache__")
 
 
-_guard()
+def compile_note() -> str | None:
+    """A line for the user when the next run will compile the kernels first, else None.
+
+    The kernels are compiled once after an install or an update (about half a minute) and
+    then loaded from numba's cache beside them; where that folder is not writable numba keeps
+    its cache in the user's cache folder and this cannot tell (None).
+    """
+    cache = _HERE / "__pycache__"
+    if not os.access(_HERE, os.W_OK) or next(cache.glob("advance.*.nbi"), None) is not None:
+        return None
+    return (
+        "compiling the simulator's kernels first: once after an install or an update "
+        "(about 30 s), then they are cached"
+    )

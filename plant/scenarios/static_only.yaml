@@ -71,7 +71,7 @@ disturbances:                  # sinusoidal tau_d, u_d (ours)
   voltage_frequency: [2.0, 3.0]  # [Hz]
 simulation:
   duration: 40.0               # [s]
-  method: RADAU5               # ours: Radau IIA, stages in one call (plant.integrate)
+  method: RADAU5               # Radau IIA of order 5, compiled with the loop (plant.kernels)
   rtol: 1.0e-5                 # ours: q within 4e-7 rad of a rtol-1e-9 run (tolerance_study)
   atol: 1.0e-7
   output_rate: 100             # [Hz]
