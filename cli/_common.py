@@ -1,13 +1,18 @@
-"""What every command shares: error reporting, exit codes, loading rulesets by path or name."""
+"""What every command shares: error reporting, exit codes, loading rulesets by path or name.
+
+The command modules (``cli/*_cmds.py``) import from here and from :mod:`cli._figures`, never
+from each other (``tests/test_startup.py`` checks it): what two commands need lives here.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, NoReturn
+from typing import TYPE_CHECKING, Annotated, Any, NoReturn
 
 import typer
 
@@ -91,6 +96,41 @@ def load_ruleset(source: str) -> Ruleset:
         if source in builtin_names():
             return load_builtin(source)
         return load_yaml(path)  # raises the file-not-found error with the name the user gave
+
+
+def summary(rs: Ruleset) -> str:
+    """One line: name, variables with their term counts, rules, defuzzifier."""
+
+    def variables(group: dict[str, Any]) -> str:
+        return ", ".join(f"{n}: {len(v.terms)} terms" for n, v in group.items())
+
+    n_rules = len(rs.parsed_rules)
+    return (
+        f"ruleset '{rs.name}': inputs ({variables(rs.inputs)}), outputs "
+        f"({variables(rs.outputs)}), {n_rules} rule{'s' * (n_rules != 1)}, "
+        f"{rs.defuzzifier.type}"
+    )
+
+
+def parse_point(text: str, option: str = "--at") -> dict[str, float]:
+    """``"d=0.5,e=-1"`` -> ``{"d": 0.5, "e": -1.0}``; a malformed text is a usage error."""
+    point: dict[str, float] = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            fail(
+                f"{option}: expected name=value pairs separated by commas, got '{item}'",
+                EXIT_USAGE,
+            )
+        try:
+            number = float(value)
+        except ValueError:
+            fail(f"{option}: {name}: expected a number, got '{value.strip()}'", EXIT_USAGE)
+        if not math.isfinite(number):
+            fail(f"{option}: {name}: expected a finite number, got '{value.strip()}'", EXIT_USAGE)
+        point[name] = number
+    return point
 
 
 def tell_compiling(scenario: Scenario) -> None:

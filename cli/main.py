@@ -42,9 +42,9 @@ COMMANDS: Final[dict[str, str]] = {
     "sweep": "cli.sweep_cmds",
     "plot": "cli.view_cmds",
     "surface": "cli.view_cmds",
-    "schema": "cli.view_cmds",
-    "new": "cli.view_cmds",
-    "edit": "cli.view_cmds",
+    "schema": "cli.schema_cmds",
+    "new": "cli.new_cmds",
+    "edit": "cli.edit_cmds",
     "bench": "cli.bench_cmds",
 }
 """Command name -> the module whose ``register(app)`` adds it; in the order of ``--help``."""

@@ -2,7 +2,6 @@
 
 import csv
 import io
-import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -16,8 +15,11 @@ from cli._common import (
     Dpi,
     fail,
     load_ruleset,
+    parse_point,
+    summary,
     user_errors,
 )
+from cli._figures import save_rule_table, save_rule_viewer
 
 if TYPE_CHECKING:
     from fuzzyrled.engine import Controller
@@ -32,20 +34,6 @@ def register(app: typer.Typer) -> None:
 
 
 # ------------------------------------------------------------------------------ validate
-
-
-def summary(rs: "Ruleset") -> str:
-    """One line: name, variables with their term counts, rules, defuzzifier."""
-
-    def variables(group: dict[str, Any]) -> str:
-        return ", ".join(f"{n}: {len(v.terms)} terms" for n, v in group.items())
-
-    n_rules = len(rs.parsed_rules)
-    return (
-        f"ruleset '{rs.name}': inputs ({variables(rs.inputs)}), outputs "
-        f"({variables(rs.outputs)}), {n_rules} rule{'s' * (n_rules != 1)}, "
-        f"{rs.defuzzifier.type}"
-    )
 
 
 def validate(
@@ -139,8 +127,6 @@ def show(
     with user_errors():
         rs = load_ruleset(file)
     if plot:
-        from cli.view_cmds import save_rule_table
-
         typer.echo(str(save_rule_table(rs, out, dpi)))
         return
     if out is not None:
@@ -149,27 +135,6 @@ def show(
 
 
 # ------------------------------------------------------------------------------ eval
-
-
-def parse_point(text: str, option: str = "--at") -> dict[str, float]:
-    """``"d=0.5,e=-1"`` -> ``{"d": 0.5, "e": -1.0}``; a malformed text is a usage error."""
-    point: dict[str, float] = {}
-    for item in text.split(","):
-        name, sep, value = item.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            fail(
-                f"{option}: expected name=value pairs separated by commas, got '{item}'",
-                EXIT_USAGE,
-            )
-        try:
-            number = float(value)
-        except ValueError:
-            fail(f"{option}: {name}: expected a number, got '{value.strip()}'", EXIT_USAGE)
-        if not math.isfinite(number):
-            fail(f"{option}: {name}: expected a finite number, got '{value.strip()}'", EXIT_USAGE)
-        point[name] = number
-    return point
 
 
 def read_csv(path: Path) -> dict[str, list[float]]:
@@ -256,8 +221,6 @@ def eval_(
     if at is not None:
         _print_point(ctl, columns, outputs, evaluation, as_json)
         if plot:
-            from cli.view_cmds import save_rule_viewer
-
             point = {k: v[0] for k, v in columns.items()}
             typer.echo(f"wrote {save_rule_viewer(ctl, point, out, dpi)}", err=True)
         return

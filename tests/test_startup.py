@@ -7,6 +7,7 @@ the other command modules, the formula parser, or pydantic's search for plugins.
 the application tunes the garbage collector; called from Python, it leaves it alone.
 """
 
+import ast
 import gc
 import importlib
 import json
@@ -151,6 +152,26 @@ def test_command_table_names_every_command_of_each_module_in_registration_order(
         importlib.import_module(module).register(registry)
         registered += [(info.name, module) for info in registry.registered_commands]
     assert registered == list(COMMANDS.items())
+
+
+def _cli_imports(path: Path) -> set[str]:
+    """The ``cli.*`` modules a file imports, at its top or inside its functions."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+        elif isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+    return {name for name in found if name.startswith("cli.")}
+
+
+def test_command_modules_import_the_shared_modules_only_never_each_other() -> None:
+    shared = {"cli._common", "cli._figures"}
+    for path in sorted((ROOT / "cli").glob("*.py")):
+        imported = _cli_imports(path)
+        assert imported <= shared, f"{path.name} imports {sorted(imported - shared)}"
+    assert _cli_imports(ROOT / "cli" / "_common.py") == set()
+    assert _cli_imports(ROOT / "cli" / "_figures.py") == {"cli._common"}
 
 
 def test_help_lists_the_commands_in_table_order() -> None:

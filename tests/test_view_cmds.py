@@ -325,6 +325,50 @@ def test_schema_of_scenarios_accepts_the_builtin_scenarios() -> None:
     assert [e.message for e in check.iter_errors({"name": "x", "speed": 1})]
 
 
+def test_json_schema_of_any_model_is_draft_07_described_from_its_docstring() -> None:
+    from typing import Literal
+
+    from pydantic import BaseModel
+
+    from fuzzyrled.schema import DRAFT_07, json_schema
+
+    class Inner(BaseModel):
+        """A part.
+
+        Attributes
+        ----------
+        type : str
+            Which part.
+        """
+
+        type: Literal["inner"] = "inner"
+
+    class Outer(BaseModel):
+        """A whole, with a pair.
+
+        Attributes
+        ----------
+        pair : tuple of float
+            Two numbers [m].
+        """
+
+        pair: tuple[float, float]
+        inner: Inner
+
+    schema = json_schema(Outer, title="outer")
+    jsonschema.Draft7Validator.check_schema(schema)
+    assert (schema["$schema"], schema["title"]) == (DRAFT_07, "outer")
+    assert schema["description"] == "A whole, with a pair."
+    pair = schema["properties"]["pair"]
+    assert pair["description"] == "Two numbers [m]."
+    assert len(pair["items"]) == 2 and pair["additionalItems"] is False  # not prefixItems
+    assert schema["properties"]["inner"]["$ref"] == "#/definitions/Inner"
+    assert schema["definitions"]["Inner"]["required"] == ["type"]  # discriminated: required
+    check = jsonschema.Draft7Validator(schema)
+    assert not list(check.iter_errors({"pair": [1, 2], "inner": {"type": "inner"}}))
+    assert list(check.iter_errors({"pair": [1, 2, 3], "inner": {}}))
+
+
 # ------------------------------------------------------------------------------ new
 
 
