@@ -166,8 +166,7 @@ def sweep(
     """Monte Carlo sweep: simulate N perturbed copies of a scenario, report rates and spreads."""
     if resume and out is None:
         fail("--resume: expected --out DIR, the folder of the sweep to continue", EXIT_USAGE)
-    from plant.sweep import run_sweep
-    from plant.sweep_report import summarize, write_report
+    from plant.sweep import run_sweep, summarize, write_report
 
     with user_errors():
         plan = _plan(

@@ -24,10 +24,15 @@ from plant.simulate import (
     simulate,
     simulate_members,
 )
-from plant.sweep import SweepError, SweepPlan, Vary, parse_vary, run_chunk, run_sweep
-from plant.sweep_report import (
+from plant.sweep import (
     Distribution,
+    SweepError,
+    SweepPlan,
+    Vary,
     median_interval,
+    parse_vary,
+    run_chunk,
+    run_sweep,
     summarize,
     wilson_interval,
     write_report,
@@ -408,7 +413,7 @@ def test_an_output_folder_of_another_sweep_is_refused(smoke: Scenario, tmp_path:
         run_sweep(other, tmp_path, workers=1, resume=True)
 
 
-def test_a_sample_whose_run_raises_is_reported_and_the_sweep_goes_on(
+def test_a_sample_whose_run_raises_is_reported_and_its_batch_mates_say_they_ran_alone(
     smoke: Scenario, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import plant.simulate
@@ -425,7 +430,10 @@ def test_a_sample_whose_run_raises_is_reported_and_the_sweep_goes_on(
     rows = run_sweep(small_plan(smoke, duration=0.05), workers=1).rows
     assert [r["status"] for r in rows] == ["timeout", "error", "timeout", "timeout"]
     assert rows[1]["message"] == "RuntimeError: boom" and rows[1]["min_clearance_m"] is None
-    assert rows[0]["batch_size"] == 1 and rows[2]["batch_size"] == 2  # chunk 0 fell back
+    assert rows[0]["batch_size"] == 1 and rows[2]["batch_size"] == 2  # chunk 0 ran one by one
+    # ... and its row says why: the change of path is in the results, not silent
+    assert rows[0]["message"].endswith("; ran alone: its batch of 2 raised RuntimeError: boom")
+    assert "ran alone" not in rows[2]["message"]
     summary = summarize(run_sweep(small_plan(smoke, duration=0.05), workers=1))
     assert summary["statuses"]["error"] == 1 and summary["success"]["n"] == 3
 

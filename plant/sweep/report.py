@@ -1,6 +1,6 @@
 """Summaries of a Monte Carlo sweep: rates and medians with intervals, tables, figures.
 
-:func:`summarize` turns the rows of a :class:`~plant.sweep.SweepResult` into:
+:func:`summarize` turns the rows of a :class:`~plant.sweep.run.SweepResult` into:
 
 - the success rate (status ``"goal"`` and no collision) and the collision rate, each with its
   95 % Wilson score interval (:func:`wilson_interval`);
@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fuzzyrled._types import FloatArray
-from plant.sweep import STATUSES, SweepResult
+from plant.sweep.run import STATUSES, SweepResult
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -1,0 +1,280 @@
+"""The plan of a sweep: everything its results depend on, and its samples.
+
+:class:`SweepPlan` holds the base scenario, the ruleset (its YAML text, so that remote workers
+need no files), the perturbations (:mod:`plant.sweep.vary`), ``N``, the seed and the chunk
+size. Sample ``i`` is the same whatever the chunking, the scheduler, ``N`` (a longer sweep
+extends a shorter one) and the other perturbations, and the same seed gives every controller
+the same samples (common random numbers). :meth:`SweepPlan.sample_scenario` returns sample
+``i`` as an ordinary :class:`~plant.scenario.Scenario` (``fuzzyrled simulate`` can rerun it).
+Samples ``[c·size, (c+1)·size)`` form chunk ``c``, the unit of work and of ``--resume``.
+
+Examples
+--------
+>>> from plant.scenario import Scenario
+>>> from plant.sweep.vary import parse_vary
+>>> base = Scenario(name="demo", arm={"payload": 0.5})
+>>> vary = parse_vary("payload=0:2,mass=±20%", base)
+>>> plan = SweepPlan.create(base, vary=vary, samples=4, seed=1)
+>>> plan.values().shape, plan.columns()
+((4, 3), ['payload', 'mass[0]', 'mass[1]'])
+>>> plan.sample_scenario(0).nominal.masses == base.build_nominal().arm.masses
+True
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from fuzzyrled._types import FloatArray
+from fuzzyrled.errors import expected_one_of
+from plant.sweep.errors import SweepError
+from plant.sweep.vary import Vary, apply
+
+if TYPE_CHECKING:
+    from plant.planner import FuzzyPlanner
+    from plant.scenario import Scenario
+
+__all__ = ["DEFAULT_CHUNK_SIZE", "SweepPlan"]
+
+DEFAULT_CHUNK_SIZE = 8
+"""Samples per chunk unless told otherwise (part of the plan and its fingerprint: where samples
+run as batches, their numbers depend on it at the solver's tolerance, see
+:mod:`plant.sweep.run`)."""
+_FORMAT = "fuzzyrled-sweep/1"
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """Everything that determines a sweep's results (and nothing that does not).
+
+    Build with :meth:`create`; :meth:`to_json` / :meth:`from_json` carry it to workers and into
+    ``OUT/plan.json`` (its :meth:`fingerprint` guards ``--resume``).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The base scenario, with the controller kind chosen and the nominal model frozen.
+    ruleset : str
+        The planner's ruleset as YAML text (:func:`fuzzyrled.dumps` of the validated model:
+        workers need no files).
+    vary : tuple of Vary
+    samples : int
+        ``N``, at least 1.
+    seed : int
+        Non-negative.
+    chunk_size : int
+        Samples per chunk, at least 1.
+    duration : float or None
+        Simulated time [s] (None: the scenario's).
+    """
+
+    scenario: Scenario
+    ruleset: str
+    vary: tuple[Vary, ...]
+    samples: int
+    seed: int
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+    duration: float | None = None
+
+    @classmethod
+    def create(
+        cls,
+        scenario: Scenario,
+        *,
+        vary: Sequence[Vary] = (),
+        samples: int,
+        seed: int,
+        controller: str | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        duration: float | None = None,
+    ) -> SweepPlan:
+        """Check the inputs, freeze the nominal model and load the ruleset.
+
+        Raises
+        ------
+        SweepError
+            A bad count, seed, chunk size, duration or controller.
+        fuzzyrled.errors.RulesetError
+            The scenario's ruleset cannot be found or is invalid.
+        """
+        from plant.scenario import CONTROLLER_KINDS
+
+        problems = []
+        if not (isinstance(samples, int) and samples >= 1):
+            problems.append(f"samples: expected a whole number >= 1, got {samples!r}")
+        if not (isinstance(seed, int) and seed >= 0):
+            problems.append(f"seed: expected a whole number >= 0, got {seed!r}")
+        if not (isinstance(chunk_size, int) and chunk_size >= 1):
+            problems.append(f"chunk size: expected a whole number >= 1, got {chunk_size!r}")
+        if duration is not None and not (math.isfinite(duration) and duration > 0):
+            problems.append(f"duration: expected a positive number of seconds, got {duration}")
+        if controller is not None and controller not in CONTROLLER_KINDS:
+            problems.append(expected_one_of("controller", controller, list(CONTROLLER_KINDS)))
+        if problems:
+            raise SweepError("\n".join(problems))
+        base = _frozen_nominal(scenario, controller)
+        import fuzzyrled
+
+        ruleset = fuzzyrled.dumps(fuzzyrled.load(scenario.ruleset_path()))
+        return cls(base, ruleset, tuple(vary), samples, seed, chunk_size, duration)
+
+    @property
+    def chunks(self) -> int:
+        """Number of chunks."""
+        return -(-self.samples // self.chunk_size)
+
+    def chunk_range(self, chunk: int) -> range:
+        """Sample indices of chunk ``chunk``."""
+        return range(chunk * self.chunk_size, min(self.samples, (chunk + 1) * self.chunk_size))
+
+    def columns(self) -> list[str]:
+        """Names of the drawn values, in :meth:`values` column order."""
+        return [c for v in self.vary for c in v.columns()]
+
+    def values(self) -> FloatArray:
+        """Drawn values of every sample, shape (samples, len(columns())), field units."""
+        blocks = [v.draw(self.samples, self.seed) for v in self.vary]
+        return np.concatenate(blocks, axis=1) if blocks else np.zeros((self.samples, 0))
+
+    def sample_scenario(self, index: int, values: FloatArray | None = None) -> Scenario:
+        """Sample ``index`` as a scenario (``values``: its row of :meth:`values`, if at hand).
+
+        Raises
+        ------
+        pydantic.ValidationError
+            When the drawn values make an invalid scenario (ruled out by :func:`parse_vary`).
+        """
+        from plant.scenario import Scenario
+
+        row = self.values()[index] if values is None else values
+        tree = self.scenario.model_dump()
+        tree["name"] = f"{self.scenario.name}#{index:04d}"
+        start = 0
+        for v in self.vary:
+            k = len(v.low)
+            apply(tree, v, row[start : start + k])
+            start += k
+        sample = Scenario.model_validate(tree)
+        sample._source = self.scenario.source
+        return sample
+
+    def check(self) -> None:
+        """Build every sample once, before anything runs.
+
+        Raises
+        ------
+        SweepError
+            Naming the first samples that make an invalid scenario or, for a digital
+            controller, an unstable sampled loop.
+        """
+        import pydantic
+
+        from plant.simulate import ClosedLoop, SimulationConfigError, check_digital
+
+        values, problems = self.values(), []
+        planner = self.planner() if self.scenario.controller.rate is not None else None
+        for i in range(self.samples):
+            try:
+                sample = self.sample_scenario(i, values[i])
+                if planner is not None:
+                    check_digital(sample, ClosedLoop.from_scenario(sample, planner=planner))
+            except pydantic.ValidationError as exc:
+                first = exc.errors()[0]
+                where = ".".join(str(p) for p in first["loc"])
+                problems.append(f"sample {i}: {where}: {first['msg']}")
+            except SimulationConfigError as exc:
+                problems.append(f"sample {i}: {exc}")
+            if len(problems) == 5:
+                break
+        if problems:
+            raise SweepError("\n".join(problems))
+
+    def planner(self) -> FuzzyPlanner:
+        """The planner compiled from the embedded ruleset."""
+        import fuzzyrled
+        from plant.planner import FuzzyPlanner
+
+        model = fuzzyrled.loads(self.ruleset)
+        return FuzzyPlanner.from_ruleset(model, f_max=self.scenario.planner.f_max)
+
+    def to_json(self) -> str:
+        """Canonical JSON text (sorted keys)."""
+        doc = {
+            "format": _FORMAT,
+            "scenario": self.scenario.model_dump(mode="json"),
+            "source": str(self.scenario.source) if self.scenario.source else None,
+            "ruleset": self.ruleset,
+            "vary": [
+                {
+                    "name": v.name,
+                    "parameter": v.parameter,
+                    "obstacle": v.obstacle,
+                    "mode": v.mode,
+                    "low": list(v.low),
+                    "high": list(v.high),
+                    "spec": v.spec,
+                }
+                for v in self.vary
+            ],
+            "samples": self.samples,
+            "seed": self.seed,
+            "chunk_size": self.chunk_size,
+            "duration": self.duration,
+        }
+        return json.dumps(doc, sort_keys=True, allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> SweepPlan:
+        """Inverse of :meth:`to_json`."""
+        from plant.scenario import Scenario
+
+        doc = json.loads(text)
+        if doc.get("format") != _FORMAT:
+            raise SweepError(f"not a sweep plan (format {doc.get('format')!r}, expected {_FORMAT})")
+        scenario = Scenario.model_validate(doc["scenario"])
+        if doc.get("source"):
+            scenario._source = Path(doc["source"])
+        vary = tuple(
+            Vary(
+                v["name"], v["parameter"], v["obstacle"], v["mode"],
+                tuple(v["low"]), tuple(v["high"]), v["spec"],
+            )
+            for v in doc["vary"]
+        )
+        return cls(
+            scenario, doc["ruleset"], vary, doc["samples"], doc["seed"], doc["chunk_size"],
+            doc["duration"],
+        )
+
+    def fingerprint(self) -> str:
+        """SHA-256 of :meth:`to_json` without the source path (what the results depend on)."""
+        doc = json.loads(self.to_json())
+        doc.pop("source", None)
+        return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def _frozen_nominal(scenario: Scenario, controller: str | None) -> Scenario:
+    """The scenario with its nominal masses, R̂, L̂ written out (and the controller chosen)."""
+    nominal = scenario.build_nominal()
+    update: dict[str, Any] = {
+        "masses": nominal.arm.masses,
+        "resistance": nominal.motors.resistance,
+        "inductance": nominal.motors.inductance,
+    }
+    # the written values replace the scales: keep the other scales, reset these three
+    update |= {"mass_scale": 1.0, "resistance_scale": 1.0, "inductance_scale": 1.0}
+    tree = scenario.model_dump()
+    tree["nominal"].update(update)
+    if controller is not None:
+        tree["controller"]["kind"] = controller
+    out = type(scenario).model_validate(tree)
+    out._source = scenario.source
+    return out

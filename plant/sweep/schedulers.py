@@ -1,0 +1,191 @@
+"""Where the chunks of a sweep run, and :func:`run_sweep`, which runs them all.
+
+:func:`run_sweep` runs the chunks (:func:`plant.sweep.run.run_chunk`) in this process, in a pool
+of processes (``workers``), on a Dask ``LocalCluster`` (``scheduler="local"``) or on an existing
+Dask cluster (``scheduler="tcp://HOST:PORT"``). Each chunk goes to a worker as the plan's JSON
+and its index; each finished chunk comes back as a record, checked against the plan's
+fingerprint and, with an output folder, written at once (:mod:`plant.sweep.store`), so that
+``resume=True`` skips the chunks already there. The results are the same whichever scheduler
+runs the chunks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from plant.sweep.errors import SweepError
+from plant.sweep.plan import SweepPlan
+from plant.sweep.run import SweepResult, run_chunk
+from plant.sweep.store import atomic_write, chunk_path, prepare_output
+
+__all__ = ["run_sweep"]
+
+ChunkCallback = Callable[[dict[str, Any]], None]
+"""What receives each finished chunk's record."""
+
+
+def run_sweep(
+    plan: SweepPlan,
+    out: str | os.PathLike[str] | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run every chunk of a plan (those not yet written, with ``resume``).
+
+    Parameters
+    ----------
+    plan : SweepPlan
+    out : path-like, optional
+        Folder for ``plan.json`` and ``chunks/chunk_XXXX.json`` (each written as soon as its
+        chunk completes); None keeps everything in memory.
+    workers : int, optional
+        Processes (or Dask workers of a LocalCluster); default ``os.cpu_count()``. With 1 and no
+        scheduler the chunks run in this process.
+    scheduler : str, optional
+        None (this machine), ``"local"`` (a Dask LocalCluster) or ``"tcp://HOST:PORT"`` (an
+        existing Dask scheduler; its workers need this package installed).
+    resume : bool
+        Reuse the chunks of the same plan already in ``out``; without it an ``out`` that already
+        holds a sweep is refused.
+    progress : callable, optional
+        Called as ``progress(done, total)`` (chunks) when one completes (resumed ones count at
+        the start).
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    SweepError
+        A bad scheduler or worker count, dask missing, an ``out`` holding another sweep (all
+        checked before anything runs), an unreachable scheduler.
+
+    Examples
+    --------
+    >>> from plant.scenario import Scenario
+    >>> plan = SweepPlan.create(Scenario(name="x"), samples=2, seed=0, duration=0.02)
+    >>> [row["status"] for row in run_sweep(plan, workers=1).rows]
+    ['timeout', 'timeout']
+    """
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise SweepError(f"--workers: expected a whole number >= 1, got {workers!r}")
+    _check_scheduler(scheduler)
+    folder = Path(out) if out is not None else None
+    records = prepare_output(plan, folder, resume) if folder is not None else {}
+    resumed = len(records)
+    total = plan.chunks
+    if progress is not None and records:
+        progress(len(records), total)
+    fingerprint = plan.fingerprint()
+
+    def done(record: dict[str, Any]) -> None:
+        if record["fingerprint"] != fingerprint:  # a worker running other code
+            raise SweepError(f"chunk {record['chunk']}: came back from a different plan")
+        records[record["chunk"]] = record
+        if folder is not None:
+            atomic_write(chunk_path(folder, record["chunk"]), json.dumps(record) + "\n")
+        if progress is not None:
+            progress(len(records), total)
+
+    pending = [c for c in range(total) if c not in records]
+    if pending:
+        _dispatch(plan.to_json(), pending, done, workers or os.cpu_count() or 1, scheduler)
+    return SweepResult(
+        plan=plan,
+        rows=[row for c in range(total) for row in records[c]["rows"]],
+        wall_time_s=float(sum(r["wall_time_s"] for r in records.values())),
+        resumed=resumed,
+        chunk_files=[chunk_path(folder, c) for c in range(total)] if folder else [],
+    )
+
+
+def _check_scheduler(scheduler: str | None) -> None:
+    """Refuse a scheduler address that is none, or Dask missing (before anything runs)."""
+    if scheduler is None or scheduler == "local":
+        pass
+    elif not re.match(r"^(tcp|tls)://[^/\s:]+:\d+$", scheduler):
+        raise SweepError(
+            f"--scheduler: expected 'local' or the address of a Dask scheduler "
+            f"(tcp://HOST:PORT), got {scheduler!r}"
+        )
+    if scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise SweepError(
+                "--scheduler needs dask.distributed, which is not installed; install the "
+                "optional extra: pip install 'fuzzyrled[distributed]'"
+            ) from None
+
+
+def _run_in_process(plan_json: str, pending: Sequence[int], done: ChunkCallback) -> None:
+    """Run the chunks ``pending`` one after the other in this process."""
+    for chunk in pending:
+        done(run_chunk(plan_json, chunk))
+
+
+def _run_in_pool(
+    plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int
+) -> None:
+    """Run the chunks ``pending`` in a pool of ``workers`` processes, handing each to ``done``."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)))
+    try:
+        futures = [pool.submit(run_chunk, plan_json, chunk) for chunk in pending]
+        for future in as_completed(futures):
+            done(future.result())
+    except BaseException:  # Ctrl-C or a failed chunk: do not wait for the queued ones
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
+def _run_on_dask(
+    plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int, scheduler: str
+) -> None:
+    """Run the chunks ``pending`` on Dask: a new LocalCluster, or the scheduler at an address."""
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler == "local":
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True,
+                dashboard_address=None,
+            )
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout="10s")
+            except OSError as exc:
+                raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        with client:
+            futures = [client.submit(run_chunk, plan_json, c, pure=False) for c in pending]
+            for future in as_completed(futures):
+                done(future.result())
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _dispatch(
+    plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int,
+    scheduler: str | None,
+) -> None:
+    """Run the chunks ``pending`` where asked: on Dask, in this process or in a pool."""
+    if scheduler is not None:
+        _run_on_dask(plan_json, pending, done, workers, scheduler)
+    elif workers == 1 or len(pending) == 1:
+        _run_in_process(plan_json, pending, done)
+    else:
+        _run_in_pool(plan_json, pending, done, workers)
