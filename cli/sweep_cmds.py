@@ -17,7 +17,7 @@ EXIT_INTERRUPTED = 130
 _VARY_HELP = (
     "What varies, NAME=SPEC items separated by commas (the option may repeat). NAME: payload, "
     "mass, R, L, start.q, obstacle.position, obstacle.velocity (every obstacle; "
-    "obstacle\\[k].position for obstacle k). "
+    "obstacle[k].position for obstacle k). "
     "SPEC: LOW:HIGH (uniform), ±X or +-X (around the scenario's value, in its unit), ±X% "
     "(relative), or a number. E.g. payload=0:2,mass=±20%,R=±10%,L=±10%,obstacle.velocity=±0.1."
 )
@@ -137,7 +137,11 @@ def sweep(
         int,
         typer.Option(
             "--chunk-size",
-            help="Samples per chunk (part of the sweep: results depend on it, not on workers).",
+            help="Samples per chunk: the unit of work and of --resume. Results never depend on "
+            "--workers, nor on the chunk size where each sample runs alone on the compiled "
+            "loop (the paper's controller in the built-in scenarios); other plans run a "
+            "chunk's samples as one batch, which agrees with each sample's own run to the "
+            "solver's tolerance.",
         ),
     ] = 8,
     workers: Annotated[
