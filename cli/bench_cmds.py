@@ -50,22 +50,36 @@ def measure(*, quick: bool) -> dict[str, Any]:
 
     import numpy as np
 
+    reps = 3 if quick else 7
+    rng = np.random.default_rng(0)
+    engine = _engine_numbers(rng, reps=reps, n=100_000 if quick else 1_000_000)
+    closed_loop, compiled = _closed_loop_numbers(rng, reps=reps)
+    machine = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+        "cores": os.cpu_count(),
+    }
+    return {
+        "engine": engine,
+        "closed_loop": closed_loop,
+        "simulation": _simulation_numbers(compiled=compiled, quick=quick),
+        "machine": machine,
+    }
+
+
+def _engine_numbers(rng: Any, *, reps: int, n: int) -> dict[str, float]:
+    """Points per second and single-call times of the paper's ruleset, on ``n`` random points."""
     import fuzzyrled
     from fuzzyrled.factorised import FactorisedRuleset
-    from plant.compiled import compiled_loop
-    from plant.scenario import load_scenario
-    from plant.simulate import ClosedLoop, initial_state, simulate
 
-    reps = 3 if quick else 7
-    n = 100_000 if quick else 1_000_000
     ruleset = fuzzyrled.load_builtin("rled_avoidance")
     ctl = fuzzyrled.compile(ruleset)
     kernel = FactorisedRuleset.from_ruleset(ruleset)
     assert kernel is not None  # the built-in table qualifies
-    rng = np.random.default_rng(0)
     d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1416, 3.1416, n)
     small = n // 10
-    engine = {
+    return {
         "kernel_points_per_s": n / _median_time(lambda: kernel(d, e), inner=1, reps=reps),
         "controller_points_per_s": n
         / _median_time(lambda: ctl({"d": d, "e": e}), inner=1, reps=reps),
@@ -78,6 +92,19 @@ def measure(*, quick: bool) -> dict[str, Any]:
         "controller_single_call_us": 1e6
         * _median_time(lambda: ctl({"d": 0.3, "e": -0.2}), inner=50, reps=reps),
     }
+
+
+def _closed_loop_numbers(rng: Any, *, reps: int) -> tuple[dict[str, float], bool]:
+    """Microseconds per planner and right-hand-side call of the paper's case at B = 1 and 256.
+
+    Also whether its single runs are compiled (then with the compiled rates too).
+    """
+    import numpy as np
+
+    from plant.compiled import compiled_loop
+    from plant.scenario import load_scenario
+    from plant.simulate import ClosedLoop, initial_state
+
     scenario = load_scenario("paper_case1")
     loop = ClosedLoop.from_scenario(scenario)
     closed_loop: dict[str, float] = {}
@@ -99,31 +126,28 @@ def measure(*, quick: bool) -> dict[str, Any]:
             closed_loop[f"compiled_rate_us_B{batch}"] = 1e6 * _median_time(
                 partial(fast.rates, 0.0, x), inner=50 if batch == 1 else 5, reps=reps
             )
+    return closed_loop, fast is not None
+
+
+def _simulation_numbers(*, compiled: bool, quick: bool) -> dict[str, Any]:
+    """Two runs of the paper's case (the first one in this process loads the kernels)."""
+    from plant.scenario import load_scenario
+    from plant.simulate import simulate
+
+    scenario = load_scenario("paper_case1")
     duration = 3.0 if quick else None
     first = simulate(scenario, duration=duration)  # in a new process: imports, kernels loaded
     run = simulate(scenario, duration=duration)
-    simulation = {
+    return {
         "scenario": scenario.name,
         "method": scenario.simulation.method,
-        "compiled": fast is not None,
+        "compiled": compiled,
         "status": run.status,
         "simulated_s": run.metrics.simulated_time_s,
         "wall_s": run.metrics.wall_time_s,
         "realtime_factor": run.metrics.realtime_factor,
         "first_run_wall_s": first.metrics.wall_time_s,
         "rhs_calls": run.metrics.rhs_calls,
-    }
-    machine = {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "machine": platform.machine(),
-        "cores": os.cpu_count(),
-    }
-    return {
-        "engine": engine,
-        "closed_loop": closed_loop,
-        "simulation": simulation,
-        "machine": machine,
     }
 
 

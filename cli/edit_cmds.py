@@ -118,21 +118,30 @@ def edit(
             return
         problems, rs = _problems(edited, file, fmt)
         if rs is not None:
-            with user_errors():
-                if target.read_bytes() != original:
-                    fail(
-                        f"{file}: changed on disk while you were editing; not overwritten "
-                        f"(your version: {copy})"
-                    )
-                replace_atomically(target, edited)
+            _save(target, original, edited, file, copy)
             shutil.rmtree(workdir, ignore_errors=True)
             typer.echo(f"{file}: saved, {summary(rs)}")
             return
         for line in problems:
             typer.echo(line, err=True)
-        try:
-            again = typer.confirm("Re-open the editor?", default=True, err=True)
-        except (typer.Abort, EOFError):
-            again = False
-        if not again:
+        if not _again():
             fail(f"{file}: not saved, it would be invalid; file left unchanged (your copy: {copy})")
+
+
+def _save(target: Path, original: bytes, edited: bytes, file: Path, copy: Path) -> None:
+    """Replace ``target`` by ``edited``, unless it changed on disk since it was read."""
+    with user_errors():
+        if target.read_bytes() != original:
+            fail(
+                f"{file}: changed on disk while you were editing; not overwritten "
+                f"(your version: {copy})"
+            )
+        replace_atomically(target, edited)
+
+
+def _again() -> bool:
+    """Ask whether to re-open the editor (yes by default; no when there is no one to ask)."""
+    try:
+        return typer.confirm("Re-open the editor?", default=True, err=True)
+    except (typer.Abort, EOFError):
+        return False

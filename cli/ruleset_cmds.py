@@ -217,13 +217,32 @@ def eval_(
         arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
         evaluation = ctl.evaluate(arrays) if explain else None
         outputs = evaluation.outputs if evaluation is not None else ctl(arrays)
-    n = len(next(iter(outputs.values())))
     if at is not None:
         _print_point(ctl, columns, outputs, evaluation, as_json)
         if plot:
             point = {k: v[0] for k, v in columns.items()}
             typer.echo(f"wrote {save_rule_viewer(ctl, point, out, dpi)}", err=True)
         return
+    text = _batch_text(ctl, columns, outputs, as_json)
+    if out is None:
+        sys.stdout.write(text)
+    else:
+        with user_errors():
+            out.write_text(text, encoding="utf-8")
+    if evaluation is not None:
+        for i in range(len(next(iter(outputs.values())))):
+            fired = _explain_rows(ctl, evaluation.strengths, i)
+            typer.echo(
+                f"row {i}: " + "; ".join(f"rule {f['rule']}={f['strength']:.4g}" for f in fired),
+                err=True,
+            )
+
+
+def _batch_text(
+    ctl: "Controller", columns: dict[str, list[float]], outputs: dict[str, Any], as_json: bool
+) -> str:
+    """The rows of a batch, inputs then outputs: CSV (exact floats) or JSON records."""
+    n = len(next(iter(outputs.values())))
     records = [
         {**{k: columns[k][i] for k in ctl.inputs}, **{k: float(outputs[k][i]) for k in ctl.outputs}}
         for i in range(n)
@@ -231,26 +250,13 @@ def eval_(
     if as_json:
         import json
 
-        text = json.dumps(records, indent=2) + "\n"
-    else:
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=[*ctl.inputs, *ctl.outputs], lineterminator="\n")
-        writer.writeheader()
-        for record in records:
-            writer.writerow({k: repr(v) for k, v in record.items()})
-        text = buffer.getvalue()
-    if out is None:
-        sys.stdout.write(text)
-    else:
-        with user_errors():
-            out.write_text(text, encoding="utf-8")
-    if explain and evaluation is not None:
-        for i in range(n):
-            fired = _explain_rows(ctl, evaluation.strengths, i)
-            typer.echo(
-                f"row {i}: " + "; ".join(f"rule {f['rule']}={f['strength']:.4g}" for f in fired),
-                err=True,
-            )
+        return json.dumps(records, indent=2) + "\n"
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=[*ctl.inputs, *ctl.outputs], lineterminator="\n")
+    writer.writeheader()
+    for record in records:
+        writer.writerow({k: repr(v) for k, v in record.items()})
+    return buffer.getvalue()
 
 
 def _print_point(

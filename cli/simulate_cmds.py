@@ -45,6 +45,36 @@ def _format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(f"  {k:<{width}}  {fmt(v)}" for k, v in metrics.items())
 
 
+def _run(spec: "Scenario", duration: float | None, *, bar: bool) -> "SimResult":
+    """Simulate ``spec``, with a progress bar over the simulated time (``bar``)."""
+    from plant.simulate import simulate as run
+
+    if not bar:
+        return run(spec, duration=duration)
+    total = float(duration if duration is not None else spec.simulation.duration)
+    with typer.progressbar(length=1000, label=f"simulating {spec.name}") as progress_bar:
+        done = [0]
+
+        def progress(t: float) -> None:
+            step = min(1000, int(1000 * t / total))
+            progress_bar.update(step - done[0])
+            done[0] = step
+
+        return run(spec, duration=duration, progress=progress)
+
+
+def _write_data(result: "SimResult", folder: Path) -> dict[str, Any]:
+    """Write ``result.npz``, ``result.csv`` and ``metrics.json`` to ``folder``; the metrics."""
+    import json
+
+    folder.mkdir(parents=True, exist_ok=True)
+    result.save_npz(folder / "result.npz")
+    result.save_csv(folder / "result.csv")
+    metrics: dict[str, Any] = result.metrics.to_dict()
+    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    return metrics
+
+
 def _write_figures(
     result: "SimResult", scenario: "Scenario", out: Path, animate: bool
 ) -> list[Path]:
@@ -85,33 +115,16 @@ def simulate(
     import json
 
     from plant.scenario import load_scenario
-    from plant.simulate import simulate as run
 
     with user_errors():
         spec = load_scenario(scenario)
         if ruleset is not None:
             planner = spec.planner.model_copy(update={"ruleset": _ruleset_source(ruleset)})
             spec = spec.model_copy(update={"planner": planner})
-        total = float(duration if duration is not None else spec.simulation.duration)
         tell_compiling(spec)
-        if stdout_is_terminal() and not as_json:
-            with typer.progressbar(length=1000, label=f"simulating {spec.name}") as bar:
-                done = [0]
-
-                def progress(t: float) -> None:
-                    step = min(1000, int(1000 * t / total))
-                    bar.update(step - done[0])
-                    done[0] = step
-
-                result = run(spec, duration=duration, progress=progress)
-        else:
-            result = run(spec, duration=duration)
+        result = _run(spec, duration, bar=stdout_is_terminal() and not as_json)
         folder = out if out is not None else _new_run_dir(Path("runs"), spec.name)
-        folder.mkdir(parents=True, exist_ok=True)
-        result.save_npz(folder / "result.npz")
-        result.save_csv(folder / "result.csv")
-        metrics = result.metrics.to_dict()
-        (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+        metrics = _write_data(result, folder)
         written = _write_figures(result, spec, folder, animation) if figures else []
     if as_json:
         typer.echo(json.dumps(metrics, indent=2))

@@ -10,7 +10,7 @@ import typer
 from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
 
 if TYPE_CHECKING:
-    from plant.sweep import SweepPlan
+    from plant.sweep import SweepPlan, SweepResult
 
 EXIT_INTERRUPTED = 130
 
@@ -170,7 +170,7 @@ def sweep(
     """Monte Carlo sweep: simulate N perturbed copies of a scenario, report rates and spreads."""
     if resume and out is None:
         fail("--resume: expected --out DIR, the folder of the sweep to continue", EXIT_USAGE)
-    from plant.sweep import run_sweep, summarize, write_report
+    from plant.sweep import summarize, write_report
 
     with user_errors():
         plan = _plan(
@@ -179,32 +179,8 @@ def sweep(
         kind = plan.scenario.controller.kind
         folder = out if out is not None else _default_out(plan.scenario.name, kind)
         tell_compiling(plan.scenario)
-        try:
-            if stdout_is_terminal() and not as_json:
-                label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"
-                with typer.progressbar(length=plan.chunks, label=label) as bar:
-                    seen = [0]
-
-                    def progress(done: int, total: int) -> None:
-                        bar.update(done - seen[0])
-                        seen[0] = done
-
-                    result = run_sweep(
-                        plan, folder, workers=workers, scheduler=scheduler, resume=resume,
-                        progress=progress,
-                    )
-            else:
-                result = run_sweep(
-                    plan, folder, workers=workers, scheduler=scheduler, resume=resume
-                )
-        except KeyboardInterrupt:
-            written = len(list((folder / "chunks").glob("chunk_*.json")))
-            typer.echo(
-                f"\ninterrupted: {written} of {plan.chunks} chunks are in {folder}/chunks; "
-                f"continue with --resume --out {folder}",
-                err=True,
-            )
-            raise typer.Exit(EXIT_INTERRUPTED) from None
+        bar = stdout_is_terminal() and not as_json
+        result = _run(plan, folder, workers, scheduler, resume, bar=bar)
         written_files = write_report(result, folder, plots=plots)
     summary = summarize(result)
     if as_json:
@@ -218,3 +194,40 @@ def sweep(
     typer.echo(
         f"results in {folder}{os.sep} ({', '.join(p.name for p in written_files)}, chunks/)"
     )
+
+
+def _run(
+    plan: "SweepPlan",
+    folder: Path,
+    workers: int | None,
+    scheduler: str | None,
+    resume: bool,
+    *,
+    bar: bool,
+) -> "SweepResult":
+    """Run the sweep, with a progress bar (``bar``); Ctrl-C says how to resume, exit code 130."""
+    from plant.sweep import run_sweep
+
+    try:
+        if not bar:
+            return run_sweep(plan, folder, workers=workers, scheduler=scheduler, resume=resume)
+        label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"
+        with typer.progressbar(length=plan.chunks, label=label) as progress_bar:
+            seen = [0]
+
+            def progress(done: int, total: int) -> None:
+                progress_bar.update(done - seen[0])
+                seen[0] = done
+
+            return run_sweep(
+                plan, folder, workers=workers, scheduler=scheduler, resume=resume,
+                progress=progress,
+            )
+    except KeyboardInterrupt:
+        written = len(list((folder / "chunks").glob("chunk_*.json")))
+        typer.echo(
+            f"\ninterrupted: {written} of {plan.chunks} chunks are in {folder}/chunks; "
+            f"continue with --resume --out {folder}",
+            err=True,
+        )
+        raise typer.Exit(EXIT_INTERRUPTED) from None

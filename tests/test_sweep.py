@@ -581,3 +581,19 @@ def test_cli_help_names_obstacle_k_plainly_and_ties_results_to_workers_never() -
     assert "obstacle[k].position for obstacle k" in text and "\\[" not in text
     assert "Results never depend on --workers" in text
     assert "results depend on it" not in text
+
+
+def test_cli_ctrl_c_says_how_to_resume_and_exits_130(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import plant.sweep
+
+    def interrupted(*args: Any, **kwargs: Any) -> Any:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(plant.sweep, "run_sweep", interrupted)
+    out = tmp_path / "cut"
+    result = RUNNER.invoke(app, ["sweep", str(SMOKE), "--samples", "3", "--out", str(out)])
+    assert result.exit_code == 130, result.output
+    assert f"interrupted: 0 of 1 chunks are in {out}/chunks; continue with --resume --out {out}" \
+        in result.stderr

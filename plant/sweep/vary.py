@@ -210,25 +210,10 @@ def _resolve(item: str, scenario: Scenario) -> tuple[list[Vary], list[str]]:
     name, sep, spec = (s.strip() for s in item.partition("="))
     if not sep or not spec:
         return [], [f"{item!r}: expected NAME=SPEC (e.g. payload=0:2, mass=±20%)"]
-    parameter, indices = name, list[int | None]([None])
-    match = _NAME.match(name)
-    if match is not None:
-        parameter, indices = f"obstacle.{match.group(2)}", [int(match.group(1))]
-    if parameter not in PARAMETERS:
-        valid = [*PARAMETERS, "obstacle[k].position", "obstacle[k].velocity"]
-        return [], [f"{item}: " + expected_one_of("parameter", name, valid)]
-    p = PARAMETERS[parameter]
-    if p.per_obstacle:
-        n_obs = len(scenario.obstacles)
-        if n_obs == 0:
-            return [], [f"{item}: scenario {scenario.name!r} has no obstacles"]
-        if match is None:
-            indices = list(range(n_obs))
-        elif indices[0] is not None and indices[0] >= n_obs:
-            return [], [
-                f"{item}: no obstacle {indices[0]} in scenario {scenario.name!r} "
-                f"(expected an index 0..{n_obs - 1})"
-            ]
+    targets = _targets(item, name, scenario)
+    if isinstance(targets, str):
+        return [], [targets]
+    parameter, indices = targets
     parsed = _parse_spec(item, spec)
     if isinstance(parsed, str):
         return [], [parsed]
@@ -237,12 +222,39 @@ def _resolve(item: str, scenario: Scenario) -> tuple[list[Vary], list[str]]:
     for k in indices:
         label = parameter if k is None else parameter.replace("obstacle.", f"obstacle[{k}].")
         low, high = _bounds(mode, a, b, _base_values(scenario, parameter, k))
-        issue = _domain_issue(item, p, label, low)
+        issue = _domain_issue(item, PARAMETERS[parameter], label, low)
         if issue:
             problems.append(issue)
         canonical = re.sub(rf"^{_PLUS_MINUS}", "±", spec)
         out.append(Vary(label, parameter, k, mode, tuple(low), tuple(high), canonical))
     return out, problems
+
+
+def _targets(item: str, name: str, scenario: Scenario) -> tuple[str, list[int | None]] | str:
+    """The parameter a ``NAME`` means and its obstacle indices (None: no obstacle), or an error.
+
+    ``obstacle.*`` stands for every obstacle of ``scenario``, ``obstacle[k].*`` for one.
+    """
+    parameter, indices = name, list[int | None]([None])
+    match = _NAME.match(name)
+    if match is not None:
+        parameter, indices = f"obstacle.{match.group(2)}", [int(match.group(1))]
+    if parameter not in PARAMETERS:
+        valid = [*PARAMETERS, "obstacle[k].position", "obstacle[k].velocity"]
+        return f"{item}: " + expected_one_of("parameter", name, valid)
+    if not PARAMETERS[parameter].per_obstacle:
+        return parameter, indices
+    n_obs = len(scenario.obstacles)
+    if n_obs == 0:
+        return f"{item}: scenario {scenario.name!r} has no obstacles"
+    if match is None:
+        return parameter, list(range(n_obs))
+    if indices[0] is not None and indices[0] >= n_obs:
+        return (
+            f"{item}: no obstacle {indices[0]} in scenario {scenario.name!r} "
+            f"(expected an index 0..{n_obs - 1})"
+        )
+    return parameter, indices
 
 
 def parse_vary(text: str | Sequence[str], scenario: Scenario) -> tuple[Vary, ...]:
