@@ -5,7 +5,9 @@ Start-up time matters for ``fuzzyrled --help`` and ``fuzzyrled validate``, so:
 - a command's module is imported when that command runs (or when ``--help`` lists it), not when
   the application starts: :data:`COMMANDS` names the module of every command, in the order
   ``--help`` lists them, and :class:`LazyGroup` imports a module the first time one of its
-  commands is looked up. ``fuzzyrled validate`` thus imports :mod:`cli.ruleset_cmds` only;
+  commands is looked up. ``fuzzyrled validate`` thus imports :mod:`cli.ruleset_cmds` only
+  (with the shared :mod:`cli._common` and :mod:`cli._figures`; the command modules never import
+  each other);
 - heavy imports (numpy, matplotlib, scipy, the plant) happen inside the commands that need them;
   ``validate`` imports pydantic and PyYAML but not numpy (``tests/test_startup.py`` checks this);
 - the command modules do not use ``from __future__ import annotations``: typer reads the
