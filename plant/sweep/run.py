@@ -1,8 +1,8 @@
 """Running one chunk of a sweep: its samples, alone or as batches, and their rows.
 
 :func:`run_chunk` is the unit of work for processes and Dask workers (:mod:`plant.sweep.schedulers`
-sends it the plan as JSON). Inside a chunk, how samples run is decided once per plan by
-:func:`_runs_alone`:
+sends it the plan as JSON). Inside a chunk, how samples run is decided by :func:`_runs_alone`,
+whose answer is the same for every sample of a plan:
 
 - when a single run of the plan's configuration is compiled (:mod:`plant.compiled`: the
   paper's controller, continuous mode, RADAU5 -- the built-in scenarios), every sample runs
