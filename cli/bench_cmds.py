@@ -42,7 +42,7 @@ def measure(*, quick: bool) -> dict[str, Any]:
     dict
         ``engine`` (points/s and µs per call), ``closed_loop`` (µs per call at B = 1 and B = 256),
         ``simulation`` (the paper's case: simulated and wall time, real-time factor,
-        right-hand-side calls, whether it ran compiled, the first run's wall time, which
+        right-hand-side calls, the first run's wall time, which
         includes loading the kernels; the first 3 s of it with ``quick``) and ``machine``.
     """
     import os
@@ -50,22 +50,36 @@ def measure(*, quick: bool) -> dict[str, Any]:
 
     import numpy as np
 
+    reps = 3 if quick else 7
+    rng = np.random.default_rng(0)
+    engine = _engine_numbers(rng, reps=reps, n=100_000 if quick else 1_000_000)
+    closed_loop = _closed_loop_numbers(rng, reps=reps)
+    machine = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+        "cores": os.cpu_count(),
+    }
+    return {
+        "engine": engine,
+        "closed_loop": closed_loop,
+        "simulation": _simulation_numbers(quick=quick),
+        "machine": machine,
+    }
+
+
+def _engine_numbers(rng: Any, *, reps: int, n: int) -> dict[str, float]:
+    """Points per second and single-call times of the paper's ruleset, on ``n`` random points."""
     import fuzzyrled
     from fuzzyrled.factorised import FactorisedRuleset
-    from plant.compiled import compiled_loop
-    from plant.scenario import load_scenario
-    from plant.simulate import ClosedLoop, initial_state, simulate
 
-    reps = 3 if quick else 7
-    n = 100_000 if quick else 1_000_000
     ruleset = fuzzyrled.load_builtin("rled_avoidance")
     ctl = fuzzyrled.compile(ruleset)
     kernel = FactorisedRuleset.from_ruleset(ruleset)
     assert kernel is not None  # the built-in table qualifies
-    rng = np.random.default_rng(0)
     d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1416, 3.1416, n)
     small = n // 10
-    engine = {
+    return {
         "kernel_points_per_s": n / _median_time(lambda: kernel(d, e), inner=1, reps=reps),
         "controller_points_per_s": n
         / _median_time(lambda: ctl({"d": d, "e": e}), inner=1, reps=reps),
@@ -78,52 +92,62 @@ def measure(*, quick: bool) -> dict[str, Any]:
         "controller_single_call_us": 1e6
         * _median_time(lambda: ctl({"d": 0.3, "e": -0.2}), inner=50, reps=reps),
     }
+
+
+def _closed_loop_numbers(rng: Any, *, reps: int) -> dict[str, float]:
+    """Microseconds per planner and right-hand-side call of the paper's case at B = 1 and 256.
+
+    Both are the compiled kernels (:mod:`plant.kernels`): the planner with its sonar
+    (:func:`plant.kernels.loop.observe`), and the whole closed-loop rate, planner included
+    (:func:`plant.kernels.loop.rates`), over B states in one call.
+    """
+    import numpy as np
+
+    from plant import params
+    from plant.kernels import loop as k_loop
+    from plant.scenario import load_scenario
+    from plant.simulate import ClosedLoop, initial_state
+
     scenario = load_scenario("paper_case1")
     loop = ClosedLoop.from_scenario(scenario)
+    row = params.row(loop)
+    free = np.full(2, np.nan)
     closed_loop: dict[str, float] = {}
     x1 = initial_state(loop, scenario)
     for batch in (1, 256):
         x = np.repeat(x1, batch, axis=0) + rng.normal(0.0, 1e-3, (batch, 8))
-        f = loop.forces(0.0, x)
+        t, out = np.zeros(batch), np.empty((batch, 8))
+        d, force = np.empty((batch, 2)), np.empty((batch, 2))
+        nearest, clearance = np.empty((batch, 2), dtype=np.intp), np.empty(batch)
         inner = 50 if batch == 1 else 5
         closed_loop[f"planner_us_B{batch}"] = 1e6 * _median_time(
-            partial(loop.forces, 0.0, x), inner=inner, reps=reps
-        )
+            partial(k_loop.observe, row, free, t, x, d, nearest, clearance, force),
+            inner=inner, reps=reps,
+        )  # fmt: skip
         closed_loop[f"rate_us_B{batch}"] = 1e6 * _median_time(
-            partial(loop.rate, 0.0, x, f), inner=inner, reps=reps
+            partial(k_loop.rates, row, free, t, x, out), inner=inner, reps=reps
         )
-    fast = compiled_loop(loop)
-    if fast is not None:
-        for batch in (1, 256):
-            x = np.repeat(x1, batch, axis=0) + rng.normal(0.0, 1e-3, (batch, 8))
-            closed_loop[f"compiled_rate_us_B{batch}"] = 1e6 * _median_time(
-                partial(fast.rates, 0.0, x), inner=50 if batch == 1 else 5, reps=reps
-            )
+    return closed_loop
+
+
+def _simulation_numbers(*, quick: bool) -> dict[str, Any]:
+    """Two runs of the paper's case (the first one in this process loads the kernels)."""
+    from plant.scenario import load_scenario
+    from plant.simulate import simulate
+
+    scenario = load_scenario("paper_case1")
     duration = 3.0 if quick else None
     first = simulate(scenario, duration=duration)  # in a new process: imports, kernels loaded
     run = simulate(scenario, duration=duration)
-    simulation = {
+    return {
         "scenario": scenario.name,
         "method": scenario.simulation.method,
-        "compiled": fast is not None,
         "status": run.status,
         "simulated_s": run.metrics.simulated_time_s,
         "wall_s": run.metrics.wall_time_s,
         "realtime_factor": run.metrics.realtime_factor,
         "first_run_wall_s": first.metrics.wall_time_s,
         "rhs_calls": run.metrics.rhs_calls,
-    }
-    machine = {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "machine": platform.machine(),
-        "cores": os.cpu_count(),
-    }
-    return {
-        "engine": engine,
-        "closed_loop": closed_loop,
-        "simulation": simulation,
-        "machine": machine,
     }
 
 
@@ -147,13 +171,10 @@ def bench(
     typer.echo(f"  general path        {eng['general_path_points_per_s']:12.4g} points/s")
     typer.echo("closed loop of the paper's case, per call")
     for batch in (1, 256):
-        compiled = loop.get(f"compiled_rate_us_B{batch}")
-        typer.echo(f"  B = {batch:<4} planner {loop[f'planner_us_B{batch}']:9.1f} us   "
-                   f"right-hand side {loop[f'rate_us_B{batch}']:9.1f} us"
-                   + ("" if compiled is None else f"   compiled whole loop {compiled:8.1f} us"))
+        typer.echo(f"  B = {batch:<4} planner and sonar {loop[f'planner_us_B{batch}']:9.1f} us   "
+                   f"right-hand side {loop[f'rate_us_B{batch}']:9.1f} us")
     sim = report["simulation"]
-    how = "compiled" if sim["compiled"] else "numpy"
-    typer.echo(f"simulation of {sim['scenario']} ({sim['method']}, {how}): "
+    typer.echo(f"simulation of {sim['scenario']} ({sim['method']}): "
                f"{sim['simulated_s']:.2f} s simulated in {sim['wall_s']:.2f} s, "
                f"{sim['realtime_factor']:.1f}x real time, {sim['rhs_calls']} right-hand-side "
                f"calls ({sim['status']}); first run in this process "

@@ -10,14 +10,14 @@ import typer
 from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
 
 if TYPE_CHECKING:
-    from plant.sweep import SweepPlan
+    from plant.sweep import SweepPlan, SweepResult
 
 EXIT_INTERRUPTED = 130
 
 _VARY_HELP = (
     "What varies, NAME=SPEC items separated by commas (the option may repeat). NAME: payload, "
     "mass, R, L, start.q, obstacle.position, obstacle.velocity (every obstacle; "
-    "obstacle\\[k].position for obstacle k). "
+    "obstacle[k].position for obstacle k). "
     "SPEC: LOW:HIGH (uniform), ±X or +-X (around the scenario's value, in its unit), ±X% "
     "(relative), or a number. E.g. payload=0:2,mass=±20%,R=±10%,L=±10%,obstacle.velocity=±0.1."
 )
@@ -137,7 +137,11 @@ def sweep(
         int,
         typer.Option(
             "--chunk-size",
-            help="Samples per chunk (part of the sweep: results depend on it, not on workers).",
+            help="Samples per chunk: the unit of work and of --resume. Results never depend on "
+            "--workers, nor on the chunk size where each sample runs alone on the compiled "
+            "loop (the paper's controller in the built-in scenarios); other plans run a "
+            "chunk's samples as one batch, which agrees with each sample's own run to the "
+            "solver's tolerance.",
         ),
     ] = 8,
     workers: Annotated[
@@ -166,8 +170,7 @@ def sweep(
     """Monte Carlo sweep: simulate N perturbed copies of a scenario, report rates and spreads."""
     if resume and out is None:
         fail("--resume: expected --out DIR, the folder of the sweep to continue", EXIT_USAGE)
-    from plant.sweep import run_sweep
-    from plant.sweep_report import summarize, write_report
+    from plant.sweep import summarize, write_report
 
     with user_errors():
         plan = _plan(
@@ -176,32 +179,8 @@ def sweep(
         kind = plan.scenario.controller.kind
         folder = out if out is not None else _default_out(plan.scenario.name, kind)
         tell_compiling(plan.scenario)
-        try:
-            if stdout_is_terminal() and not as_json:
-                label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"
-                with typer.progressbar(length=plan.chunks, label=label) as bar:
-                    seen = [0]
-
-                    def progress(done: int, total: int) -> None:
-                        bar.update(done - seen[0])
-                        seen[0] = done
-
-                    result = run_sweep(
-                        plan, folder, workers=workers, scheduler=scheduler, resume=resume,
-                        progress=progress,
-                    )
-            else:
-                result = run_sweep(
-                    plan, folder, workers=workers, scheduler=scheduler, resume=resume
-                )
-        except KeyboardInterrupt:
-            written = len(list((folder / "chunks").glob("chunk_*.json")))
-            typer.echo(
-                f"\ninterrupted: {written} of {plan.chunks} chunks are in {folder}/chunks; "
-                f"continue with --resume --out {folder}",
-                err=True,
-            )
-            raise typer.Exit(EXIT_INTERRUPTED) from None
+        bar = stdout_is_terminal() and not as_json
+        result = _run(plan, folder, workers, scheduler, resume, bar=bar)
         written_files = write_report(result, folder, plots=plots)
     summary = summarize(result)
     if as_json:
@@ -215,3 +194,40 @@ def sweep(
     typer.echo(
         f"results in {folder}{os.sep} ({', '.join(p.name for p in written_files)}, chunks/)"
     )
+
+
+def _run(
+    plan: "SweepPlan",
+    folder: Path,
+    workers: int | None,
+    scheduler: str | None,
+    resume: bool,
+    *,
+    bar: bool,
+) -> "SweepResult":
+    """Run the sweep, with a progress bar (``bar``); Ctrl-C says how to resume, exit code 130."""
+    from plant.sweep import run_sweep
+
+    try:
+        if not bar:
+            return run_sweep(plan, folder, workers=workers, scheduler=scheduler, resume=resume)
+        label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"
+        with typer.progressbar(length=plan.chunks, label=label) as progress_bar:
+            seen = [0]
+
+            def progress(done: int, total: int) -> None:
+                progress_bar.update(done - seen[0])
+                seen[0] = done
+
+            return run_sweep(
+                plan, folder, workers=workers, scheduler=scheduler, resume=resume,
+                progress=progress,
+            )
+    except KeyboardInterrupt:
+        written = len(list((folder / "chunks").glob("chunk_*.json")))
+        typer.echo(
+            f"\ninterrupted: {written} of {plan.chunks} chunks are in {folder}/chunks; "
+            f"continue with --resume --out {folder}",
+            err=True,
+        )
+        raise typer.Exit(EXIT_INTERRUPTED) from None

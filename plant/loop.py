@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import FuzzyError

@@ -17,17 +17,16 @@ from typer.testing import CliRunner
 
 from cli.main import app
 from plant.scenario import Scenario, load_scenario
-from plant.simulate import (
-    ClosedLoop,
-    SimulationConfigError,
-    initial_states,
-    simulate,
-    simulate_members,
-)
-from plant.sweep import SweepError, SweepPlan, Vary, parse_vary, run_chunk, run_sweep
-from plant.sweep_report import (
+from plant.simulate import simulate, simulate_members
+from plant.sweep import (
     Distribution,
+    SweepError,
+    SweepPlan,
+    Vary,
     median_interval,
+    parse_vary,
+    run_chunk,
+    run_sweep,
     summarize,
     wilson_interval,
     write_report,
@@ -249,19 +248,7 @@ def perturbed(n: int) -> list[Scenario]:
     return out
 
 
-def test_a_batch_of_different_plants_has_the_rate_of_each_plant() -> None:
-    members = perturbed(5)
-    loop = ClosedLoop.from_scenarios(members)
-    assert loop.members is not None and len(loop.members.groups) == 2
-    x = initial_states(loop, members) + np.random.default_rng(1).normal(0.0, 0.3, (5, 8))
-    batch = loop.rate(0.7, x, loop.forces(0.7, x))
-    for i, scenario in enumerate(members):
-        own = ClosedLoop.from_scenario(scenario)
-        row = own.rate(0.7, x[i : i + 1], own.forces(0.7, x[i : i + 1]))
-        np.testing.assert_allclose(batch[i : i + 1], row, rtol=1e-11, atol=1e-9)
-
-
-def test_a_batch_of_different_plants_follows_each_plants_own_run() -> None:
+def test_members_of_different_plants_give_the_bits_of_their_own_runs() -> None:
     members = [
         m.model_copy(update={"simulation": m.simulation.model_copy(update={"stop_at_goal": False})})
         for m in perturbed(3)
@@ -270,25 +257,19 @@ def test_a_batch_of_different_plants_follows_each_plants_own_run() -> None:
     for scenario, result in zip(members, together, strict=True):
         alone = simulate(scenario, duration=0.15)
         assert result.scenario_name == scenario.name
-        np.testing.assert_allclose(result.q, alone.q, atol=2e-6)
-        np.testing.assert_allclose(result.lyapunov, alone.lyapunov, rtol=1e-3, atol=1e-4)
+        np.testing.assert_array_equal(result.q, alone.q)
+        np.testing.assert_array_equal(result.lyapunov, alone.lyapunov)
 
 
-def test_members_that_differ_in_a_shared_field_are_refused() -> None:
+def test_members_may_differ_in_any_field() -> None:
     a, b = perturbed(2)
     b = b.model_copy(update={"controller": b.controller.model_copy(update={"kd": (5.0, 5.0)})})
-    with pytest.raises(SimulationConfigError, match=r"member 1 \('m1'\) differs .* controller\.kd"):
-        ClosedLoop.from_scenarios([a, b])
+    runs = simulate_members([a, b], duration=0.05)
+    assert [r.scenario_name for r in runs] == ["m0", "m1"]
+    np.testing.assert_array_equal(runs[1].q, simulate(b, duration=0.05).q)
 
 
-def test_members_whose_nominal_model_follows_their_true_plant_are_refused() -> None:
-    a = Scenario(name="a")
-    b = Scenario(name="b", arm={"masses": (1.0, 2.0)})
-    with pytest.raises(SimulationConfigError, match="set nominal.masses"):
-        ClosedLoop.from_scenarios([a, b])
-
-
-def test_a_digital_batch_of_different_motors_matches_each_run_to_rounding() -> None:
+def test_a_digital_batch_of_different_motors_gives_each_runs_bits() -> None:
     members = [
         Scenario.model_validate(
             {
@@ -303,8 +284,8 @@ def test_a_digital_batch_of_different_motors_matches_each_run_to_rounding() -> N
         for i, (r, ell, p) in enumerate([(1.6, 4.8e-3, 0.0), (1.8, 5.2e-3, 1.0)])
     ]
     for scenario, together in zip(members, simulate_members(members, duration=0.05), strict=True):
-        alone = simulate(scenario, duration=0.05)  # fixed steps: the same arithmetic
-        np.testing.assert_allclose(together.current, alone.current, rtol=1e-12, atol=1e-12)
+        alone = simulate(scenario, duration=0.05)
+        np.testing.assert_array_equal(together.current, alone.current)
 
 
 # ------------------------------------------------------------------------ running a sweep
@@ -321,44 +302,24 @@ def small_plan(smoke: Scenario, **options: Any) -> SweepPlan:
     return SweepPlan.create(smoke, **settings_)
 
 
-def test_a_compiled_plan_runs_every_sample_alone_as_simulate_does(smoke: Scenario) -> None:
-    from plant.compiled import jit_enabled
-
-    if not jit_enabled():
-        pytest.skip("numba is not installed or switched off")
+def test_every_sample_runs_alone_as_simulate_does(smoke: Scenario) -> None:
     plan = small_plan(smoke, duration=0.3)
     record = run_chunk(plan.to_json(), 1)
+    assert [r["index"] for r in record["rows"]] == [2, 3]
     assert {r["batch_size"] for r in record["rows"]} == {1}
     for row in record["rows"]:
         alone = simulate(plan.sample_scenario(row["index"]), duration=0.3).metrics
         assert row["status"] == alone.status
         assert row["final_error_deg"] == max(map(abs, alone.final_error_deg))
         assert row["rhs_calls"] == alone.rhs_calls
-
-
-def test_a_batched_chunk_agrees_with_one_run_per_sample(
-    smoke: Scenario, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # batches are for plans that do not run compiled
-    plan = small_plan(smoke, duration=0.3)
-    record = run_chunk(plan.to_json(), 1)
-    assert [r["index"] for r in record["rows"]] == [2, 3]
-    assert {r["batch_size"] for r in record["rows"]} == {2}
-    for row in record["rows"]:
-        alone = simulate(plan.sample_scenario(row["index"]), duration=0.3).metrics
-        assert row["status"] == alone.status
-        assert row["final_error_deg"] == pytest.approx(max(map(abs, alone.final_error_deg)),
-                                                       abs=1e-3)
-        assert row["min_clearance_m"] == pytest.approx(alone.min_clearance_m, abs=1e-5)
         assert row["payload"] == plan.values()[row["index"], 0]
 
 
-def test_samples_with_their_own_obstacles_run_one_by_one(smoke: Scenario) -> None:
-    plan = small_plan(smoke, vary=parse_vary("obstacle.velocity=±0.2", smoke), duration=0.05)
-    rows = run_chunk(plan.to_json(), 0)["rows"]
-    assert [r["batch_size"] for r in rows] == [1, 1]
-    speeds = [r["obstacle_speed_mps"] for r in rows]
-    assert speeds[0] != speeds[1]
+def test_the_chunk_size_does_not_change_a_sample(smoke: Scenario) -> None:
+    one = run_sweep(small_plan(smoke, chunk_size=1, duration=0.1), workers=1).rows
+    four = run_sweep(small_plan(smoke, chunk_size=4, duration=0.1), workers=1).rows
+    keep = ("status", "final_error_deg", "min_clearance_m", "rhs_calls", "peak_voltage_V")
+    assert [[r[k] for k in keep] for r in one] == [[r[k] for k in keep] for r in four]
 
 
 def test_results_are_the_same_in_this_process_and_in_a_pool(smoke: Scenario) -> None:
@@ -408,7 +369,7 @@ def test_an_output_folder_of_another_sweep_is_refused(smoke: Scenario, tmp_path:
         run_sweep(other, tmp_path, workers=1, resume=True)
 
 
-def test_a_sample_whose_run_raises_is_reported_and_the_sweep_goes_on(
+def test_a_sample_whose_run_raises_is_reported_and_the_others_go_on(
     smoke: Scenario, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import plant.simulate
@@ -421,38 +382,11 @@ def test_a_sample_whose_run_raises_is_reported_and_the_sweep_goes_on(
         return original(scenarios, **kwargs)
 
     monkeypatch.setattr(plant.simulate, "simulate_members", flaky)
-    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the batch and its fallback
     rows = run_sweep(small_plan(smoke, duration=0.05), workers=1).rows
     assert [r["status"] for r in rows] == ["timeout", "error", "timeout", "timeout"]
     assert rows[1]["message"] == "RuntimeError: boom" and rows[1]["min_clearance_m"] is None
-    assert rows[0]["batch_size"] == 1 and rows[2]["batch_size"] == 2  # chunk 0 fell back
     summary = summarize(run_sweep(small_plan(smoke, duration=0.05), workers=1))
     assert summary["statuses"]["error"] == 1 and summary["success"]["n"] == 3
-
-
-def test_a_diverging_member_is_rerun_alone_and_reported(
-    smoke: Scenario, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    original = ClosedLoop.plant_rate
-
-    def heavy_blows_up(self: ClosedLoop, t: Any, y: np.ndarray, voltage: np.ndarray) -> Any:
-        out = original(self, t, y, voltage)
-        arms = self.members.arms if self.members is not None else (self.arm,)
-        bad = np.array([arm.payload > 0.5 for arm in arms])
-        out[..., 2:4] += np.where(bad[:, None], 5000.0 * y[..., 2:4] + 1.0, 0.0)
-        return out
-
-    monkeypatch.setenv("FUZZYRLED_JIT", "0")  # the patch lives on the numpy path
-    monkeypatch.setattr(ClosedLoop, "plant_rate", heavy_blows_up)
-    plan = small_plan(smoke, chunk_size=4, duration=0.3)
-    rows = run_sweep(plan, workers=1).rows
-    heavy = plan.values()[:, 0] > 0.5
-    assert heavy.any() and not heavy.all()
-    for row, bad in zip(rows, heavy, strict=True):
-        assert (row["status"] == "diverged") == bad
-        assert row["message"].startswith("diverged at t = ") == bad
-        if bad:
-            assert row["batch_size"] == 1
 
 
 # ------------------------------------------------------------------------------ statistics
@@ -565,3 +499,27 @@ def test_cli_resume_needs_an_output_folder() -> None:
     result = RUNNER.invoke(app, ["sweep", str(SMOKE), "--resume"])
     assert result.exit_code == 2 and "--resume: expected --out DIR" in result.output
 
+
+def test_cli_help_names_obstacle_k_plainly_and_ties_results_to_workers_never() -> None:
+    result = RUNNER.invoke(app, ["sweep", "--help"], terminal_width=200)
+    assert result.exit_code == 0
+    text = " ".join(result.output.split())
+    assert "obstacle[k].position for obstacle k" in text and "\\[" not in text
+    assert "Results never depend on --workers" in text
+    assert "results depend on it" not in text
+
+
+def test_cli_ctrl_c_says_how_to_resume_and_exits_130(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import plant.sweep
+
+    def interrupted(*args: Any, **kwargs: Any) -> Any:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(plant.sweep, "run_sweep", interrupted)
+    out = tmp_path / "cut"
+    result = RUNNER.invoke(app, ["sweep", str(SMOKE), "--samples", "3", "--out", str(out)])
+    assert result.exit_code == 130, result.output
+    assert f"interrupted: 0 of 1 chunks are in {out}/chunks; continue with --resume --out {out}" \
+        in result.stderr
