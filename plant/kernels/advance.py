@@ -41,10 +41,8 @@ def _start_interval(row, held, s, y, plan, t_end, tol):
     plan.index += 1
     plan.next = plan.index * plan.period
     s.t_bound = min(plan.next, t_end) if plan.next < t_end - tol else t_end
-    s.has_f = False  # the right-hand side jumped: a fresh start, the Jacobian kept
-    s.has_q = False
-    s.h_old = s.err_old = math.nan
-    s.status = RUNNING
+    s.has_f = False  # the right-hand side jumped: f anew; the state is continuous, so the last
+    s.status = RUNNING  # step's polynomial still predicts the stages and the Jacobian holds
     return True
 
 

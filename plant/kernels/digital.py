@@ -42,11 +42,14 @@ def _nonlinear(row, t, y, u1, u2, lam, out):
 
 
 @kernel
-def etdrk4_step(row, t, h, y, u1, u2, coeffs, out):
-    """One ETDRK4 substep of the plant ``y (6,)`` over ``h`` with the voltage ``u`` held."""
+def etdrk4_step(row, t, h, y, u1, u2, coeffs, scratch, out):
+    """One ETDRK4 substep of the plant ``y (6,)`` over ``h`` with the voltage ``u`` held.
+
+    ``scratch (7, 6)`` holds the stages and their nonlinear parts.
+    """
     e, e2, q, f1, f2, f3, lam = coeffs
-    nv, na, nb, nc = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-    a, b, c = np.empty(6), np.empty(6), np.empty(6)
+    nv, na, nb, nc = scratch[0], scratch[1], scratch[2], scratch[3]
+    a, b, c = scratch[4], scratch[5], scratch[6]
     _nonlinear(row, t, y, u1, u2, lam, nv)
     for k in range(6):
         a[k] = e2[k] * y[k] + q[k] * nv[k]
@@ -97,6 +100,7 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
     m = first
     y = np.empty(6)
     y_new = np.empty(6)
+    scratch = np.empty((7, 6))
     while True:
         if m - first >= block:
             return BLOCK, m
@@ -125,7 +129,7 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
         for k in range(6):
             y[k] = x[k]
         for j in range(s.substeps):
-            etdrk4_step(row, t + j * h, h, y, u1, u2, coeffs, y_new)
+            etdrk4_step(row, t + j * h, h, y, u1, u2, coeffs, scratch, y_new)
             y[:] = y_new
         s.calls += 4 * s.substeps
         healthy = True

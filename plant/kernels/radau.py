@@ -129,8 +129,13 @@ def invert(a, out):
 
 @kernel
 def _matrices(s, work, h):
-    """``(I − h A ⊗ J)⁻¹`` and ``(μ/h − J)⁻¹`` for step size ``h`` (kept while ``h`` holds)."""
-    if s.inverted_at == h:
+    """``(I − h A ⊗ J)⁻¹`` and ``(μ/h − J)⁻¹`` for step size ``h``.
+
+    Kept while ``h`` stays within a relative 1e-9 of the size they were made for: a step cut
+    to an interval's end (a planner sample) differs from the last one by rounding only, and the
+    simplified Newton iteration does not need the matrices exact.
+    """
+    if abs(s.inverted_at - h) <= 1e-9 * h:
         return
     jac = work.jac
     n = jac.shape[0]
