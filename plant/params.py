@@ -180,8 +180,8 @@ class RadauWork(NamedTuple):
 
     f: FloatArray  # (n,) the derivative at y
     jac: FloatArray  # (n, n)
-    big_inv: FloatArray  # (3n, 3n)
-    real_inv: FloatArray  # (n, n)
+    real_inv: FloatArray  # (n, n) (μ_r/h − J)⁻¹
+    complex_inv: np.ndarray  # (n, n) complex (μ_c/h − J)⁻¹
     q: FloatArray  # (3, n) the last step's collocation coefficients
     y_old: FloatArray  # (n,) the last step's start
 
@@ -189,7 +189,7 @@ class RadauWork(NamedTuple):
     def zeros(cls, n: int) -> RadauWork:
         """Fresh arrays for a state of ``n`` entries."""
         return cls(
-            np.zeros(n), np.zeros((n, n)), np.zeros((3 * n, 3 * n)), np.zeros((n, n)),
+            np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n), dtype=complex),
             np.zeros((3, n)), np.zeros(n),
         )  # fmt: skip
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from fuzzyrled.jit import kernel
 from plant.kernels.planner import forces
-from plant.kernels.radau import FAILED, FINISHED, RUNNING, collocation, step
+from plant.kernels.radau import FAILED, FINISHED, RUNNING, collocation, linearise, step
 
 BLOCK, END, FAILURE, UNHEALTHY, PLAN = 0, 1, 2, 3, 4
 """Why :func:`advance` returned."""
@@ -29,7 +29,7 @@ and the caller writes ``held``), and whether a sample is due before the next ste
 
 
 @kernel
-def _start_interval(row, held, s, y, plan, t_end, tol):
+def _start_interval(row, held, s, y, work, plan, t_end, tol):
     """At a planner sample: the held force, the next sample, a restarted solver. False: PLAN."""
     if not plan.in_kernel and not plan.pending:
         plan.pending = True
@@ -41,8 +41,11 @@ def _start_interval(row, held, s, y, plan, t_end, tol):
     plan.index += 1
     plan.next = plan.index * plan.period
     s.t_bound = min(plan.next, t_end) if plan.next < t_end - tol else t_end
-    s.has_f = False  # the right-hand side jumped: f anew; the state is continuous, so the last
-    s.status = RUNNING  # step's polynomial still predicts the stages and the Jacobian holds
+    s.has_f = False  # the right-hand side jumped: a fresh start there, as a new solver would
+    s.has_q = False
+    s.h_old = s.err_old = math.nan
+    s.status = RUNNING
+    linearise(row, held, s, y, work)
     return True
 
 
@@ -89,7 +92,7 @@ def advance(row, held, st, y, work, outputs, samples, sample_forces, limits, pla
     last_step, before = -1.0, -1.0
     while True:
         if p.period > 0.0 and (p.pending or s.t >= p.next - tol) and s.t < t_end - tol:
-            if not _start_interval(row, held, s, y, p, t_end, tol):
+            if not _start_interval(row, held, s, y, work, p, t_end, tol):
                 return PLAN, nxt, last_step, before
         # the samples at the interval's start (a planner sample: after its force is known)
         while nxt < outputs.shape[0] and abs(outputs[nxt] - s.t) <= tol:

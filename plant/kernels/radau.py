@@ -34,6 +34,23 @@ MU_REAL = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)
 """The real eigenvalue of ``A⁻¹``."""
 P = np.linalg.inv(np.array([C, C**2, C**3]))
 """Collocation polynomial ``y₀ + Σ_k Q_k x^k`` through the stages: ``Q = Zᵀ P``."""
+MU_COMPLEX = 3.0 + 0.5 * (3.0 ** (1.0 / 3.0) - 3.0 ** (2.0 / 3.0)) - 0.5j * (
+    3.0 ** (5.0 / 6.0) + 3.0 ** (7.0 / 6.0)
+)
+"""The complex eigenvalue of ``A⁻¹`` (with its conjugate)."""
+_EIGEN = np.linalg.eig(np.linalg.inv(A))
+_ORDER = np.argsort(_EIGEN[0].imag)  # α − iβ, μ_r, α + iβ
+T = np.empty((3, 3))
+"""``A⁻¹ = T diag(μ_r, [[α, β], [−β, α]]) T⁻¹`` (Hairer & Wanner §IV.8): in the eigenbasis of
+``A⁻¹`` the stages decouple into a real system and a complex one (``μ_c = α − iβ``) of the
+state's size."""
+_REAL_VECTOR = _EIGEN[1][:, _ORDER[1]].real
+_COMPLEX_VECTOR = _EIGEN[1][:, _ORDER[2]]  # of α + iβ: its real and imaginary parts
+T[:, 0] = _REAL_VECTOR / _REAL_VECTOR[2]
+_COMPLEX_VECTOR = _COMPLEX_VECTOR / _COMPLEX_VECTOR[2]
+T[:, 1], T[:, 2] = _COMPLEX_VECTOR.real, _COMPLEX_VECTOR.imag
+TI = np.linalg.inv(T)
+TI_COMPLEX = TI[1] + 1j * TI[2]
 MAXITER = 6
 _SQRT_EPS = 1.4901161193847656e-08
 
@@ -129,7 +146,7 @@ def invert(a, out):
 
 @kernel
 def _matrices(s, work, h):
-    """``(I − h A ⊗ J)⁻¹`` and ``(μ/h − J)⁻¹`` for step size ``h``.
+    """``(μ_r/h − J)⁻¹`` and ``(μ_c/h − J)⁻¹`` for step size ``h``.
 
     Kept while ``h`` stays within a relative 1e-9 of the size they were made for: a step cut
     to an interval's end (a planner sample) differs from the last one by rounding only, and the
@@ -139,21 +156,15 @@ def _matrices(s, work, h):
         return
     jac = work.jac
     n = jac.shape[0]
-    big = np.empty((3 * n, 3 * n))
-    for i in range(3):
-        for j in range(3):
-            for k in range(n):
-                for m in range(n):
-                    big[i * n + k, j * n + m] = (1.0 if i == j and k == m else 0.0) - h * (
-                        A[i, j] * jac[k, m]
-                    )
-    invert(big, work.big_inv)
     real = np.empty((n, n))
-    mu = MU_REAL / h
+    cplx = np.empty((n, n), dtype=np.complex128)
+    mu_r, mu_c = MU_REAL / h, MU_COMPLEX / h
     for k in range(n):
         for m in range(n):
-            real[k, m] = (mu if k == m else 0.0) - jac[k, m]
+            real[k, m] = (mu_r if k == m else 0.0) - jac[k, m]
+            cplx[k, m] = (mu_c if k == m else 0.0) - jac[k, m]
     invert(real, work.real_inv)
+    invert(cplx, work.complex_inv)
     s.inverted_at = h
 
 
@@ -182,7 +193,11 @@ def matvec(a, v, out):
 
 @kernel
 def _newton(row, held, s, h, y0, z, need_f, work):
-    """Simplified Newton iterations on ``z (3, n)``; returns (converged, iterations, rate)."""
+    """Simplified Newton iterations on ``z (3, n)``; returns (converged, iterations, rate).
+
+    In the eigenbasis of ``A⁻¹`` (``W = T⁻¹ Z``): one real and one complex linear system of
+    the state's size per iteration (Hairer & Wanner §IV.8, as :class:`scipy.integrate.Radau`).
+    """
     n = y0.shape[0]
     t = s.t
     scale = np.empty(n)
@@ -194,8 +209,15 @@ def _newton(row, held, s, h, y0, z, need_f, work):
     times[3] = t
     states = np.empty((4, n))
     out = np.empty((4, n))
-    residual = np.empty(3 * n)
-    dz = np.empty((3, n))
+    w = np.empty((3, n))
+    dw = np.empty((3, n))
+    f_real = np.empty(n)
+    f_cplx = np.empty(n, dtype=np.complex128)
+    d_cplx = np.empty(n, dtype=np.complex128)
+    mu_r, mu_c = MU_REAL / h, MU_COMPLEX / h
+    for i in range(3):
+        for k in range(n):
+            w[i, k] = TI[i, 0] * z[0, k] + TI[i, 1] * z[1, k] + TI[i, 2] * z[2, k]
     rate = math.nan
     old = math.nan
     for it in range(MAXITER):
@@ -214,19 +236,26 @@ def _newton(row, held, s, h, y0, z, need_f, work):
             for k in range(n):
                 if not math.isfinite(out[i, k]):
                     return False, it + 1, rate
-        for i in range(3):
-            for k in range(n):
-                acc = A[i, 0] * out[0, k] + A[i, 1] * out[1, k] + A[i, 2] * out[2, k]
-                residual[i * n + k] = h * acc - z[i, k]
-        matvec(work.big_inv, residual, dz.reshape(3 * n))  # stage-major, as the residual
-        norm = _rms(dz, scale)
+        for k in range(n):
+            f_real[k] = TI[0, 0] * out[0, k] + TI[0, 1] * out[1, k] + TI[0, 2] * out[2, k]
+            f_real[k] -= mu_r * w[0, k]
+            fc = TI_COMPLEX[0] * out[0, k] + TI_COMPLEX[1] * out[1, k] + TI_COMPLEX[2] * out[2, k]
+            f_cplx[k] = fc - mu_c * (w[1, k] + 1j * w[2, k])
+        matvec(work.real_inv, f_real, dw[0])
+        matvec(work.complex_inv, f_cplx, d_cplx)
+        for k in range(n):
+            dw[1, k], dw[2, k] = d_cplx[k].real, d_cplx[k].imag
+        norm = _rms(dw, scale)
         if old == old:
             rate = norm / old
             if rate >= 1.0 or rate ** (MAXITER - it) / (1.0 - rate) * norm > s.newton_tol:
                 return False, it + 1, rate
         for i in range(3):
             for k in range(n):
-                z[i, k] += dz[i, k]
+                w[i, k] += dw[i, k]
+        for i in range(3):
+            for k in range(n):
+                z[i, k] = T[i, 0] * w[0, k] + T[i, 1] * w[1, k] + T[i, 2] * w[2, k]
         if norm == 0.0 or (rate == rate and rate / (1.0 - rate) * norm < s.newton_tol):
             return True, it + 1, rate
         old = norm
