@@ -4,8 +4,9 @@ Usage::
 
     python benchmarks/tolerance_study.py [--scenario paper_case1] [--out FILE.json]
 
-Runs the scenario with RADAU5, BDF and RODAS4 at relative tolerances 1e-3 … 1e-7
-(``atol = rtol / 100``) and against a reference run (BDF, rtol 1e-9, atol 1e-11) prints and
+Runs the scenario with RADAU5 (the simulator's integrator) at relative tolerances 1e-3 … 1e-7
+(``atol = rtol / 100``) and against a reference run (RADAU5 at rtol 1e-10, atol 1e-12; the
+integrator itself is checked against scipy's Radau in ``tests/test_simulate.py``) prints and
 writes, per run: the
 right-hand-side calls, the wall time, the largest joint-angle difference over the recorded
 samples [rad], and the differences of the metrics a user reads (final error [deg], time to goal
@@ -26,8 +27,8 @@ import numpy as np
 from plant.scenario import Scenario, load_scenario
 from plant.simulate import SimResult, simulate
 
-RUNS = [(m, r) for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7) for m in ("RADAU5", "BDF", "RODAS4")]
-REFERENCE = ("BDF", 1e-9)
+RUNS = [("RADAU5", r) for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)]
+REFERENCE = ("RADAU5", 1e-10)
 
 
 def run(scenario: Scenario, method: str, rtol: float) -> tuple[SimResult, float]:
