@@ -137,16 +137,13 @@ def sweep(
         int,
         typer.Option(
             "--chunk-size",
-            help="Samples per chunk: the unit of work and of --resume. Results never depend on "
-            "--workers, nor on the chunk size where each sample runs alone on the compiled "
-            "loop (the paper's controller in the built-in scenarios); other plans run a "
-            "chunk's samples as one batch, which agrees with each sample's own run to the "
-            "solver's tolerance.",
+            help="Samples per chunk: the unit of work and of --resume. Every sample is its own "
+            "run, so results depend neither on the chunk size nor on --workers.",
         ),
     ] = 8,
     workers: Annotated[
         int | None,
-        typer.Option("--workers", help="Processes / Dask workers (default: the CPU count)."),
+        typer.Option("--workers", help="Threads / Dask workers (default: the CPU count)."),
     ] = None,
     scheduler: Annotated[
         str | None,

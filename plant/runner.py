@@ -29,8 +29,8 @@ if TYPE_CHECKING:
 
 __all__ = ["RowRun", "needs_python_planner", "sample_times"]
 
-BLOCK = 32
-"""Output samples per kernel call (at 100 Hz: 0.32 s). The run goes at most one block past the
+BLOCK = 128
+"""Output samples per kernel call (at 100 Hz: 1.28 s). The run goes at most one block past the
 sample at which the monitor stops it; those samples are not recorded."""
 
 

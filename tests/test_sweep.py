@@ -500,12 +500,12 @@ def test_cli_resume_needs_an_output_folder() -> None:
     assert result.exit_code == 2 and "--resume: expected --out DIR" in result.output
 
 
-def test_cli_help_names_obstacle_k_plainly_and_ties_results_to_workers_never() -> None:
+def test_cli_help_names_obstacle_k_plainly_and_ties_results_to_neither_chunks_nor_workers() -> None:
     result = RUNNER.invoke(app, ["sweep", "--help"], terminal_width=200)
     assert result.exit_code == 0
     text = " ".join(result.output.split())
     assert "obstacle[k].position for obstacle k" in text and "\\[" not in text
-    assert "Results never depend on --workers" in text
+    assert "results depend neither on the chunk size nor on --workers" in text
     assert "results depend on it" not in text
 
 

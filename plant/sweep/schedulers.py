@@ -1,7 +1,7 @@
 """Where the chunks of a sweep run, and :func:`run_sweep`, which runs them all.
 
 :func:`run_sweep` runs the chunks (:func:`plant.sweep.run.run_chunk`) in this process, in a pool
-of processes (``workers``), on a Dask ``LocalCluster`` (``scheduler="local"``) or on an existing
+of threads (``workers``), on a Dask ``LocalCluster`` (``scheduler="local"``) or on an existing
 Dask cluster (``scheduler="tcp://HOST:PORT"``). Each chunk goes to a worker as the plan's JSON
 and its index; each finished chunk comes back as a record, checked against the plan's
 fingerprint and, with an output folder, written at once (:mod:`plant.sweep.store`), so that
@@ -47,8 +47,8 @@ def run_sweep(
         Folder for ``plan.json`` and ``chunks/chunk_XXXX.json`` (each written as soon as its
         chunk completes); None keeps everything in memory.
     workers : int, optional
-        Processes (or Dask workers of a LocalCluster); default ``os.cpu_count()``. With 1 and no
-        scheduler the chunks run in this process.
+        Threads of this process (or Dask workers of a LocalCluster); default
+        ``os.cpu_count()``. With 1 and no scheduler the chunks run one after the other.
     scheduler : str, optional
         None (this machine), ``"local"`` (a Dask LocalCluster) or ``"tcp://HOST:PORT"`` (an
         existing Dask scheduler; its workers need this package installed).
@@ -136,10 +136,15 @@ def _run_in_process(plan_json: str, pending: Sequence[int], done: ChunkCallback)
 def _run_in_pool(
     plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int
 ) -> None:
-    """Run the chunks ``pending`` in a pool of ``workers`` processes, handing each to ``done``."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    """Run the chunks ``pending`` on ``workers`` threads of this process, handing each to ``done``.
 
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)))
+    Threads, not processes: the closed loop runs in numba kernels that release the GIL, and a
+    thread starts at no cost, where a new process would import numpy and load the kernels
+    (about a second) before its first sample; no worker can outlive the sweep.
+    """
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    pool = ThreadPoolExecutor(max_workers=min(workers, len(pending)))
     try:
         futures = [pool.submit(run_chunk, plan_json, chunk) for chunk in pending]
         for future in as_completed(futures):
