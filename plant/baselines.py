@@ -43,7 +43,7 @@ from fuzzyrled.errors import InputError
 if TYPE_CHECKING:
     from plant.planner import FuzzyPlanner
     from plant.robust import ControlOutput, NominalModel, RobustGains
-    from plant.scenario import PotentialSpec
+    from plant.sections import PotentialSpec
     from plant.sensing import ArmLike, Obstacle
 
 __all__ = [
@@ -184,7 +184,7 @@ class PotentialField:
 
         Examples
         --------
-        >>> from plant.scenario import PotentialSpec
+        >>> from plant.sections import PotentialSpec
         >>> PotentialField.from_spec(PotentialSpec(), f_max=(150.0, 60.0), half_width=0.02).k_rep
         8.0
         """

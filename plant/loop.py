@@ -81,9 +81,6 @@ class Disturbance:
     voltage_frequency: tuple[float, float] = (0.0, 0.0)
 
 
-_CONTROLLER_KINDS = ("paper", "attraction_only", "apf", "torque_only")
-
-
 @dataclass(frozen=True)
 class ClosedLoop:
     """Plant, controller, planner and obstacles of one run.
@@ -116,9 +113,11 @@ class ClosedLoop:
     potential: PotentialField | None = None
 
     def __post_init__(self) -> None:
-        if self.kind not in _CONTROLLER_KINDS:
+        from plant.sections import CONTROLLER_KINDS
+
+        if self.kind not in CONTROLLER_KINDS:
             raise SimulationConfigError(
-                f"controller kind: expected one of {', '.join(_CONTROLLER_KINDS)}, "
+                f"controller kind: expected one of {', '.join(CONTROLLER_KINDS)}, "
                 f"got {self.kind!r}"
             )
         if self.kind == "apf" and self.potential is None:

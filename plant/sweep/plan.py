@@ -105,7 +105,7 @@ class SweepPlan:
         fuzzyrled.errors.RulesetError
             The scenario's ruleset cannot be found or is invalid.
         """
-        from plant.scenario import CONTROLLER_KINDS
+        from plant.sections import CONTROLLER_KINDS
 
         problems = []
         if not (isinstance(samples, int) and samples >= 1):
@@ -162,9 +162,7 @@ class SweepPlan:
             k = len(v.low)
             apply(tree, v, row[start : start + k])
             start += k
-        sample = Scenario.model_validate(tree)
-        sample._source = self.scenario.source
-        return sample
+        return Scenario.model_validate(tree).with_source(self.scenario.source)
 
     def check(self) -> None:
         """Build every sample once, before anything runs.
@@ -241,7 +239,7 @@ class SweepPlan:
             raise SweepError(f"not a sweep plan (format {doc.get('format')!r}, expected {_FORMAT})")
         scenario = Scenario.model_validate(doc["scenario"])
         if doc.get("source"):
-            scenario._source = Path(doc["source"])
+            scenario = scenario.with_source(Path(doc["source"]))
         vary = tuple(
             Vary(
                 v["name"], v["parameter"], v["obstacle"], v["mode"],
@@ -275,6 +273,4 @@ def _frozen_nominal(scenario: Scenario, controller: str | None) -> Scenario:
     tree["nominal"].update(update)
     if controller is not None:
         tree["controller"]["kind"] = controller
-    out = type(scenario).model_validate(tree)
-    out._source = scenario.source
-    return out
+    return type(scenario).model_validate(tree).with_source(scenario.source)

@@ -151,7 +151,7 @@ def _base_values(scenario: Scenario, parameter: str, obstacle: int | None) -> tu
         return tuple(scenario.motors.inductance)
     if parameter == "start.q":
         return tuple(scenario.start.q_deg)
-    from plant.scenario import SegmentSpec
+    from plant.sections import SegmentSpec
 
     spec = scenario.obstacles[obstacle or 0]
     if parameter == "obstacle.velocity":
