@@ -6,6 +6,11 @@ origin; ``q1`` is measured from the horizontal (x axis), ``q2`` relative to link
 counter-clockwise positive. Every function takes leading batch axes that broadcast:
 ``q : ndarray, shape (..., 2)``; a single state is a batch of shape ``(2,)``.
 
+The arithmetic is that of the kernels of :mod:`plant.kernels.arm`, the ones the simulator runs:
+each method converts its arguments at the boundary, calls one batch kernel of
+:mod:`plant.kernels.batch` over the flattened rows with the arm's :attr:`TwoLinkArm.record`,
+and reshapes the result back.
+
 The equations of motion are those of the standard 2-link arm (Spong, Hutchinson & Vidyasagar,
 *Robot Modeling and Control*, §7.4; Craig, *Introduction to Robotics*, §6.7)::
 
@@ -39,8 +44,9 @@ import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, Issue, RulesetError
+from plant.params import ArmRecord, arm_record
 
-__all__ = ["TwoLinkArm", "as_joint_array", "matvec", "solve2"]
+__all__ = ["ShapeCache", "TwoLinkArm", "as_joint_array", "joint_rows", "solve2", "spread"]
 
 _T = TypeVar("_T")
 
@@ -84,25 +90,35 @@ def as_joint_array(x: npt.ArrayLike, name: str, *, allow_scalar: bool = False) -
     return arr
 
 
-def matvec(m: FloatArray, v: FloatArray) -> FloatArray:
-    """Batched matrix–vector product ``m @ v`` over the last axes.
+
+def joint_rows(*arrays: FloatArray) -> tuple[tuple[int, ...], list[FloatArray]]:
+    """Broadcast per-joint arrays ``(..., 2)`` together, as the kernels' rows.
 
     Parameters
     ----------
-    m : ndarray, shape (..., 2, 2)
-    v : ndarray, shape (..., 2)
+    *arrays : ndarray, shape (..., 2)
+        Checked per-joint arrays (:func:`as_joint_array`) whose batch axes broadcast.
 
     Returns
     -------
-    ndarray, shape (..., 2)
+    batch : tuple of int
+        The broadcast batch shape ``(...)``.
+    rows : list of ndarray, shape (N, 2)
+        Each array broadcast to it and flattened to C-contiguous float rows, ``N = prod(batch)``.
 
     Examples
     --------
-    >>> matvec(np.array([[1.0, 2.0], [3.0, 4.0]]), np.array([1.0, 1.0]))
-    array([3., 7.])
+    >>> batch, (q, tau) = joint_rows(np.zeros((3, 1, 2)), np.ones((4, 2)))
+    >>> batch, q.shape, tau.flags.c_contiguous
+    ((3, 4), (12, 2), True)
     """
-    out: FloatArray = np.einsum("...ij,...j->...i", m, v)
-    return out
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    n = math.prod(shape[:-1])
+    rows = [
+        np.ascontiguousarray(np.broadcast_to(a, shape).reshape(n, 2), dtype=np.float64)
+        for a in arrays
+    ]
+    return shape[:-1], rows
 
 
 def solve2(m: FloatArray, b: FloatArray) -> FloatArray:
@@ -127,35 +143,7 @@ def solve2(m: FloatArray, b: FloatArray) -> FloatArray:
     a21, a22 = m[..., 1, 0], m[..., 1, 1]
     b1, b2 = b[..., 0], b[..., 1]
     det = a11 * a22 - a12 * a21
-    return _pack((a22 * b1 - a12 * b2) / det, (a11 * b2 - a21 * b1) / det)
-
-
-def _shape_of(components: tuple[FloatArray | float, ...]) -> tuple[int, ...]:
-    """Broadcast shape of ``components`` (cheap when they all have one shape)."""
-    shapes = [np.shape(c) for c in components]
-    first = shapes[0]
-    if all(shape == first for shape in shapes):
-        return first
-    return np.broadcast_shapes(*shapes)
-
-
-def _pack(*components: FloatArray | float) -> FloatArray:
-    """Stack broadcastable components along a new last axis (faster than ``np.stack``)."""
-    out = np.empty(_shape_of(components) + (len(components),))
-    for i, a in enumerate(components):
-        out[..., i] = a
-    return out
-
-
-def _pack2x2(
-    a11: FloatArray | float, a12: FloatArray | float, a21: FloatArray | float,
-    a22: FloatArray | float,
-) -> FloatArray:
-    """Assemble batched 2×2 matrices ``[[a11, a12], [a21, a22]]``, shape (..., 2, 2)."""
-    out = np.empty(_shape_of((a11, a12, a21, a22)) + (2, 2))
-    out[..., 0, 0], out[..., 0, 1] = a11, a12
-    out[..., 1, 0], out[..., 1, 1] = a21, a22
-    return out
+    return np.stack(((a22 * b1 - a12 * b2) / det, (a11 * b2 - a21 * b1) / det), axis=-1)
 
 
 class ShapeCache(Generic[_T]):
@@ -203,15 +191,6 @@ def spread(x: FloatArray, shape: tuple[int, ...]) -> FloatArray:
     out.flags.writeable = False
     return out
 
-
-class _PerJoint(NamedTuple):
-    """Per-joint constants spread to one batch shape (..., 2) (see :class:`ShapeCache`)."""
-
-    viscous: FloatArray
-    coulomb: FloatArray
-    gravity_pair: FloatArray
-
-
 class _Coefficients(NamedTuple):
     """Lumped constants of the equations of motion (see the module docstring)."""
 
@@ -220,41 +199,6 @@ class _Coefficients(NamedTuple):
     delta: float  # [kg m^2]
     g1: float  # [N m]
     g2: float  # [N m]
-
-
-class _Dynamics(NamedTuple):
-    """Read-only arrays the dynamics use on every call.
-
-    :meth:`TwoLinkArm.forward_dynamics` works on joint-major rows ``(2, N)``. Matrix products
-    with weights 0, ±1 and 2 give exact sums: ``angle_rows @ q = (q1, q2, q1 + q2)``,
-    ``velocity_rows @ q̇ = (q̇1, q̇2, q̇2, q̇1, 2 q̇1 + q̇2, −q̇1)``; for
-    :meth:`TwoLinkArm.gravity` on ``q (..., 2)``, ``q @ gravity_angles = (q1, q1 + q2)`` and
-    ``@ gravity_sum`` adds ``g1 cos q1`` to ``g2 cos(q1 + q2)`` for joint 1. Columns:
-    ``gravity_column (g1, 0, g2)`` [N m] against the cosines of the angles,
-    ``gravity_pair_column (g1, g2)``, ``mass_base_column`` and ``mass_cos_column`` with
-    ``(δ, M11, M12) = base + cos_coefficient · cos q2`` [kg m²], friction ``viscous_column``,
-    ``coulomb_column``; 0-d ``beta`` [kg m²] and ``coulomb_velocity`` [rad/s].
-    """
-
-    angle_rows: FloatArray
-    velocity_rows: FloatArray
-    gravity_column: FloatArray
-    mass_base_column: FloatArray
-    mass_cos_column: FloatArray
-    viscous_column: FloatArray
-    coulomb_column: FloatArray
-    gravity_angles: FloatArray
-    gravity_pair_column: FloatArray
-    gravity_sum: FloatArray
-    beta: FloatArray
-    coulomb_velocity: FloatArray
-
-
-def _constant(x: npt.ArrayLike) -> FloatArray:
-    """``x`` as a read-only float array (a 0-d array for a number: a cheap operand)."""
-    out: FloatArray = np.array(x, dtype=np.float64)
-    out.flags.writeable = False
-    return out
 
 
 def _pair_issues(
@@ -437,10 +381,6 @@ class TwoLinkArm:
         i1, i2 = (0.0, 0.0) if self.inertias is None else (float(v) for v in self.inertias)
         return i1 + m1 * r1**2, i2 + m2 * r2**2 + float(self.payload) * l2**2
 
-    def _coefficients(self) -> _Coefficients:
-        """Lumped constants, computed once per arm (the dataclass is frozen)."""
-        return self.coefficients
-
     @cached_property
     def coefficients(self) -> _Coefficients:
         """Lumped constants ``(α, β, δ, g1, g2)`` of the equations of motion (module docstring).
@@ -465,6 +405,17 @@ class TwoLinkArm:
             g2=g * s2,
         )
 
+    @cached_property
+    def record(self) -> ArmRecord:
+        """The kernels' record of this arm (:func:`plant.params.arm_record`), built once.
+
+        Examples
+        --------
+        >>> TwoLinkArm().record.delta == TwoLinkArm().coefficients.delta
+        True
+        """
+        return arm_record(self)
+
     def mass_matrix(self, q: npt.ArrayLike) -> FloatArray:
         """Inertia matrix ``M(q)``, symmetric positive definite.
 
@@ -484,12 +435,12 @@ class TwoLinkArm:
         array([[3., 1.],
                [1., 1.]])
         """
-        q = as_joint_array(q, "q")
-        k = self._coefficients()
-        c2 = np.cos(q[..., 1])
-        m11 = k.alpha + 2.0 * k.beta * c2
-        m12 = k.delta + k.beta * c2
-        return _pack2x2(m11, m12, m12, k.delta)
+        from plant.kernels import batch
+
+        shape, (q_rows,) = joint_rows(as_joint_array(q, "q"))
+        out = np.empty((len(q_rows), 2, 2))
+        batch.mass(self.record, q_rows, out)
+        return out.reshape(*shape, 2, 2)
 
     def coriolis(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> FloatArray:
         """Coriolis/centrifugal matrix ``C(q, q̇)`` in Christoffel form (``Ṁ − 2C`` skew).
@@ -513,14 +464,12 @@ class TwoLinkArm:
         array([[-0., -1.],
                [ 1.,  0.]])
         """
-        q = as_joint_array(q, "q")
-        qd = as_joint_array(qd, "qd")
-        q, qd = np.broadcast_arrays(q, qd)
-        h = self._coefficients().beta * np.sin(q[..., 1])
-        c11 = -h * qd[..., 1]
-        c12 = -h * (qd[..., 0] + qd[..., 1])
-        c21 = h * qd[..., 0]
-        return _pack2x2(c11, c12, c21, 0.0)
+        from plant.kernels import batch
+
+        shape, (q_rows, qd_rows) = joint_rows(as_joint_array(q, "q"), as_joint_array(qd, "qd"))
+        out = np.empty((len(q_rows), 2, 2))
+        batch.coriolis(self.record, q_rows, qd_rows, out)
+        return out.reshape(*shape, 2, 2)
 
     def gravity(self, q: npt.ArrayLike) -> FloatArray:
         """Gravity torque ``G(q) = ∂P/∂q``: what the motors must supply to hold the arm still.
@@ -540,19 +489,12 @@ class TwoLinkArm:
         >>> TwoLinkArm(lengths=(1.0, 1.0), masses=(1.0, 1.0), g=10.0).gravity([0.0, 0.0])
         array([30., 10.])
         """
-        return self._gravity(as_joint_array(q, "q"))
+        from plant.kernels import batch
 
-    def _gravity(self, q: FloatArray) -> FloatArray:
-        """:meth:`gravity` of a checked ``q (..., 2)``.
-
-        ``(g1 cos q1 + g2 cos(q1 + q2), g2 cos(q1 + q2))``: the cosines of ``(q1, q1 + q2)``,
-        weighed by ``(g1, g2)`` and summed per joint by exact 0/1 matrix products.
-        """
-        c = self._dynamics
-        terms = np.cos(np.matmul(q, c.gravity_angles))
-        terms *= self._per_joint(q.shape).gravity_pair
-        out: FloatArray = np.matmul(terms, c.gravity_sum)
-        return out
+        shape, (q_rows,) = joint_rows(as_joint_array(q, "q"))
+        out = np.empty((len(q_rows), 2))
+        batch.gravity(self.record, q_rows, out)
+        return out.reshape(*shape, 2)
 
     def friction(self, qd: npt.ArrayLike) -> FloatArray:
         """Joint friction ``F(q̇) = F_v q̇ + F_c tanh(q̇ / v)`` (smoothed Coulomb).
@@ -572,56 +514,12 @@ class TwoLinkArm:
         >>> TwoLinkArm(viscous=(2.0, 1.0), coulomb=(0.5, 0.0)).friction([1.0, -1.0])
         array([ 2.5, -1. ])
         """
-        return self._friction(as_joint_array(qd, "qd"))
+        from plant.kernels import batch
 
-    @cached_property
-    def _dynamics(self) -> _Dynamics:
-        k = self.coefficients
-        return _Dynamics(
-            angle_rows=_constant([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
-            velocity_rows=_constant(
-                [[1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0], [2.0, 1.0], [-1.0, 0.0]]
-            ),
-            gravity_column=_constant([[k.g1], [0.0], [k.g2]]),
-            mass_base_column=_constant([[k.delta], [k.alpha], [k.delta]]),
-            mass_cos_column=_constant([[0.0], [2.0 * k.beta], [k.beta]]),
-            viscous_column=_constant(np.reshape(self.viscous, (2, 1))),
-            coulomb_column=_constant(np.reshape(self.coulomb, (2, 1))),
-            gravity_angles=_constant([[1.0, 1.0], [0.0, 1.0]]),
-            gravity_pair_column=_constant([[k.g1], [k.g2]]),
-            gravity_sum=_constant([[1.0, 0.0], [1.0, 1.0]]),
-            beta=_constant(k.beta),
-            coulomb_velocity=_constant(float(self.coulomb_velocity)),
-        )
-
-    @cached_property
-    def _per_joint(self) -> ShapeCache[_PerJoint]:
-        c = self._dynamics
-
-        def make(shape: tuple[int, ...]) -> _PerJoint:
-            return _PerJoint(
-                viscous=spread(c.viscous_column[:, 0], shape),
-                coulomb=spread(c.coulomb_column[:, 0], shape),
-                gravity_pair=spread(c.gravity_pair_column[:, 0], shape),
-            )
-
-        return ShapeCache(make)
-
-    def _friction(self, qd: FloatArray) -> FloatArray:
-        """:meth:`friction` of a checked ``qd (..., 2)`` (a new array)."""
-        c, k = self._dynamics, self._per_joint(qd.shape)
-        out: FloatArray = np.tanh(qd / c.coulomb_velocity)
-        out *= k.coulomb
-        out += k.viscous * qd
-        return out
-
-    def _friction_rows(self, qd: FloatArray) -> FloatArray:
-        """:meth:`friction` of joint-major velocities ``qd (2, N)``, as rows ``(2, N)``."""
-        c = self._dynamics
-        out: FloatArray = np.tanh(qd / c.coulomb_velocity)
-        out *= c.coulomb_column
-        out += c.viscous_column * qd
-        return out
+        shape, (qd_rows,) = joint_rows(as_joint_array(qd, "qd"))
+        out = np.empty((len(qd_rows), 2))
+        batch.friction(self.record, qd_rows, out)
+        return out.reshape(*shape, 2)
 
     def forward_kinematics(self, q: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Positions of the elbow (joint 2) and the tip; the base is at the origin.
@@ -644,38 +542,13 @@ class TwoLinkArm:
         >>> elbow.round(6), tip.round(6)
         (array([0. , 1.2]), array([1.1, 1.2]))
         """
-        q = as_joint_array(q, "q")
+        from plant.kernels import batch
+
+        shape, (q_rows,) = joint_rows(as_joint_array(q, "q"))
+        out = np.empty((len(q_rows), 2, 2))
         l1, l2 = (float(v) for v in self.lengths)
-        q12 = q[..., 0] + q[..., 1]
-        elbow = _pack(l1 * np.cos(q[..., 0]), l1 * np.sin(q[..., 0]))
-        tip = elbow + _pack(l2 * np.cos(q12), l2 * np.sin(q12))
-        return elbow, tip
-
-    def jacobian(self, q: npt.ArrayLike) -> FloatArray:
-        """Tip Jacobian ``J = ∂ tip / ∂q`` (tip velocity ``= J q̇``).
-
-        Parameters
-        ----------
-        q : array_like, shape (..., 2)
-            Joint angles [rad].
-
-        Returns
-        -------
-        ndarray, shape (..., 2, 2)
-            Rows x, y; columns joints 1, 2 [m/rad].
-
-        Examples
-        --------
-        >>> TwoLinkArm(lengths=(1.0, 1.0)).jacobian([0.0, 0.0])
-        array([[-0., -0.],
-               [ 2.,  1.]])
-        """
-        q = as_joint_array(q, "q")
-        l1, l2 = (float(v) for v in self.lengths)
-        q12 = q[..., 0] + q[..., 1]
-        s1, c1 = np.sin(q[..., 0]), np.cos(q[..., 0])
-        s12, c12 = np.sin(q12), np.cos(q12)
-        return _pack2x2(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
+        batch.kinematics(l1, l2, q_rows, out)
+        return out[:, 0].reshape(*shape, 2), out[:, 1].reshape(*shape, 2)
 
     def kinetic_energy(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> FloatArray:
         """Kinetic energy ``T = ½ q̇ᵀ M(q) q̇``.
@@ -697,9 +570,12 @@ class TwoLinkArm:
         >>> TwoLinkArm(lengths=(1.0, 1.0), masses=(1.0, 1.0)).kinetic_energy([0, 0], [1, 0])
         array(2.5)
         """
-        qd = as_joint_array(qd, "qd")
-        energy = 0.5 * np.einsum("...i,...i->...", qd, matvec(self.mass_matrix(q), qd))
-        return np.asarray(energy, dtype=np.float64)
+        from plant.kernels import batch
+
+        shape, (q_rows, qd_rows) = joint_rows(as_joint_array(q, "q"), as_joint_array(qd, "qd"))
+        out = np.empty(len(q_rows))
+        batch.kinetic_energy(self.record, q_rows, qd_rows, out)
+        return out.reshape(shape)
 
     def potential_energy(self, q: npt.ArrayLike) -> FloatArray:
         """Gravitational potential energy, zero when every mass is at height ``y = 0``.
@@ -720,10 +596,12 @@ class TwoLinkArm:
         ...     [np.pi / 2, 0.0])
         array(30.)
         """
-        q = as_joint_array(q, "q")
-        k = self._coefficients()
-        energy = k.g1 * np.sin(q[..., 0]) + k.g2 * np.sin(q[..., 0] + q[..., 1])
-        return np.asarray(energy, dtype=np.float64)
+        from plant.kernels import batch
+
+        shape, (q_rows,) = joint_rows(as_joint_array(q, "q"))
+        out = np.empty(len(q_rows))
+        batch.potential_energy(self.record, q_rows, out)
+        return out.reshape(shape)
 
     def inverse_dynamics(
         self,
@@ -753,16 +631,15 @@ class TwoLinkArm:
         ...                  arm.gravity([0.3, 0.2])))
         True
         """
-        qd = as_joint_array(qd, "qd")
-        qdd = as_joint_array(qdd, "qdd")
-        tau_d = as_joint_array(tau_d, "tau_d", allow_scalar=True)
-        return (
-            matvec(self.mass_matrix(q), qdd)
-            + matvec(self.coriolis(q, qd), qd)
-            + self.gravity(q)
-            + self.friction(qd)
-            + tau_d
-        )
+        from plant.kernels import batch
+
+        shape, (q_rows, qd_rows, qdd_rows, tau_d_rows) = joint_rows(
+            as_joint_array(q, "q"), as_joint_array(qd, "qd"), as_joint_array(qdd, "qdd"),
+            as_joint_array(tau_d, "tau_d", allow_scalar=True),
+        )  # fmt: skip
+        out = np.empty((len(q_rows), 2))
+        batch.inverse_dynamics(self.record, q_rows, qd_rows, qdd_rows, tau_d_rows, out)
+        return out.reshape(*shape, 2)
 
     def forward_dynamics(
         self,
@@ -796,46 +673,12 @@ class TwoLinkArm:
         >>> bool(np.allclose(arm.forward_dynamics(q, [0, 0], arm.gravity(q)), 0.0))
         True
         """
-        q = as_joint_array(q, "q")
-        qd = as_joint_array(qd, "qd")
-        tau = as_joint_array(tau, "tau")
-        tau_d = as_joint_array(tau_d, "tau_d", allow_scalar=True)
-        shape = q.shape
-        if not (shape == qd.shape == tau.shape and tau_d.shape in (shape, (2,))):
-            shape = np.broadcast_shapes(q.shape, qd.shape, tau.shape, tau_d.shape)
-        batch = math.prod(shape[:-1])
-        # M, C q̇ and G inlined, both joints at once (the simulator's hot path), joint-major
-        # (2, N) so that every step is one operation on contiguous rows:
-        #   r = τ − F − τ_d + h (q̇2 (2 q̇1 + q̇2), −q̇1²) − (g1 cos q1, 0) − g2 cos(q1 + q2),
-        #   h = β sin q2, and the 2×2 solve of M q̈ = r by Cramer's rule.
-        c = self._dynamics
-        angles = np.matmul(c.angle_rows, _rows(q, shape, batch))  # q1, q2, q1 + q2
-        trig = np.cos(angles)
-        h = np.sin(angles[1:2])
-        h *= c.beta
-        rows = np.matmul(c.velocity_rows, _rows(qd, shape, batch))
-        # rows: (q̇1, q̇2), then (q̇2, q̇1) and (2 q̇1 + q̇2, −q̇1)
-        rest = _rows(tau, shape, batch) - self._friction_rows(rows[0:2])
-        rest -= _rows(tau_d, shape, batch) if tau_d.shape != (2,) else tau_d.reshape(2, 1)
-        r = h * rows[2:4]
-        r *= rows[4:6]  # (h q̇2 (2 q̇1 + q̇2), −(h q̇1) q̇1)
-        r += rest
-        trig_g = trig * c.gravity_column  # (g1 cos q1, 0, g2 cos(q1 + q2))
-        r -= trig_g[0:2]
-        r -= trig_g[2]
-        mass = c.mass_cos_column * trig[1]
-        mass += c.mass_base_column  # (δ, M11, M12) = (δ, α + 2β cos q2, δ + β cos q2)
-        det = mass[1] * mass[0]
-        det -= mass[2] * mass[2]
-        out: FloatArray = r * mass[0:2]
-        out -= mass[2] * r[::-1]  # (δ r1 − M12 r2, M11 r2 − M12 r1)
-        out /= det
-        return out.T.reshape(shape)
+        from plant.kernels import batch
 
-
-def _rows(x: FloatArray, shape: tuple[int, ...], batch: int) -> FloatArray:
-    """``x`` broadcast to ``shape (..., 2)`` as joint-major rows ``(2, N)`` (a view if it can)."""
-    if x.shape != shape:
-        x = np.broadcast_to(x, shape)
-    out: FloatArray = x.reshape(batch, 2).T
-    return out
+        shape, (q_rows, qd_rows, tau_rows, tau_d_rows) = joint_rows(
+            as_joint_array(q, "q"), as_joint_array(qd, "qd"), as_joint_array(tau, "tau"),
+            as_joint_array(tau_d, "tau_d", allow_scalar=True),
+        )  # fmt: skip
+        out = np.empty((len(q_rows), 2))
+        batch.forward_dynamics(self.record, q_rows, qd_rows, tau_rows, tau_d_rows, out)
+        return out.reshape(*shape, 2)

@@ -8,7 +8,7 @@ Four controllers share the plant, the sensor and the harness (:class:`plant.loop
 ``attraction_only``
     The same fuzzy table and controller, with the obstacle input forced to ``d = +δ`` (nothing
     sensed): the table's goal attraction alone, i.e. what happens without avoidance
-    (:func:`attraction_only_force`).
+    (:func:`plant.kernels.planner.forces`).
 ``apf``
     A classical analytic artificial potential field replaces the fuzzy planner
     (:class:`PotentialField`): a quadratic attractive potential in joint space and Khatib's
@@ -31,7 +31,8 @@ obstacle ``ζ = 0.4`` m from a link point ~2 m from the base about ``F_max,1 = 1
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,17 +40,17 @@ import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
+from plant.params import ApfRecord, apf_record
 
 if TYPE_CHECKING:
-    from plant.planner import FuzzyPlanner
+    from plant.analysis import ArmLike
+    from plant.obstacles import Obstacle
     from plant.robust import ControlOutput, NominalModel, RobustGains
     from plant.scenario import PotentialSpec
-    from plant.sensing import ArmLike, Obstacle
 
 __all__ = [
     "CONTROLLER_HELP",
     "PotentialField",
-    "attraction_only_force",
     "torque_only_control",
 ]
 
@@ -62,45 +63,12 @@ CONTROLLER_HELP = {
 """One line per ``controller.kind``, for help texts."""
 
 
-def attraction_only_force(
-    planner: FuzzyPlanner, q: npt.ArrayLike, q_goal: npt.ArrayLike, *, sonar_range: float
-) -> FloatArray:
-    """The fuzzy planner's force with nothing sensed: ``F(d = +δ, e = q − q_d)``.
-
-    Parameters
-    ----------
-    planner : FuzzyPlanner
-        The paper's planner (its table, its ``F_max``).
-    q : array_like, shape (..., 2)
-        Joint angles [rad].
-    q_goal : array_like, shape (2,)
-        Goal ``q_d`` [rad].
-    sonar_range : float
-        ``δ`` [m]: the distance the sensor reports when nothing is in range.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        ``F_art`` [N m].
-
-    Examples
-    --------
-    >>> from plant.planner import FuzzyPlanner
-    >>> planner = FuzzyPlanner.from_ruleset("rled_avoidance", f_max=(150.0, 60.0))
-    >>> attraction_only_force(planner, [0.0, 0.0], [0.0, 0.0], sonar_range=2.8).tolist()
-    [0.0, 0.0]
-    """
-    err = np.asarray(q, dtype=float) - np.asarray(q_goal, dtype=float)
-    far = np.full(err.shape, float(sonar_range))
-    return planner(far, err)
-
-
 @dataclass(frozen=True, kw_only=True)
 class PotentialField:
     """Artificial potential field in joint space with Khatib's repulsion on the links.
 
     Potential and force (``ρ_lk(q)`` the clearance between link ``l`` and obstacle ``k``, the
-    surface-to-surface distance of :func:`plant.sensing.clearances`)::
+    surface-to-surface distance of :func:`plant.analysis.clearances`)::
 
         U(q) = ½ Σ_i k_att,i (q_i − q_d,i)²  +  Σ_{l,k: ρ_lk < ρ_0} ½ k_rep (1/ρ_lk − 1/ρ_0)²
         F_art = −∇U = −k_att (q − q_d) + Σ k_rep (1/ρ − 1/ρ_0) / ρ² · ∇ρ,     clipped to ±f_max
@@ -197,14 +165,10 @@ class PotentialField:
             half_width=half_width,
         )
 
-    def _repulsion_factor(self, rho: FloatArray) -> FloatArray:
-        """``k_rep (1/ρ − 1/ρ_0) / ρ²`` inside the influence, 0 outside (and for ρ = inf)."""
-        inside = rho < self.influence
-        r = np.maximum(np.where(inside, rho, self.influence), self.min_clearance)
-        out: FloatArray = np.where(
-            inside, self.k_rep * (1.0 / r - 1.0 / self.influence) / r**2, 0.0
-        )
-        return out
+    @cached_property
+    def record(self) -> ApfRecord:
+        """The kernels' record of this field (:func:`plant.params.apf_record`), built once."""
+        return apf_record(self)
 
     def force(
         self,
@@ -215,6 +179,9 @@ class PotentialField:
         t: npt.ArrayLike,
     ) -> FloatArray:
         """``F_art = −∇U`` at ``q``, clipped to ``±f_max``.
+
+        The kernel :func:`plant.kernels.planner.potential_force` (the simulator's ``apf``
+        planner), called row by row.
 
         Parameters
         ----------
@@ -233,56 +200,22 @@ class PotentialField:
         ndarray, shape (..., 2)
             [N m].
         """
-        from plant.sensing import clearances
+        from plant.analysis import obstacle_table, rows_of, sensor_record
+        from plant.kernels import batch
 
         angles = np.asarray(q, dtype=float)
         if angles.ndim == 0 or angles.shape[-1] != 2:
             raise InputError(f"potential field: expected q of shape (..., 2), got {angles.shape}")
-        force = -np.asarray(self.k_att) * (angles - np.asarray(q_goal, dtype=float))
-        if len(obstacles):
-            h = self.step
-            probes = np.array([[0.0, 0.0], [h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
-            shifted = angles + probes.reshape((5,) + (1,) * (angles.ndim - 1) + (2,))
-            rho = clearances(arm, shifted, obstacles, t, half_width=self.half_width)
-            with np.errstate(invalid="ignore"):  # inf − inf of an obstacle not yet there
-                grad = np.stack([rho[1] - rho[2], rho[3] - rho[4]], axis=-1) / (2.0 * h)
-            grad = np.where(np.isfinite(grad), grad, 0.0)  # (..., links, obstacles, 2)
-            weight = self._repulsion_factor(rho[0])[..., None]
-            force = force + np.sum(weight * grad, axis=(-3, -2))
-        f_max = np.asarray(self.f_max, dtype=float)
-        out: FloatArray = np.clip(force, -f_max, f_max)
-        return out
-
-    def potential(
-        self,
-        arm: ArmLike,
-        q: npt.ArrayLike,
-        q_goal: npt.ArrayLike,
-        obstacles: Sequence[Obstacle],
-        t: npt.ArrayLike,
-    ) -> FloatArray:
-        """The potential ``U(q)`` [J] (shape ``(...)``), of which :meth:`force` is ``−∇U``.
-
-        Examples
-        --------
-        >>> from plant.arm import TwoLinkArm
-        >>> field = PotentialField(k_att=(2.0, 2.0), k_rep=8.0, influence=1.0, f_max=(9.0, 9.0))
-        >>> float(field.potential(TwoLinkArm(), [1.0, 0.0], [0.0, 0.0], [], 0.0))
-        1.0
-        """
-        from plant.sensing import clearances
-
-        angles = np.asarray(q, dtype=float)
-        err = angles - np.asarray(q_goal, dtype=float)
-        u = 0.5 * np.sum(np.asarray(self.k_att) * err**2, axis=-1)
-        if len(obstacles):
-            rho = clearances(arm, angles, obstacles, t, half_width=self.half_width)
-            inside = rho < self.influence
-            r = np.maximum(np.where(inside, rho, self.influence), self.min_clearance)
-            pair = np.where(inside, 0.5 * self.k_rep * (1.0 / r - 1.0 / self.influence) ** 2, 0.0)
-            u = u + np.sum(pair, axis=(-2, -1))
-        out: FloatArray = np.asarray(u, dtype=float)
-        return out
+        goal = np.asarray(q_goal, dtype=float)
+        if goal.shape != (2,):
+            raise InputError(f"potential field: expected q_goal of shape (2,), got {goal.shape}")
+        shape, q_rows, t_rows = rows_of(angles, np.asarray(t, dtype=float))
+        out = np.empty((len(q_rows), 2))
+        batch.potential_force(
+            self.record, sensor_record(arm, self.half_width), obstacle_table(obstacles),
+            (float(goal[0]), float(goal[1])), q_rows, t_rows, out,
+        )  # fmt: skip
+        return out.reshape(*shape, 2)
 
 
 def torque_only_control(
@@ -331,14 +264,7 @@ def torque_only_control(
     >>> bool(np.allclose(out.voltage, 1.6 * out.i_d))
     True
     """
-    from plant.robust import control
+    from plant.robust import RobustController
 
-    out = control(
-        q, qd, current, i_d_filter_state, f_art, nominal=nominal, gains=gains, q_goal=q_goal
-    )
-    motors = nominal.motors
-    velocity = np.broadcast_to(np.asarray(qd, dtype=float), out.i_d.shape)
-    voltage = (
-        np.asarray(motors.resistance, dtype=float) * out.i_d + motors.emf_constant * velocity
-    )
-    return replace(out, voltage=motors.saturate(voltage), gamma2=np.zeros_like(out.gamma2))
+    controller = RobustController(nominal, gains, kind="torque_only")
+    return controller(q, qd, current, i_d_filter_state, f_art, q_goal=q_goal)

@@ -18,15 +18,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import Issue
-
-from .arm import ShapeCache, _pair_issues, _scalar_issues, as_joint_array, check_parameters, spread
+from plant.arm import _pair_issues, _scalar_issues, as_joint_array, check_parameters, joint_rows
+from plant.params import MotorRecord, motor_record
 
 __all__ = ["Motors"]
 
@@ -51,7 +50,7 @@ class Motors:
         Amplifier saturation ``|u| ≤ voltage_limit`` [V]; ``None`` for none.
     current_limit : float or None
         Current limit [A]; not applied by the motors themselves: the controller clips its
-        desired current ``I_d`` to it.
+        desired current ``I_d`` to it (and its voltage to ``voltage_limit``).
 
     Raises
     ------
@@ -85,6 +84,17 @@ class Motors:
                 issues += _scalar_issues(name, value, positive=True)
         check_parameters(issues)
 
+    @cached_property
+    def record(self) -> MotorRecord:
+        """The kernels' record of these motors (:func:`plant.params.motor_record`), built once.
+
+        Examples
+        --------
+        >>> Motors(voltage_limit=24.0).record.voltage_limit
+        24.0
+        """
+        return motor_record(self)
+
     def torque(self, current: npt.ArrayLike) -> FloatArray:
         """Joint torque ``τ = N K_T I``.
 
@@ -103,9 +113,12 @@ class Motors:
         >>> Motors(gear=(10.0, 5.0), kt=(0.5, 0.5)).torque([2.0, -2.0])
         array([10., -5.])
         """
-        current = as_joint_array(current, "current")
-        out: FloatArray = self._per_joint(current.shape).torque_constant * current
-        return out
+        from plant.kernels import batch
+
+        shape, (current_rows,) = joint_rows(as_joint_array(current, "current"))
+        out = np.empty((len(current_rows), 2))
+        batch.torque(self.record, current_rows, out)
+        return out.reshape(*shape, 2)
 
     def current_rate(
         self,
@@ -116,7 +129,7 @@ class Motors:
     ) -> FloatArray:
         """Armature current derivative ``İ = (u − u_d − R I − N K_e q̇) / L``.
 
-        The voltage is used as given: apply :meth:`saturate` first to model the amplifier.
+        The voltage is used as given (the controller applies the amplifier's ``voltage_limit``).
 
         Parameters
         ----------
@@ -141,81 +154,15 @@ class Motors:
         >>> m.current_rate([1.0, 0.0], [2.0, 0.0], [6.0, 1.0])
         array([4., 2.])
         """
-        current = as_joint_array(current, "current")
-        qd = as_joint_array(qd, "qd")
-        voltage = as_joint_array(voltage, "voltage")
-        u_d = as_joint_array(u_d, "u_d", allow_scalar=True)
-        k = self._per_joint(current.shape)
-        out: FloatArray = (voltage - u_d - k.resistance * current - k.emf_constant * qd)
-        out /= k.inductance
-        return out
+        from plant.kernels import batch
 
-    @cached_property
-    def _per_joint(self) -> ShapeCache[_PerJoint]:
-        """The per-joint constants spread to batch shapes (see :class:`plant.arm.ShapeCache`)."""
-
-        def make(shape: tuple[int, ...]) -> _PerJoint:
-            return _PerJoint(*(spread(x, shape) for x in (
-                self.torque_constant, self.emf_constant, self._resistance, self._inductance
-            )))
-
-        return ShapeCache(make)
-
-    @cached_property
-    def _resistance(self) -> FloatArray:
-        return _constant(self.resistance)
-
-    @cached_property
-    def _inductance(self) -> FloatArray:
-        return _constant(self.inductance)
-
-    def saturate(self, voltage: npt.ArrayLike) -> FloatArray:
-        """Clip the voltage to ``±voltage_limit`` (unchanged when there is no limit).
-
-        Parameters
-        ----------
-        voltage : array_like, shape (..., 2)
-            Commanded voltages [V].
-
-        Returns
-        -------
-        ndarray, shape (..., 2)
-            Applied voltages [V] (a new array).
-
-        Examples
-        --------
-        >>> Motors(voltage_limit=24.0).saturate([30.0, -5.0])
-        array([24., -5.])
-        """
-        voltage = as_joint_array(voltage, "voltage")
-        if self.voltage_limit is None:
-            return voltage.copy()
-        limit = float(self.voltage_limit)
-        return np.clip(voltage, -limit, limit)
-
-    def clip_current(self, current: npt.ArrayLike) -> FloatArray:
-        """Clip a (desired) current to ``±current_limit`` (unchanged when there is no limit).
-
-        Parameters
-        ----------
-        current : array_like, shape (..., 2)
-            Currents [A].
-
-        Returns
-        -------
-        ndarray, shape (..., 2)
-            [A] (a new array).
-
-        Examples
-        --------
-        >>> Motors(current_limit=10.0).clip_current([12.0, -3.0])
-        array([10., -3.])
-        """
-        current = as_joint_array(current, "current")
-        if self.current_limit is None:
-            return current.copy()
-        limit = float(self.current_limit)
-        return np.clip(current, -limit, limit)
+        shape, (current_rows, qd_rows, voltage_rows, u_d_rows) = joint_rows(
+            as_joint_array(current, "current"), as_joint_array(qd, "qd"),
+            as_joint_array(voltage, "voltage"), as_joint_array(u_d, "u_d", allow_scalar=True),
+        )  # fmt: skip
+        out = np.empty((len(current_rows), 2))
+        batch.current_rate(self.record, current_rows, qd_rows, voltage_rows, u_d_rows, out)
+        return out.reshape(*shape, 2)
 
     def scaled(
         self,
@@ -265,7 +212,7 @@ class Motors:
         >>> Motors(resistance=(2.0, 1.0), inductance=(0.01, 0.01)).electrical_pole
         array([200., 100.])
         """
-        out: FloatArray = self._resistance / self._inductance
+        out: FloatArray = _constant(self.resistance) / _constant(self.inductance)
         out.flags.writeable = False
         return out
 
@@ -294,15 +241,6 @@ class Motors:
         out: FloatArray = _constant(self.gear) * _constant(self.ke)
         out.flags.writeable = False
         return out
-
-
-class _PerJoint(NamedTuple):
-    """``N K_T``, ``N K_e``, ``R``, ``L`` spread to one batch shape (..., 2)."""
-
-    torque_constant: FloatArray
-    emf_constant: FloatArray
-    resistance: FloatArray
-    inductance: FloatArray
 
 
 def _constant(pair: tuple[float, float]) -> FloatArray:

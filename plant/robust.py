@@ -21,7 +21,12 @@ coupling term on and İ_d exact (no filter lag)::
 where ``Δ_1 = f_1 − f̂_1 + τ_d`` is the mechanical uncertainty (``M ȧ + C a = −K_D a − F_art −
 γ_1 + K_1 η + Δ_1``; the ``Ṁ − 2C`` skew symmetry removes ``C``). Whenever the uncertainty lies in
 the ellipsoid ``‖Δ_1 / ρ_1‖ ≤ 1`` the robust term gives ``aᵀ Δ_1 − aᵀ γ_1 < ε_1`` (see
-:func:`robust_term`), hence ``V̇ ≤ −aᵀ K_D a − ηᵀ K_P η − aᵀ F_art + ε_1 + …``.
+:func:`robust_term`), hence ``V̇ ≤ −aᵀ K_D a − ηᵀ K_P η − aᵀ F_art + ε_1 + …``
+(:func:`plant.analysis.lyapunov` evaluates V).
+
+The arithmetic is the kernels' (:mod:`plant.kernels.control`, the simulator's controller): the
+functions here convert their arguments at the boundary and call
+:func:`plant.kernels.batch.control` over the rows.
 """
 
 from __future__ import annotations
@@ -29,25 +34,22 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, Issue
-
-from .arm import (
-    ShapeCache,
+from plant.arm import (
     TwoLinkArm,
     _pair_issues,
     _scalar_issues,
     as_joint_array,
     check_parameters,
-    matvec,
-    spread,
+    joint_rows,
 )
-from .motor import Motors
+from plant.motor import Motors
+from plant.params import ControllerRecord, controller_record
 
 __all__ = [
     "ControlOutput",
@@ -55,7 +57,6 @@ __all__ = [
     "RobustController",
     "RobustGains",
     "control",
-    "lyapunov",
     "robust_term",
 ]
 
@@ -115,17 +116,6 @@ class RobustGains:
                 Issue(f"expected true or false, got {self.coupling!r}", ("coupling",))
             )
         check_parameters(issues)
-
-    @cached_property
-    def _arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
-        """``(K_D, K_P, ρ_1, Λ or None)`` as read-only arrays, built once."""
-        out = [
-            np.asarray(v, dtype=np.float64) for v in (self.kd, self.kp, self.rho1)
-        ] + [None if self.tracking is None else np.asarray(self.tracking, dtype=np.float64)]
-        for arr in out:
-            if arr is not None:
-                arr.flags.writeable = False
-        return out[0], out[1], out[2], out[3]  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -214,24 +204,25 @@ def robust_term(x: npt.ArrayLike, rho: npt.ArrayLike, eps: float) -> FloatArray:
     ``w = ρ x``, ``xᵀ γ = ‖w‖² / (‖w‖ + ε) ≥ 0`` and ``xᵀ Δ ≤ ‖w‖``, so
     ``xᵀ Δ − xᵀ γ ≤ ε ‖w‖ / (‖w‖ + ε) < ε``. Its size is bounded:
     ``‖γ‖ ≤ max ρ · ‖w‖ / (‖w‖ + ε) < max ρ`` (equality for scalar ``ρ``); γ is smooth, 0 at 0.
+    The kernel :func:`plant.kernels.control.robust_term`, the controller's.
 
     Parameters
     ----------
-    x : array_like, shape (..., n)
+    x : array_like, shape (..., 2)
         The error it acts on (``a`` [rad/s] or ``η`` [A]); the norm runs over the last axis.
-    rho : array_like, scalar or shape (n,)
+    rho : array_like, scalar or shape (2,)
         Uncertainty bound (per component), non-negative [units of the result].
     eps : float
         Boundary-layer width, positive [units of the result].
 
     Returns
     -------
-    ndarray, shape (..., n)
+    ndarray, shape (..., 2)
 
     Raises
     ------
     InputError
-        When ``eps`` is not positive, ``rho`` is negative or ``x`` is 0-d.
+        When ``eps`` is not positive, ``rho`` is negative or ``x`` is not of shape ``(..., 2)``.
 
     Examples
     --------
@@ -240,27 +231,18 @@ def robust_term(x: npt.ArrayLike, rho: npt.ArrayLike, eps: float) -> FloatArray:
     >>> robust_term([0.0, 0.0], 2.0, 1.0)
     array([0., 0.])
     """
-    x = np.asarray(x, dtype=np.float64)
-    rho_arr = np.asarray(rho, dtype=np.float64)
-    if x.ndim == 0:
-        raise InputError(f"robust_term: expected x of shape (..., n), got shape {x.shape}")
+    from plant.kernels import batch
+
+    x = as_joint_array(x, "robust_term: x")
+    rho_arr = np.broadcast_to(np.asarray(rho, dtype=np.float64), (2,))
     if not float(eps) > 0.0:
         raise InputError(f"robust_term: expected a positive eps, got {eps!r}")
     if np.any(rho_arr < 0.0) or not np.all(np.isfinite(rho_arr)):
         raise InputError(f"robust_term: expected a non-negative rho, got {rho!r}")
-    return _robust_term(x, rho_arr, float(eps))
-
-
-def _robust_term(
-    x: FloatArray, rho: FloatArray | float, eps: FloatArray | float, out: FloatArray | None = None
-) -> FloatArray:
-    """:func:`robust_term` of checked arguments (into ``out``, a new array by default)."""
-    w = rho * x
-    norm = np.sqrt(np.vecdot(w, w))
-    norm += eps
-    w *= rho
-    result: FloatArray = np.divide(w, norm[..., np.newaxis], out=out)
-    return result
+    shape, (x_rows,) = joint_rows(x)
+    out = np.empty((len(x_rows), 2))
+    batch.robust_term(x_rows, float(rho_arr[0]), float(rho_arr[1]), float(eps), out)
+    return out.reshape(*shape, 2)
 
 
 @dataclass(frozen=True)
@@ -329,7 +311,7 @@ def control(
         The controller's model of the plant.
     gains : RobustGains
         Gains.
-    q_goal : array_like, shape (..., 2), optional
+    q_goal : array_like, shape (2,), optional
         Goal ``q_d`` [rad]; required when ``gains.tracking`` is set, ignored otherwise.
 
     Returns
@@ -354,23 +336,26 @@ def control(
     >>> bool(np.allclose(motors.torque(out.i_d), arm.gravity(q)))
     True
     """
-    return _controller(nominal, gains)(
+    return _controller(nominal, gains, "paper")(
         q, qd, current, i_d_filter_state, f_art, q_goal=q_goal
     )
 
 
 @functools.lru_cache(maxsize=16)
-def _controller(nominal: NominalModel, gains: RobustGains) -> RobustController:
-    return RobustController(nominal, gains)
+def _controller(nominal: NominalModel, gains: RobustGains, kind: str) -> RobustController:
+    return RobustController(nominal, gains, kind=kind)
 
 
-@dataclass(frozen=True, eq=False)
+_KINDS = ("paper", "torque_only")
+
+
+@dataclass(frozen=True)
 class RobustController:
-    """The robust controller of one nominal model and set of gains, its constants laid out once.
+    """The controller of one nominal model and set of gains, its kernel record built once.
 
     ``controller(q, qd, current, i_d_filter_state, f_art)`` is :func:`control` with this
-    ``nominal`` and ``gains`` (the same numbers, to the bit); a simulator that evaluates the
-    controller many times holds one instead of calling :func:`control`, which looks one up.
+    ``nominal`` and ``gains``: a thin layer over :func:`plant.kernels.control.control`, the
+    simulator's controller, called row by row (:func:`plant.kernels.batch.control`).
 
     Parameters
     ----------
@@ -378,6 +363,14 @@ class RobustController:
         The controller's model of the plant.
     gains : RobustGains
         Gains.
+    kind : str
+        ``"paper"`` (the robust two-step controller) or ``"torque_only"`` (the baseline of
+        :func:`plant.baselines.torque_only_control`).
+
+    Raises
+    ------
+    InputError
+        An unknown ``kind``.
 
     Examples
     --------
@@ -390,32 +383,18 @@ class RobustController:
 
     nominal: NominalModel
     gains: RobustGains
+    kind: str = "paper"
 
     def __post_init__(self) -> None:
-        motors, gains = self.nominal.motors, self.gains
-        kd, kp, rho1, lam = gains._arrays
-        per_joint = (
-            kd,
-            motors.torque_constant,
-            rho1,
-            motors._resistance,
-            motors._inductance,
-            motors.emf_constant,
-            kp,
-        )
+        if self.kind not in _KINDS:
+            raise InputError(
+                f"controller kind: expected one of {', '.join(_KINDS)}, got {self.kind!r}"
+            )
 
-        def make(shape: tuple[int, ...]) -> _PerJoint:
-            return _PerJoint(*(spread(x, shape) for x in per_joint))
-
-        object.__setattr__(self, "_per_joint", ShapeCache(make))
-        constants = {
-            "lam": lam,
-            "eps1": _zero_d(gains.eps1),
-            "rho2": _zero_d(gains.rho2),
-            "eps2": _zero_d(gains.eps2),
-            "id_filter": _zero_d(gains.id_filter),
-        }
-        object.__setattr__(self, "_c", constants)
+    @cached_property
+    def record(self) -> ControllerRecord:
+        """The kernels' record (:func:`plant.params.controller_record`), goal ``(0, 0)``."""
+        return controller_record(self.kind, self.gains, self.nominal, (0.0, 0.0))
 
     def __call__(
         self,
@@ -428,129 +407,37 @@ class RobustController:
         q_goal: npt.ArrayLike | None = None,
     ) -> ControlOutput:
         """Evaluate the controller; arguments and result as :func:`control`."""
-        q = as_joint_array(q, "q")
-        qd = np.ascontiguousarray(as_joint_array(qd, "qd"))  # used thrice: once contiguous
-        current = np.ascontiguousarray(as_joint_array(current, "current"))
-        z = as_joint_array(i_d_filter_state, "i_d_filter_state")
-        f_art = as_joint_array(f_art, "f_art")
-        shape = q.shape
-        if not shape == qd.shape == current.shape == z.shape == f_art.shape:
-            shape = np.broadcast_shapes(q.shape, qd.shape, current.shape, z.shape, f_art.shape)
-        c = self._c  # type: ignore[attr-defined]
-        k: _PerJoint = self._per_joint(shape)  # type: ignore[attr-defined]
-        arm, motors = self.nominal.arm, self.nominal.motors
-        out = np.empty((4, *shape))  # a, I_d, İ_d, γ_1
-        a = out[0]
-        if c["lam"] is None:
-            # a = −q̇, q̇_r = q̈_r = 0: f̂_1 = Ĝ + F̂(q̇) (the inertia terms vanish)
-            np.negative(qd, out=a)
-            f1_hat = arm._gravity(q) + arm._friction(qd)
-        else:
-            if q_goal is None:
-                raise InputError(
-                    "control: gains.tracking is set, so q_goal (the goal joint angles [rad]) is "
-                    "required; pass q_goal=... or set tracking=None"
-                )
-            lam = c["lam"]
-            qd_r = lam * (as_joint_array(q_goal, "q_goal") - q)
-            np.subtract(qd_r, qd, out=a)
-            qdd_r = -lam * qd
-            f1_hat = (
-                matvec(arm.mass_matrix(q), qdd_r)
-                + matvec(arm.coriolis(q, qd), qd_r)
-                + arm._gravity(q)
-                + arm._friction(qd)
-            )
-        gamma1 = _robust_term(a, k.rho1, c["eps1"], out=out[3])
-        i_d = f1_hat + k.kd * a  # a has the batch's full shape, and so has i_d
-        i_d += f_art
-        i_d += gamma1
-        i_d = np.divide(i_d, k.k1, out=out[1])
-        if motors.current_limit is not None:
-            limit = float(motors.current_limit)
-            np.clip(i_d, -limit, limit, out=i_d)
-        i_d_rate = np.subtract(i_d, z, out=out[2])
-        i_d_rate /= c["id_filter"]
-        eta = i_d - current
-        # u_e = R̂ I + L̂ İ_d + N K̂_e q̇ + K_P η + γ_2 [+ K_1 a], its terms summed in this order
-        terms = np.empty((6 if self.gains.coupling else 5, *shape))
-        np.multiply(k.resistance, current, out=terms[0])
-        np.multiply(k.inductance, i_d_rate, out=terms[1])
-        np.multiply(k.emf, qd, out=terms[2])
-        np.multiply(k.kp, eta, out=terms[3])
-        gamma2 = _robust_term(eta, c["rho2"], c["eps2"], out=terms[4])
-        if self.gains.coupling:
-            np.multiply(k.k1, a, out=terms[5])
-        u = np.add.reduce(terms, axis=0)
-        if motors.voltage_limit is not None:
-            u = motors.saturate(u)
+        from plant.kernels import batch
+
+        shape, (q_rows, qd_rows, current_rows, z_rows, f_rows) = joint_rows(
+            as_joint_array(q, "q"), as_joint_array(qd, "qd"),
+            as_joint_array(current, "current"),
+            as_joint_array(i_d_filter_state, "i_d_filter_state"), as_joint_array(f_art, "f_art"),
+        )  # fmt: skip
+        record = self.record
+        if self.gains.tracking is not None:
+            record = record._replace(goal=_goal(q_goal))
+        states = np.concatenate([q_rows, qd_rows, current_rows, z_rows], axis=1)
+        out = np.empty((len(states), 14))
+        batch.control(record, states, f_rows, out)
+
+        def column(j: int) -> FloatArray:
+            return out[:, j : j + 2].reshape(*shape, 2)
+
         return ControlOutput(
-            a=a, i_d=i_d, i_d_rate=i_d_rate, eta=eta, voltage=u, gamma1=gamma1, gamma2=gamma2
+            a=column(6), i_d=column(2), i_d_rate=column(4), eta=column(8), voltage=column(0),
+            gamma1=column(12), gamma2=column(10),
+        )  # fmt: skip
+
+
+def _goal(q_goal: npt.ArrayLike | None) -> tuple[float, float]:
+    """The tracking goal ``q_d`` as a pair [rad]."""
+    if q_goal is None:
+        raise InputError(
+            "control: gains.tracking is set, so q_goal (the goal joint angles [rad]) is "
+            "required; pass q_goal=... or set tracking=None"
         )
-
-
-class _PerJoint(NamedTuple):
-    """Per-joint gains and nominal motor constants spread to one batch shape (..., 2)."""
-
-    kd: FloatArray
-    k1: FloatArray
-    rho1: FloatArray
-    resistance: FloatArray
-    inductance: FloatArray
-    emf: FloatArray
-    kp: FloatArray
-
-
-def _zero_d(x: float) -> FloatArray:
-    out: FloatArray = np.array(float(x))
-    out.flags.writeable = False
-    return out
-
-
-def _readonly(x: npt.ArrayLike) -> FloatArray:
-    out: FloatArray = np.array(x, dtype=np.float64)
-    out.flags.writeable = False
-    return out
-
-
-def lyapunov(
-    q: npt.ArrayLike,
-    a: npt.ArrayLike,
-    eta: npt.ArrayLike,
-    *,
-    arm: TwoLinkArm,
-    motors: Motors,
-) -> FloatArray:
-    """Lyapunov function ``V = ½ aᵀ M(q) a + ½ ηᵀ L η`` of the closed loop.
-
-    Parameters
-    ----------
-    q : array_like, shape (..., 2)
-        Joint angles [rad].
-    a : array_like, shape (..., 2)
-        ``a`` of :func:`control` [rad/s].
-    eta : array_like, shape (..., 2)
-        Current error ``η`` [A].
-    arm : TwoLinkArm
-        Arm whose inertia weighs ``a`` (the true one, to check the theory).
-    motors : Motors
-        Motors whose inductance weighs ``η``.
-
-    Returns
-    -------
-    ndarray, shape (...)
-        [J].
-
-    Examples
-    --------
-    With ``a = −q̇`` and ``η = 0``, V is the kinetic energy:
-
-    >>> arm = TwoLinkArm()
-    >>> v = lyapunov([0.1, 0.2], [-1.0, 0.5], [0.0, 0.0], arm=arm, motors=Motors())
-    >>> bool(np.isclose(v, arm.kinetic_energy([0.1, 0.2], [1.0, -0.5])))
-    True
-    """
-    eta = as_joint_array(eta, "eta")
-    inductance = np.asarray(motors.inductance, dtype=np.float64)
-    electrical = 0.5 * np.einsum("...i,...i->...", inductance * eta, eta)
-    return np.asarray(arm.kinetic_energy(q, a) + electrical, dtype=np.float64)
+    goal = as_joint_array(q_goal, "q_goal")
+    if goal.shape != (2,):
+        raise InputError(f"q_goal: expected one goal of shape (2,) [rad], got shape {goal.shape}")
+    return float(goal[0]), float(goal[1])

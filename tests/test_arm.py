@@ -1,8 +1,12 @@
-"""Rigid-link dynamics of the 2-link arm: invariants, hand values, finite differences, MuJoCo."""
+"""Rigid-link dynamics of the 2-link arm (the kernels, through TwoLinkArm): textbook oracles,
+invariants, hand values, finite differences, MuJoCo."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import oracles
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -27,6 +31,62 @@ def random_states(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     q = rng.uniform(-np.pi, np.pi, size=(n, 2))
     qd = rng.uniform(-3.0, 3.0, size=(n, 2))
     return q, qd
+
+
+# --------------------------------------------------------------------------- textbook oracles
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_mass_coriolis_gravity_and_friction_match_the_point_jacobian_formulas(name: str) -> None:
+    arm = replace(ARMS[name], viscous=(0.7, 0.2), coulomb=(0.4, 0.9))
+    q, qd = random_states(60, seed=20)
+    m, c = arm.mass_matrix(q), arm.coriolis(q, qd)
+    g, f = arm.gravity(q), arm.friction(qd)
+    for k in range(len(q)):
+        np.testing.assert_allclose(m[k], oracles.mass_matrix(arm, q[k]).real, rtol=1e-13,
+                                   atol=1e-13)
+        np.testing.assert_allclose(c[k], oracles.coriolis(arm, q[k], qd[k]), rtol=1e-12,
+                                   atol=1e-12)
+        np.testing.assert_allclose(g[k], oracles.gravity(arm, q[k]), rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(f[k], oracles.friction(arm, qd[k]), rtol=1e-14, atol=1e-14)
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_energies_match_the_sums_over_the_bodies(name: str) -> None:
+    arm = ARMS[name]
+    q, qd = random_states(60, seed=21)
+    kinetic, potential = arm.kinetic_energy(q, qd), arm.potential_energy(q)
+    for k in range(len(q)):
+        assert kinetic[k] == pytest.approx(oracles.kinetic_energy(arm, q[k], qd[k]), rel=1e-12)
+        assert potential[k] == pytest.approx(
+            oracles.potential_energy(arm, q[k]), rel=1e-12, abs=1e-12
+        )
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_forward_and_inverse_dynamics_match_the_general_linear_solve(name: str) -> None:
+    arm = replace(ARMS[name], viscous=(0.3, 0.2), coulomb=(0.5, 0.1))
+    rng = np.random.default_rng(11)
+    q, qd = random_states(60, seed=11)
+    tau = rng.normal(scale=30.0, size=(60, 2))
+    tau_d = rng.normal(size=(60, 2))
+    qdd = arm.forward_dynamics(q, qd, tau, tau_d)
+    for k in range(len(q)):
+        np.testing.assert_allclose(
+            qdd[k], oracles.forward_dynamics(arm, q[k], qd[k], tau[k], tau_d[k]), rtol=1e-10,
+            atol=1e-10,
+        )
+    np.testing.assert_allclose(arm.inverse_dynamics(q, qd, qdd, tau_d), tau, atol=1e-9)
+
+
+def test_forward_kinematics_matches_the_oracle() -> None:
+    arm = ARMS["general"]
+    q, _ = random_states(50, seed=22)
+    elbow, tip = arm.forward_kinematics(q)
+    for k in range(len(q)):
+        want_elbow, want_tip = oracles.kinematics(arm, q[k])
+        np.testing.assert_allclose(elbow[k], want_elbow, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(tip[k], want_tip, rtol=1e-14, atol=1e-14)
 
 
 # --------------------------------------------------------------------------- mass matrix
@@ -208,20 +268,6 @@ def test_forward_kinematics_keeps_link_lengths() -> None:
     np.testing.assert_allclose(np.linalg.norm(tip - elbow, axis=-1), 1.4)
 
 
-def test_jacobian_matches_finite_differences_of_the_tip_position() -> None:
-    arm = ARMS["general"]
-    q, _ = random_states(200, seed=9)
-    h = 1e-6
-    cols = [(arm.forward_kinematics(q + h * e)[1] - arm.forward_kinematics(q - h * e)[1]) / (2 * h)
-            for e in np.eye(2)]
-    np.testing.assert_allclose(arm.jacobian(q), np.stack(cols, -1), atol=1e-8)
-
-
-def test_jacobian_of_the_straight_arm_moves_the_tip_straight_up() -> None:
-    np.testing.assert_allclose(TwoLinkArm().jacobian([0.0, 0.0]), [[0.0, 0.0], [2.3, 1.1]],
-                               atol=1e-15)
-
-
 # --------------------------------------------------------------------------- dynamics
 
 
@@ -230,20 +276,6 @@ def test_gravity_torque_holds_the_arm_still() -> None:
     q, _ = random_states(100, seed=10)
     np.testing.assert_allclose(arm.forward_dynamics(q, np.zeros(2), arm.gravity(q)), 0.0,
                                atol=1e-12)
-
-
-def test_forward_dynamics_agrees_with_a_general_linear_solver() -> None:
-    arm = TwoLinkArm(viscous=(0.3, 0.2), coulomb=(0.5, 0.1), payload=0.5)
-    rng = np.random.default_rng(11)
-    q, qd = random_states(200, seed=11)
-    tau = rng.normal(scale=30.0, size=(200, 2))
-    tau_d = rng.normal(size=(200, 2))
-    rhs = (tau - np.einsum("nij,nj->ni", arm.coriolis(q, qd), qd) - arm.gravity(q)
-           - arm.friction(qd) - tau_d)
-    expected = np.linalg.solve(arm.mass_matrix(q), rhs[..., None])[..., 0]
-    qdd = arm.forward_dynamics(q, qd, tau, tau_d)
-    np.testing.assert_allclose(qdd, expected, rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(arm.inverse_dynamics(q, qd, qdd, tau_d), tau, atol=1e-9)
 
 
 def test_batch_axes_broadcast_and_a_single_state_keeps_its_shape() -> None:
@@ -256,7 +288,6 @@ def test_batch_axes_broadcast_and_a_single_state_keeps_its_shape() -> None:
     assert arm.forward_dynamics([0.1, 0.2], [0.0, 0.0], [1.0, 1.0]).shape == (2,)
     assert arm.kinetic_energy([0.1, 0.2], [1.0, 0.0]).shape == ()
     assert arm.forward_kinematics(q)[1].shape == (4, 3, 2)
-    assert arm.jacobian(q).shape == (4, 3, 2, 2)
     one = arm.forward_dynamics([[0.1, 0.2]], [[0.3, 0.4]], [[1.0, 1.0]])
     many = arm.forward_dynamics(np.tile([0.1, 0.2], (5, 1)), [0.3, 0.4], [1.0, 1.0])
     assert one.shape == (1, 2)
@@ -393,7 +424,7 @@ def test_forward_dynamics_of_a_batch_equals_each_state_alone_to_the_bit() -> Non
     ("q_shape", "qd_shape", "tau_d"),
     [((5, 2), (2,), 0.3), ((2,), (5, 2), [0.3, -0.1]), ((3, 1, 2), (4, 2), 0.0)],
 )
-def test_forward_dynamics_broadcasts_its_arguments_like_the_assembled_equation(
+def test_forward_dynamics_broadcasts_its_arguments_elementwise(
     q_shape: tuple[int, ...], qd_shape: tuple[int, ...], tau_d: object
 ) -> None:
     arm = ARMS["general"]
@@ -402,9 +433,11 @@ def test_forward_dynamics_broadcasts_its_arguments_like_the_assembled_equation(
     tau = np.array([3.0, -1.0])
     got = arm.forward_dynamics(q, qd, tau, tau_d=tau_d)
     qb, qdb = np.broadcast_arrays(q, qd)
-    rhs = tau - np.asarray(tau_d) - arm.gravity(qb) - arm.friction(qdb)
-    rhs = rhs - np.einsum("...ij,...j->...i", arm.coriolis(qb, qdb), qdb)
-    np.testing.assert_allclose(got, solve2(arm.mass_matrix(qb), rhs), rtol=1e-12, atol=1e-12)
+    assert got.shape == qb.shape
+    tau_db = np.broadcast_to(np.asarray(tau_d, dtype=float), (2,))
+    for index in np.ndindex(qb.shape[:-1]):
+        want = oracles.forward_dynamics(arm, qb[index], qdb[index], tau, tau_db)
+        np.testing.assert_allclose(got[index], want, rtol=1e-12, atol=1e-12)
 
 
 def test_gravity_and_friction_of_any_batch_shape_match_single_states() -> None:

@@ -6,17 +6,21 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import oracles
 import pydantic
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from plant import params
+from plant.analysis import clearances
 from plant.arm import TwoLinkArm
-from plant.baselines import PotentialField, attraction_only_force, torque_only_control
+from plant.baselines import PotentialField, torque_only_control
+from plant.kernels.planner import forces
 from plant.motor import Motors
+from plant.obstacles import Box, Disc, Obstacle, Segment
 from plant.robust import NominalModel, RobustGains, control
 from plant.scenario import Scenario
-from plant.sensing import Box, Disc, Obstacle, Segment, clearances
 from plant.simulate import ClosedLoop, initial_state, simulate
 
 ARM = TwoLinkArm()  # l = (1.2, 1.1) m
@@ -66,8 +70,10 @@ def test_the_force_is_minus_the_gradient_of_the_potential(q1: float, q2: float) 
     q, goal = np.array([q1, q2]), np.array([-1.28, 0.2])
     assume(clearances(ARM, q, obstacles, 0.0).min() > 0.02)  # U is floored in contact
     h = 1e-6
-    def u(at: np.ndarray) -> float:
-        return float(pf.potential(ARM, at, goal, obstacles, 0.0))
+
+    def u(at: np.ndarray) -> float:  # Khatib's potential of the exact clearances
+        rho = clearances(ARM, at, obstacles, 0.0, half_width=pf.half_width).ravel()
+        return oracles.khatib_potential(np.asarray(pf.k_att), pf.k_rep, pf.influence, at, goal, rho)
 
     grad = [(u(q + e) - u(q - e)) / (2 * h) for e in (np.array([h, 0.0]), np.array([0.0, h]))]
     force = pf.force(ARM, q, goal, obstacles, 0.0)
@@ -102,21 +108,18 @@ def test_bad_potential_gains_are_refused() -> None:
 
 def test_attraction_only_ignores_the_obstacles() -> None:
     rock = {"shape": "disc", "center": (0.6, 0.3), "radius": 0.1}
-    blind = ClosedLoop.from_scenario(
+
+    def planner_forces(scenario: Scenario) -> np.ndarray:
+        row = params.row(ClosedLoop.from_scenario(scenario))
+        q = [(0.0, 0.0), (0.3, -0.2), (-1.0, 0.5)]
+        return np.array([forces(row, q1, q2, 0.0)[:2] for q1, q2 in q])
+
+    blind = planner_forces(
         Scenario(name="a", controller={"kind": "attraction_only"}, obstacles=[rock])
     )
-    free = ClosedLoop.from_scenario(Scenario(name="b"))
-    x = np.zeros((3, 8))
-    x[:, 0:2] = [[0.0, 0.0], [0.3, -0.2], [-1.0, 0.5]]
-    np.testing.assert_array_equal(blind.forces(0.0, x), free.forces(0.0, x))
-    assert not np.array_equal(
-        ClosedLoop.from_scenario(Scenario(name="c", obstacles=[rock])).forces(0.0, x),
-        free.forces(0.0, x),
-    )
-    np.testing.assert_array_equal(
-        attraction_only_force(free.planner, x[:, 0:2], free.q_goal, sonar_range=2.8),
-        free.forces(0.0, x),
-    )
+    free = planner_forces(Scenario(name="b"))
+    np.testing.assert_array_equal(blind, free)
+    assert not np.array_equal(planner_forces(Scenario(name="c", obstacles=[rock])), free)
 
 
 def test_torque_only_applies_the_static_armature_voltage_without_current_feedback() -> None:

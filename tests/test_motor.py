@@ -1,8 +1,10 @@
-"""DC joint motors: hand values, steady state, saturation, electro-mechanical power balance."""
+"""DC joint motors (the kernels, through Motors): the armature equation, hand values, steady
+state, electro-mechanical power balance."""
 
 from __future__ import annotations
 
 import numpy as np
+import oracles
 import pytest
 from scipy.integrate import solve_ivp
 
@@ -50,21 +52,18 @@ def test_current_relaxes_to_steady_state_with_the_electrical_pole() -> None:
     np.testing.assert_allclose(pole, [1.6 / 4.8e-3] * 2)
 
 
-def test_saturate_clips_to_the_voltage_limit_and_is_identity_without_one() -> None:
-    limited = Motors(voltage_limit=24.0)
-    np.testing.assert_array_equal(limited.saturate([[30.0, -30.0], [5.0, -24.0]]),
-                                  [[24.0, -24.0], [5.0, -24.0]])
-    free = Motors()
-    v = np.array([300.0, -1e4])
-    out = free.saturate(v)
-    np.testing.assert_array_equal(out, v)
-    assert out is not v
-
-
-def test_clip_current_uses_the_current_limit() -> None:
-    np.testing.assert_array_equal(Motors(current_limit=15.0).clip_current([20.0, -3.0]),
-                                  [15.0, -3.0])
-    np.testing.assert_array_equal(Motors().clip_current([20.0, -3.0]), [20.0, -3.0])
+def test_torque_and_current_rate_match_the_armature_equation_at_random_states() -> None:
+    rng = np.random.default_rng(3)
+    current, qd = rng.normal(0, 10, (100, 2)), rng.normal(0, 2, (100, 2))
+    u, u_d = rng.normal(0, 40, (100, 2)), rng.normal(0, 1, (100, 2))
+    for motors in (SMALL, Motors(), Motors(ke=(0.2, 0.3), resistance=(1.5, 1.7))):
+        np.testing.assert_allclose(
+            motors.torque(current), oracles.motor_torque(motors, current), rtol=1e-15
+        )
+        np.testing.assert_allclose(
+            motors.current_rate(current, qd, u, u_d=u_d),
+            oracles.current_rate(motors, current, qd, u, u_d), rtol=1e-12, atol=1e-9,
+        )
 
 
 def test_scaled_multiplies_the_electrical_constants_and_keeps_gear_and_limits() -> None:
@@ -195,8 +194,7 @@ def test_current_rate_of_differently_shaped_arguments_broadcasts_elementwise() -
     qd = rng.normal(size=(3, 1, 2))
     got = m.current_rate(current, qd, voltage, u_d=0.25)
     assert got.shape == (3, 6, 2)
-    r, ell = np.array([1.5, 1.7]), np.array([4e-3, 5e-3])
-    want = (voltage - 0.25 - r * current - np.asarray(m.emf_constant) * qd) / ell
+    want = oracles.current_rate(m, current, qd, voltage, np.full(2, 0.25))
     np.testing.assert_allclose(got, want, rtol=1e-13)
     # and the torque of a batch is that of each state, whatever shapes came before
     np.testing.assert_array_equal(m.torque(current)[4], m.torque(current[4]))

@@ -1,8 +1,10 @@
-"""The robust two-step controller: robust term, sign convention, Lyapunov identities."""
+"""The robust two-step controller (the kernels, through plant.robust): DESIGN.md §3 as an oracle,
+robust term, sign convention, Lyapunov identities."""
 
 from __future__ import annotations
 
 import numpy as np
+import oracles
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -10,6 +12,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
 
 from fuzzyrled.errors import InputError, RulesetError
+from plant.analysis import lyapunov
 from plant.arm import TwoLinkArm
 from plant.motor import Motors
 from plant.robust import (
@@ -18,7 +21,6 @@ from plant.robust import (
     RobustController,
     RobustGains,
     control,
-    lyapunov,
     robust_term,
 )
 
@@ -46,6 +48,15 @@ def test_robust_term_matches_hand_values() -> None:
     # per joint: w = ρ x = (2, 0), γ = ρ w / (‖w‖ + ε) = (2·2, 0) / 3
     np.testing.assert_allclose(robust_term([1.0, 0.0], [2.0, 5.0], 1.0), [4.0 / 3.0, 0.0])
     np.testing.assert_array_equal(robust_term(np.zeros((3, 2)), [2.0, 5.0], 0.5), 0.0)
+
+
+def test_robust_term_matches_its_formula_at_random_errors() -> None:
+    rng = np.random.default_rng(1)
+    x = rng.normal(0, 5, (50, 2))
+    for rho in (np.array([3.0, 0.5]), np.array([2.0, 2.0]), np.zeros(2)):
+        got = robust_term(x, rho, 0.3)
+        for k in range(len(x)):
+            np.testing.assert_allclose(got[k], oracles.robust_term(x[k], rho, 0.3), rtol=1e-14)
 
 
 def test_robust_term_with_equal_per_joint_bounds_is_the_scalar_form() -> None:
@@ -272,6 +283,15 @@ def test_lyapunov_function_matches_hand_value() -> None:
     assert lyapunov(np.zeros((5, 2)), [1.0, 0.0], [0.0, 0.0], arm=arm, motors=motors).shape == (5,)
 
 
+def test_lyapunov_function_matches_its_formula_at_random_states() -> None:
+    q, qd, current, _ = states(40, seed=11)
+    v = lyapunov(q, -qd, current, arm=ARM, motors=MOTORS)
+    for k in range(len(q)):
+        assert v[k] == pytest.approx(
+            oracles.lyapunov(ARM, MOTORS, q[k], -qd[k], current[k]), rel=1e-12
+        )
+
+
 def _kinetic_rate(arm: TwoLinkArm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     h = 1e-6  # central difference of T = ½ q̇ᵀ M q̇ along (q̇, q̈)
     return (
@@ -416,22 +436,30 @@ GAIN_SETS = {
 }
 
 
+@pytest.mark.parametrize("torque_only", [False, True])
 @pytest.mark.parametrize("limits", [False, True])
 @pytest.mark.parametrize("name", sorted(GAIN_SETS))
-def test_controller_object_equals_the_control_function_to_the_bit(name: str, limits: bool) -> None:
+def test_controller_matches_the_equations_of_design_section_3(
+    name: str, limits: bool, torque_only: bool
+) -> None:
     motors = Motors(voltage_limit=40.0, current_limit=8.0) if limits else MOTORS
-    nominal = NominalModel.from_plant(ARM, motors, mass_factor=0.9, resistance=1.1, ke=1.05)
-    controller = RobustController(nominal, GAIN_SETS[name])
+    arm = TwoLinkArm.uniform_rods(payload=0.3, viscous=(0.6, 0.3), coulomb=(0.4, 0.2))
+    nominal = NominalModel.from_plant(arm, motors, mass_factor=0.9, resistance=1.1, ke=1.05)
+    gains = GAIN_SETS[name]
+    controller = RobustController(nominal, gains, kind="torque_only" if torque_only else "paper")
     q, qd, current, f_art = states(40, seed=5)
     z = current[::-1].copy()
-    for index in (slice(None), 7, slice(3, 4)):
-        got = controller(q[index], qd[index], current[index], z[index], f_art[index], q_goal=GOAL)
-        want = control(
-            q[index], qd[index], current[index], z[index], f_art[index],
-            nominal=nominal, gains=GAIN_SETS[name], q_goal=GOAL,
-        )
+    got = controller(q, qd, current, z, f_art, q_goal=GOAL)
+    clipped = 0
+    for k in range(len(q)):
+        x = np.concatenate([q[k], qd[k], current[k], z[k]])
+        want = oracles.control(nominal, gains, x, f_art[k], GOAL, torque_only=torque_only)
         for field in FIELDS:
-            np.testing.assert_array_equal(getattr(got, field), getattr(want, field), field)
+            np.testing.assert_allclose(
+                getattr(got, field)[k], want[field], rtol=1e-11, atol=1e-9, err_msg=field
+            )
+        clipped += int(np.any(np.abs(want["voltage"]) == 40.0))
+    assert clipped > 0 or not limits  # the limits were reached
 
 
 @pytest.mark.parametrize("name", sorted(GAIN_SETS))
@@ -448,21 +476,3 @@ def test_each_state_of_a_batch_gets_the_numbers_it_gets_alone(name: str) -> None
         for field in FIELDS:
             got = getattr(batch, field).reshape(24, 2)[b]
             np.testing.assert_array_equal(got, getattr(one, field), field)
-
-
-def test_voltage_is_the_sum_of_its_terms_with_and_without_coupling() -> None:
-    q, qd, current, f_art = states(30, seed=7)
-    z = np.zeros_like(current)
-    for coupling in (True, False):
-        gains = RobustGains(coupling=coupling)
-        out = control(q, qd, current, z, f_art, nominal=EXACT, gains=gains)
-        k1 = np.asarray(MOTORS.torque_constant)
-        want = (
-            np.asarray(MOTORS.resistance) * current
-            + np.asarray(MOTORS.inductance) * out.i_d_rate
-            + np.asarray(MOTORS.emf_constant) * qd
-            + np.asarray(gains.kp) * out.eta
-            + robust_term(out.eta, gains.rho2, gains.eps2)
-            + (k1 * out.a if coupling else 0.0)
-        )
-        np.testing.assert_allclose(out.voltage, want, rtol=1e-12, atol=1e-12)

@@ -1,8 +1,9 @@
-"""Tests of plant.sensing: obstacles, clearances and the signed per-joint distances.
+"""Tests of the sonar and the clearances (the kernels, through plant.sensing and plant.analysis).
 
 Oracles: hand-computed clearances on hand-made configurations (the arm straight along +x unless
 said otherwise: link 1 from (0, 0) to (1.2, 0), link 2 from (1.2, 0) to (2.3, 0)); brute-force
-sampling of the links and obstacles; finite differences of the clearance for the side (an
+sampling of the links and the obstacles' boundaries (tests/oracles.py); a plain-Python reading
+of the documented rule among discs; finite differences of the clearance for the side (an
 obstacle is on the left exactly when increasing q_i brings the link closer); mirror symmetry.
 """
 
@@ -12,23 +13,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import oracles
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fuzzyrled.errors import InputError
-from plant.sensing import (
-    Box,
-    Disc,
-    Obstacle,
-    Segment,
-    SensorReading,
-    Sonar,
-    clearances,
-    link_segments,
-    obstacle_positions,
-    sense,
-)
+from plant.analysis import clearances, obstacle_positions
+from plant.obstacles import Box, Disc, Obstacle, Segment
+from plant.sensing import Sonar, sense
 
 
 @dataclass(frozen=True)
@@ -39,33 +32,6 @@ class _Arm:
 ARM = _Arm()
 STRAIGHT = np.array([0.0, 0.0])
 HW = 0.02
-
-
-# ------------------------------------------------------------------------------------------------
-# Kinematics
-# ------------------------------------------------------------------------------------------------
-
-
-def test_link_segments_of_arm_folded_up_at_right_angle() -> None:
-    links = link_segments(ARM, [math.pi / 2, -math.pi / 2])
-    expected = [[[0.0, 0.0], [0.0, 1.2]], [[0.0, 1.2], [1.1, 1.2]]]
-    np.testing.assert_allclose(links, expected, atol=1e-15)
-
-
-def test_link_segments_keep_batch_axes() -> None:
-    q = np.zeros((4, 3, 2))
-    assert link_segments(ARM, q).shape == (4, 3, 2, 2, 2)
-
-
-def test_link_segments_agree_with_the_arm_forward_kinematics() -> None:
-    arm_module = pytest.importorskip("plant.arm")
-    arm = arm_module.TwoLinkArm()
-    q = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(50, 2))
-    elbow, tip = arm.forward_kinematics(q)
-    links = link_segments(arm, q)
-    np.testing.assert_allclose(links[:, 0, 1], elbow, atol=1e-12)
-    np.testing.assert_allclose(links[:, 1, 0], elbow, atol=1e-12)
-    np.testing.assert_allclose(links[:, 1, 1], tip, atol=1e-12)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -381,43 +347,6 @@ def test_invalid_call_raises_input_error(call: object, match: str) -> None:
 # ------------------------------------------------------------------------------------------------
 
 
-def _samples(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    return a + s * (b - a)
-
-
-def _box_sdf(points: np.ndarray, box: Box) -> np.ndarray:
-    """Signed distance of points (n, 2) to the box (the usual closed form, per point)."""
-    c, s = math.cos(box.angle), math.sin(box.angle)
-    rel = points - np.array(box.center)
-    local = np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]], -1)
-    excess = np.abs(local) - 0.5 * np.array(box.size)
-    outside = np.linalg.norm(np.maximum(excess, 0.0), axis=-1)
-    return outside + np.minimum(excess.max(axis=-1), 0.0)
-
-
-def _brute_clearance(links: np.ndarray, obstacle: Obstacle) -> tuple[np.ndarray, np.ndarray]:
-    """Sampled clearance of both links (2,) and its worst-case sampling error (2,)."""
-    n = 3001
-    out, err = np.empty(2), np.empty(2)
-    for k in range(2):
-        a, b = links[k]
-        pts = _samples(a, b, n)
-        step = np.linalg.norm(b - a) / (n - 1)
-        if isinstance(obstacle, Disc):
-            dist = np.linalg.norm(pts - np.array(obstacle.center), axis=-1).min()
-            out[k], err[k] = dist - obstacle.radius, step
-        elif isinstance(obstacle, Segment):
-            start, end = np.array(obstacle.start), np.array(obstacle.end)
-            other = _samples(start, end, 601)
-            pair = np.linalg.norm(pts[::5, None, :] - other[None, :, :], axis=-1).min()
-            out[k] = pair - 0.5 * obstacle.thickness
-            err[k] = 5 * step + np.linalg.norm(end - start) / 600
-        else:
-            out[k], err[k] = _box_sdf(pts, obstacle).min(), step
-    return out - HW, err
-
-
 coord = st.floats(-3.0, 3.0, allow_nan=False)
 point = st.tuples(coord, coord)
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
@@ -438,12 +367,40 @@ any_obstacle = st.one_of(discs, segments, boxes)
 
 
 @settings(max_examples=60, deadline=None)
-@given(q=st.tuples(angle, angle), obstacle=any_obstacle)
-def test_clearances_match_brute_force_sampling(q: tuple[float, float], obstacle: Obstacle) -> None:
-    exact = clearances(ARM, q, [obstacle], 0.0)[:, 0]
-    brute, err = _brute_clearance(link_segments(ARM, q), obstacle)
-    assert np.all(exact <= brute + 1e-9)
-    assert np.all(brute - exact <= err + 1e-9)
+@given(
+    q=st.tuples(angle, angle),
+    obstacle=any_obstacle,
+    half_width=st.sampled_from([0.0, HW, 0.1]),
+)
+def test_clearances_match_brute_force_sampling(
+    q: tuple[float, float], obstacle: Obstacle, half_width: float
+) -> None:
+    exact = clearances(ARM, q, [obstacle], 0.0, half_width=half_width)[:, 0]
+    brute, err = oracles.brute_clearance(ARM.lengths, np.array(q), obstacle, 0.0, half_width)
+    np.testing.assert_array_less(np.abs(exact - brute), err + 1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    q=st.tuples(angle, angle),
+    obstacle=st.builds(
+        lambda o, v, t0: type(o)(
+            **{**{f: getattr(o, f) for f in o.__dataclass_fields__}, "velocity": v,
+               "appear_at": t0}
+        ),
+        any_obstacle, st.tuples(st.floats(-1, 1), st.floats(-1, 1)), st.floats(0.0, 3.0),
+    ),
+    t=st.floats(0.0, 4.0),
+)
+def test_clearances_of_moving_and_appearing_obstacles_match_brute_force_sampling(
+    q: tuple[float, float], obstacle: Obstacle, t: float
+) -> None:
+    exact = clearances(ARM, q, [obstacle], t)[:, 0]
+    brute, err = oracles.brute_clearance(ARM.lengths, np.array(q), obstacle, t, HW)
+    if t < obstacle.appear_at:
+        np.testing.assert_array_equal(exact, np.inf)
+    else:
+        np.testing.assert_array_less(np.abs(exact - brute), err + 1e-9)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -652,104 +609,6 @@ SONAR_SETS: dict[str, tuple[Obstacle, ...]] = {
 }
 
 
-def _assert_same_reading(got: SensorReading, want: SensorReading) -> None:
-    for name in ("d", "clearance", "nearest", "collided"):
-        a, b = getattr(got, name), getattr(want, name)
-        assert a.shape == b.shape and a.dtype == b.dtype, name
-        np.testing.assert_array_equal(a, b, err_msg=name)
-
-
-@pytest.mark.parametrize("sweep", [True, False])
-@pytest.mark.parametrize("kind", sorted(SONAR_SETS))
-def test_sonar_call_equals_sense_to_the_bit(kind: str, sweep: bool) -> None:
-    obstacles = SONAR_SETS[kind]
-    sonar = Sonar.from_arm(ARM, obstacles, sonar_range=2.5, half_width=0.03, sweep=sweep)
-    rng = np.random.default_rng(0)
-    cases = [
-        (rng.uniform(-math.pi, math.pi, 2), 0.7),
-        (rng.uniform(-math.pi, math.pi, (1, 2)), 2.5),
-        (rng.uniform(-math.pi, math.pi, (37, 2)), rng.uniform(0.0, 3.0, 37)),
-        (rng.uniform(-math.pi, math.pi, (3, 4, 2)), 1.5),
-        (rng.uniform(-math.pi, math.pi, (4, 2)), rng.uniform(0.0, 3.0, (5, 4))),  # t broadcasts
-    ]
-    for q, t in cases:
-        want = sense(ARM, q, obstacles, t, sonar_range=2.5, half_width=0.03, sweep=sweep)
-        _assert_same_reading(sonar(t, q), want)
-        _assert_same_reading(sonar.read(np.asarray(q), np.asarray(t, dtype=float)), want)
-
-
-@pytest.mark.parametrize("sweep", [True, False])
-@pytest.mark.parametrize("kind", ["paper", "discs appearing", "static discs"])
-def test_disc_fast_path_equals_the_general_path_to_the_bit(kind: str, sweep: bool) -> None:
-    from plant.sensing import _probe_reading
-
-    sonar = Sonar.from_arm(ARM, SONAR_SETS[kind], sweep=sweep)
-    plan = sonar._plan  # type: ignore[attr-defined]
-    assert plan.discs
-    rng = np.random.default_rng(1)
-    q = rng.uniform(-math.pi, math.pi, (200, 2))
-    q[:4] = [[0.0, 0.0], [math.pi, 0.0], [0.7, math.pi], [1.6, 0.1]]  # folded, straight
-    for t in (np.asarray(0.0), np.asarray(1.7), rng.uniform(-1.0, 3.0, 200)):
-        fast = _probe_reading(plan.disc_probes(q, t), plan, sweep)
-        general = _probe_reading(
-            plan.general_probes(sonar._lengths, sonar._packed, q, t),  # type: ignore[attr-defined]
-            plan,
-            sweep,
-        )
-        for a, b in zip(fast, general, strict=True):
-            np.testing.assert_array_equal(a, b)
-
-
-def _reference_reading(
-    q: tuple[float, float], discs: tuple[Disc, ...], t: float, *, sweep: bool
-) -> tuple[list[float], list[int], float]:
-    """The documented reading of one state among discs, in plain Python (module docstring)."""
-    l1, l2 = ARM.lengths
-    elbow = (l1 * math.cos(q[0]), l1 * math.sin(q[0]))
-    tip = (elbow[0] + l2 * math.cos(q[0] + q[1]), elbow[1] + l2 * math.sin(q[0] + q[1]))
-    links = [((0.0, 0.0), elbow), (elbow, tip)]
-    joints = [(0.0, 0.0), elbow]
-    clear_min = math.inf
-    d_out, nearest_out = [], []
-    for j in (0, 1):
-        best: tuple[float, float, int] | None = None  # (along, side, obstacle)
-        for link in (0, 1) if j == 0 else (1,):
-            a, b = links[link]
-            for k, disc in enumerate(discs):
-                c = (
-                    disc.center[0] + disc.velocity[0] * (t - disc.appear_at),
-                    disc.center[1] + disc.velocity[1] * (t - disc.appear_at),
-                )
-                ab = (b[0] - a[0], b[1] - a[1])
-                s = ((c[0] - a[0]) * ab[0] + (c[1] - a[1]) * ab[1]) / (ab[0] ** 2 + ab[1] ** 2)
-                s = min(max(s, 0.0), 1.0)
-                p = (a[0] + s * ab[0], a[1] + s * ab[1])
-                towards = (c[0] - p[0], c[1] - p[1])
-                dist = math.hypot(*towards)
-                clearance = dist - disc.radius - HW if t >= disc.appear_at else math.inf
-                clear_min = min(clear_min, clearance)
-                lever = (p[0] - joints[j][0], p[1] - joints[j][1])
-                if math.hypot(*lever) <= 1e-12:
-                    lever = ab
-                cross = lever[0] * towards[1] - lever[1] * towards[0]
-                scale = math.hypot(*lever) * dist
-                side = cross / scale if scale > 1e-12 else float(np.sign(cross))
-                along = clearance
-                if sweep and clearance > 0.0:
-                    along = clearance / abs(side) if side != 0.0 else math.inf
-                if best is None or along < best[0]:
-                    best = (along, side, k)
-        assert best is not None
-        along, side, k = best
-        if along <= 2.8:
-            d_out.append(-max(along, 0.0) if side > 0.0 else max(along, 0.0))
-            nearest_out.append(k)
-        else:
-            d_out.append(2.8)
-            nearest_out.append(-1)
-    return d_out, nearest_out, clear_min
-
-
 @pytest.mark.parametrize("sweep", [True, False])
 def test_sonar_matches_a_per_state_reference_of_the_documented_rule(sweep: bool) -> None:
     discs = SONAR_SETS["discs appearing"] + SONAR_SETS["paper"]
@@ -760,12 +619,14 @@ def test_sonar_matches_a_per_state_reference_of_the_documented_rule(sweep: bool)
     t = rng.uniform(0.0, 3.0, 150)
     reading = sonar(t, q)
     for b in range(150):
-        d, nearest, clearance = _reference_reading(
-            (float(q[b, 0]), float(q[b, 1])), discs, float(t[b]), sweep=sweep
+        d, nearest, clearance = oracles.sonar_reading_discs(
+            ARM.lengths, (float(q[b, 0]), float(q[b, 1])), discs, float(t[b]), half_width=HW,
+            sonar_range=2.8, sweep=sweep,
         )
         np.testing.assert_allclose(reading.d[b], d, rtol=1e-12, atol=1e-12)
         assert reading.nearest[b].tolist() == nearest
         assert reading.clearance[b] == pytest.approx(clearance, rel=1e-12, abs=1e-12)
+        assert bool(reading.collided[b]) == (clearance <= 0.0)
 
 
 def test_disc_behind_the_base_is_sided_by_the_direction_of_link_1() -> None:

@@ -167,6 +167,16 @@ def _box_core(sx, sy, ex, ey, vx, vy, cx, cy, hx, hy, cos, sin):
 
 
 @kernel
+def position(obstacle, t):
+    """The obstacle's reference point at time ``t`` [s]: ``ref + vel (t − appear_at)`` [m].
+
+    (Also before it appears: the clearance, not the position, says whether it is there.)
+    """
+    elapsed = t - obstacle.appear_at
+    return obstacle.ref_x + obstacle.vel_x * elapsed, obstacle.ref_y + obstacle.vel_y * elapsed
+
+
+@kernel
 def link_obstacle(obstacle, sx, sy, vx, vy, t):
     """One link ``s + [0, 1] v`` against one obstacle at time ``t``.
 
@@ -175,9 +185,7 @@ def link_obstacle(obstacle, sx, sy, vx, vy, t):
     ``t`` from it to the obstacle point the side is taken on, and ``reach = |t|``. The clearance
     is ``dist − inflation − half-width``.
     """
-    elapsed = t - obstacle.appear_at
-    cx = obstacle.ref_x + obstacle.vel_x * elapsed
-    cy = obstacle.ref_y + obstacle.vel_y * elapsed
+    cx, cy = position(obstacle, t)
     if obstacle.kind == DISC:
         square = vx * vx + vy * vy
         safe = math.inf if square == 0.0 else square
