@@ -11,8 +11,10 @@ appears, ``t = appear_at`` (``0`` by default, the start of a run), and moves wit
 velocity: ``position(t) = reference + velocity * (t - appear_at)``. Before ``appear_at`` an obstacle
 does not exist for the arm: it is neither sensed nor collidable (its clearance is ``+inf``).
 
-Their distances to the links are :mod:`plant.geometry`'s, the sonar reading :mod:`plant.sensing`'s
-(which re-exports the names here).
+The kernels read them as one array of :data:`plant.params.OBSTACLE` records
+(:func:`plant.params.obstacle_array`); their distances to the links are
+:mod:`plant.kernels.geometry`'s (numpy: :func:`plant.analysis.clearances`), the sonar reading
+:mod:`plant.sensing`'s (which re-exports the names here).
 """
 
 from __future__ import annotations
