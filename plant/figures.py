@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
-from plant.sensing import Box, Disc, Obstacle, Segment
+from plant.obstacles import Box, Disc, Obstacle, Segment
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

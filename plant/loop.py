@@ -28,10 +28,10 @@ if TYPE_CHECKING:
     from plant.arm import TwoLinkArm
     from plant.baselines import PotentialField
     from plant.motor import Motors
+    from plant.obstacles import Obstacle
     from plant.planner import FuzzyPlanner
     from plant.robust import NominalModel, RobustGains
     from plant.scenario import Scenario
-    from plant.sensing import Obstacle
 
 __all__ = [
     "STATE_LIMITS",

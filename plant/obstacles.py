@@ -11,8 +11,10 @@ appears, ``t = appear_at`` (``0`` by default, the start of a run), and moves wit
 velocity: ``position(t) = reference + velocity * (t - appear_at)``. Before ``appear_at`` an obstacle
 does not exist for the arm: it is neither sensed nor collidable (its clearance is ``+inf``).
 
-Their distances to the links are :mod:`plant.geometry`'s, the sonar reading :mod:`plant.sensing`'s
-(which re-exports the names here).
+The kernels read them as one array of :data:`plant.params.OBSTACLE` records
+(:func:`plant.params.obstacle_array`); their distances to the links are
+:mod:`plant.kernels.geometry`'s (numpy: :func:`plant.analysis.clearances`), the sonar reading
+:mod:`plant.sensing`'s (which re-exports the names here).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 
 from fuzzyrled.errors import InputError
 
-__all__ = ["Box", "Disc", "Obstacle", "Segment"]
+__all__ = ["Box", "Disc", "Obstacle", "Segment", "finite_number"]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -49,7 +51,9 @@ def _pair(owner: str, field: str, value: object) -> tuple[float, float]:
     return (float(arr[0]), float(arr[1]))
 
 
-def _number(owner: str, field: str, value: object, *, lower: float | None, strict: bool) -> float:
+def finite_number(
+    owner: str, field: str, value: object, *, lower: float | None, strict: bool
+) -> float:
     """Return ``value`` as a finite float (``> lower`` or ``>= lower``) or raise InputError."""
     bound = "" if lower is None else f" {'>' if strict else '>='} {lower:g}"
     expected = f"{owner}: {field}: expected a finite number{bound}, got {value!r}"
@@ -72,7 +76,7 @@ def _motion(obj: Disc | Segment | Box, kind: str) -> str:
     owner = _label(kind, obj.name)
     object.__setattr__(obj, "velocity", _pair(owner, "velocity", obj.velocity))
     object.__setattr__(
-        obj, "appear_at", _number(owner, "appear_at", obj.appear_at, lower=None, strict=False)
+        obj, "appear_at", finite_number(owner, "appear_at", obj.appear_at, lower=None, strict=False)
     )
     return owner
 
@@ -120,7 +124,7 @@ class Disc:
         owner = _motion(self, "Disc")
         object.__setattr__(self, "center", _pair(owner, "center", self.center))
         object.__setattr__(
-            self, "radius", _number(owner, "radius", self.radius, lower=0.0, strict=True)
+            self, "radius", finite_number(owner, "radius", self.radius, lower=0.0, strict=True)
         )
 
 
@@ -169,7 +173,7 @@ class Segment:
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "end", end)
         object.__setattr__(
-            self, "thickness", _number(owner, "thickness", self.thickness, lower=0.0, strict=False)
+            self, "thickness", finite_number(owner, "thickness", self.thickness, lower=0.0, strict=False)
         )
 
 
@@ -217,7 +221,7 @@ class Box:
         if not (size[0] > 0.0 and size[1] > 0.0):
             raise InputError(f"{owner}: size: expected two sides > 0 [m], got {self.size!r}")
         object.__setattr__(self, "size", size)
-        angle = _number(owner, "angle", self.angle, lower=None, strict=False)
+        angle = finite_number(owner, "angle", self.angle, lower=None, strict=False)
         object.__setattr__(self, "angle", angle)
 
 

@@ -31,9 +31,9 @@ if TYPE_CHECKING:
     from plant.baselines import PotentialField
     from plant.loop import ClosedLoop, Disturbance
     from plant.motor import Motors
+    from plant.obstacles import Obstacle
     from plant.planner import FuzzyPlanner
     from plant.robust import NominalModel, RobustGains
-    from plant.sensing import Obstacle
 
 __all__ = [
     "OBSTACLE",
@@ -255,6 +255,10 @@ def obstacle_array(obstacles: Sequence[Obstacle]) -> np.ndarray:
     """
     out = np.zeros(len(obstacles), dtype=OBSTACLE)
     for i, o in enumerate(obstacles):
+        if not isinstance(o, (Disc, Segment, Box)):
+            from fuzzyrled.errors import InputError
+
+            raise InputError(f"obstacles[{i}]: expected Disc, Segment or Box, got {o!r}")
         rec = out[i]
         rec["vel_x"], rec["vel_y"] = o.velocity
         rec["appear_at"] = o.appear_at
@@ -266,15 +270,11 @@ def obstacle_array(obstacles: Sequence[Obstacle]) -> np.ndarray:
             rec["kind"], rec["inflation"] = 1, 0.5 * o.thickness
             rec["ref_x"], rec["ref_y"] = o.start
             rec["extent_x"], rec["extent_y"] = o.end[0] - o.start[0], o.end[1] - o.start[1]
-        elif isinstance(o, Box):
+        else:
             rec["kind"] = 2
             rec["ref_x"], rec["ref_y"] = o.center
             rec["extent_x"], rec["extent_y"] = 0.5 * o.size[0], 0.5 * o.size[1]
             rec["cos"], rec["sin"] = math.cos(o.angle), math.sin(o.angle)
-        else:
-            from fuzzyrled.errors import InputError
-
-            raise InputError(f"obstacles[{i}]: expected Disc, Segment or Box, got {o!r}")
     # + 0.0 turns a -0.0 coordinate into +0.0, so a static point is exactly ``ref + 0 v``
     out["ref_x"] += 0.0
     out["ref_y"] += 0.0

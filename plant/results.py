@@ -25,9 +25,9 @@ from plant.loop import TIME_TOL
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
     from plant.monitor import _Monitor
+    from plant.obstacles import Obstacle
     from plant.params import Row
     from plant.scenario import Scenario
-    from plant.sensing import Obstacle
 
 __all__ = ["Metrics", "SimResult", "compute_metrics"]
 
@@ -247,8 +247,9 @@ def _assemble(
     wall: float,
 ) -> SimResult:
     """Derived series and metrics of one member, from its recorded states (by the kernels)."""
+    from plant.analysis import obstacle_positions
+    from plant.kernels import batch
     from plant.kernels import loop as k_loop
-    from plant.sensing import obstacle_positions
 
     stop = int(monitor.stop_index[0]) + 1
     t = np.ascontiguousarray(monitor.times[:stop], dtype=float)
@@ -261,10 +262,10 @@ def _assemble(
     d, nearest, clearance = np.empty((k, 2)), np.empty((k, 2), dtype=np.intp), np.empty(k)
     k_loop.observe(row, np.full(2, np.nan), t, x, d, nearest, clearance, np.empty((k, 2)))
     per_link = np.empty((k, 2, n_obs))
-    k_loop.obstacle_clearances(row, t, x, per_link)
+    batch.clearances(row.sensor, row.obstacles, x, t, per_link)
     lyapunov = np.empty(k)
     a, eta = np.ascontiguousarray(signals[:, 6:8]), np.ascontiguousarray(signals[:, 8:10])
-    k_loop.lyapunov(row, x, a, eta, lyapunov)
+    batch.lyapunov(row.arm, row.motor, x, a, eta, lyapunov)
     result = SimResult(
         time=t,
         q=x[:, 0:2].copy(),

@@ -50,9 +50,9 @@ from plant.sections import (
 if TYPE_CHECKING:
     from plant.arm import TwoLinkArm
     from plant.motor import Motors
+    from plant.obstacles import Obstacle
     from plant.planner import FuzzyPlanner
     from plant.robust import NominalModel, RobustGains
-    from plant.sensing import Obstacle
 
 __all__ = ["Scenario", "builtin_scenarios", "load_scenario", "scenario_path"]
 
@@ -215,7 +215,7 @@ class Scenario(_Spec):
         >>> Scenario(name="x").build_obstacles()
         ()
         """
-        from plant.sensing import Box, Disc, Segment
+        from plant.obstacles import Box, Disc, Segment
 
         out: list[Obstacle] = []
         for spec in self.obstacles:

@@ -27,9 +27,10 @@ from fuzzyrled import InputError
 from fuzzyrled.kernels import FactorisedRuleset, PiecewiseLinearTable
 from plant.arm import TwoLinkArm, solve2
 from plant.motor import Motors
+from plant.obstacles import Disc, Segment
 from plant.planner import FuzzyPlanner
 from plant.robust import NominalModel, RobustGains, control
-from plant.sensing import Disc, Segment, Sonar, sense
+from plant.sensing import Sonar, sense
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
 CTL = fuzzyrled.compile(PAPER)

@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fuzzyrled.errors import FuzzyError, RulesetError
+from plant.obstacles import Box, Disc, Segment
 from plant.scenario import Scenario, builtin_scenarios, load_scenario, scenario_path
-from plant.sensing import Box, Disc, Segment
 
 BUILTINS = ["paper_case1", "appearing", "crossing", "no_obstacle", "static_only"]
 

@@ -14,9 +14,9 @@ from plant import params
 from plant.digital import _etd_coefficients
 from plant.kernels import loop as k_loop
 from plant.kernels.control import control
+from plant.obstacles import Disc
 from plant.results import _time_to_goal
 from plant.scenario import Scenario, load_scenario
-from plant.sensing import Disc
 from plant.simulate import (
     ClosedLoop,
     Metrics,

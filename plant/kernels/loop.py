@@ -20,7 +20,6 @@ from fuzzyrled.jit import kernel
 from plant.kernels import arm as arm_k
 from plant.kernels import motor as motor_k
 from plant.kernels.control import control
-from plant.kernels.geometry import clearance, link_obstacle, links
 from plant.kernels.planner import forces
 
 _TWO_PI = 2.0 * math.pi
@@ -100,24 +99,3 @@ def record(row, states, forces_in, out):
         for j in range(12):
             out[k, j] = values[j]
 
-
-@kernel
-def obstacle_clearances(row, times, states, out):
-    """Clearance of each link to each obstacle at samples: ``out (K, 2, n)`` [m]."""
-    sensor, obstacles = row.sensor, row.obstacles
-    for k in range(states.shape[0]):
-        u1x, u1y, u2x, u2y = links(sensor.l1, sensor.l2, states[k, 0], states[k, 1])
-        for i in range(obstacles.shape[0]):
-            d1 = link_obstacle(obstacles[i], 0.0, 0.0, u1x, u1y, times[k])[0]
-            d2 = link_obstacle(obstacles[i], u1x, u1y, u2x, u2y, times[k])[0]
-            out[k, 0, i] = clearance(obstacles[i], d1, sensor.half_width, times[k])
-            out[k, 1, i] = clearance(obstacles[i], d2, sensor.half_width, times[k])
-
-
-@kernel
-def lyapunov(row, states, a, eta, out):
-    """``V = ½ aᵀ M(q) a + ½ ηᵀ L η`` [J] at samples (the true arm and motors)."""
-    ell = row.motor.inductance
-    for k in range(states.shape[0]):
-        kinetic = arm_k.kinetic_energy(row.arm, states[k, 1], a[k, 0], a[k, 1])
-        out[k] = kinetic + 0.5 * (ell[0] * eta[k, 0] * eta[k, 0] + ell[1] * eta[k, 1] * eta[k, 1])
