@@ -172,9 +172,8 @@ class Segment:
             raise InputError(f"{owner}: end: expected a point distinct from start, got {end!r}")
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "end", end)
-        object.__setattr__(
-            self, "thickness", finite_number(owner, "thickness", self.thickness, lower=0.0, strict=False)
-        )
+        thickness = finite_number(owner, "thickness", self.thickness, lower=0.0, strict=False)
+        object.__setattr__(self, "thickness", thickness)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -126,7 +126,9 @@ class Sonar:
         """The kernels' sensor record and obstacle array (checked)."""
         delta = finite_number("sense", "sonar_range", self.sonar_range, lower=0.0, strict=True)
         hw = finite_number("sensing", "half_width", self.half_width, lower=0.0, strict=False)
-        lengths = [finite_number("sense", "lengths", v, lower=0.0, strict=True) for v in self.lengths]
+        lengths = [
+            finite_number("sense", "lengths", v, lower=0.0, strict=True) for v in self.lengths
+        ]
         if len(lengths) != 2:
             raise InputError(f"sense: lengths: expected two link lengths [m], got {self.lengths!r}")
         sensor = SensorRecord(
@@ -256,6 +258,7 @@ def sense(
 
     >>> from types import SimpleNamespace
     >>> arm = SimpleNamespace(lengths=(1.2, 1.1))
+    >>> from plant.obstacles import Disc
     >>> rock = Disc(center=(0.6, 0.5), radius=0.1)
     >>> reading = sense(arm, [0.0, 0.0], [rock], 0.0, sweep=False)
     >>> reading.d.round(4).tolist(), reading.nearest.tolist(), bool(reading.collided)
