@@ -34,8 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from plant.loop import ClosedLoop, initial_state
 from plant.scenario import Scenario, load_scenario
-from plant.simulate import ClosedLoop, initial_state, simulate, simulate_batch
+from plant.simulate import simulate, simulate_batch
 
 TARGETS = {"paper_case1": 100.0, "apf": 50.0, "tracking": 50.0, "planner_1kHz": 50.0,
            "digital_10kHz": 50.0}  # fmt: skip

@@ -24,8 +24,9 @@ from typing import Any
 
 import numpy as np
 
+from plant.results import SimResult
 from plant.scenario import Scenario, load_scenario
-from plant.simulate import SimResult, simulate
+from plant.simulate import simulate
 
 RUNS = [("RADAU5", r) for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)]
 REFERENCE = ("RADAU5", 1e-10)

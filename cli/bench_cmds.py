@@ -105,8 +105,8 @@ def _closed_loop_numbers(rng: Any, *, reps: int) -> dict[str, float]:
 
     from plant import params
     from plant.kernels import loop as k_loop
+    from plant.loop import ClosedLoop, initial_state
     from plant.scenario import load_scenario
-    from plant.simulate import ClosedLoop, initial_state
 
     scenario = load_scenario("paper_case1")
     loop = ClosedLoop.from_scenario(scenario)

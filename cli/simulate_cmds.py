@@ -10,8 +10,8 @@ import typer
 from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
 
 if TYPE_CHECKING:
+    from plant.results import SimResult
     from plant.scenario import Scenario
-    from plant.simulate import SimResult
 
 
 def register(app: typer.Typer) -> None:

@@ -32,8 +32,8 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
     from PIL import Image
 
+    from plant.results import SimResult
     from plant.scenario import Scenario
-    from plant.simulate import SimResult
 
 JOINT_COLOURS = ("tab:blue", "tab:orange")
 OBSTACLE_COLOUR = "tab:red"

@@ -19,13 +19,15 @@ import numpy as np
 from fuzzyrled._types import BoolArray, FloatArray
 from plant.loop import STATE_LIMITS, STATE_NAMES, STATE_UNITS, TIME_TOL
 
+__all__ = ["Monitor", "divergence_reason", "healthy"]
+
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
     from plant.scenario import Scenario
     from plant.sensing import SensorReading
 
 
-class _Monitor:
+class Monitor:
     """Collects output samples of a batch and decides, per member, when to stop."""
 
     def __init__(self, loop: ClosedLoop, scenario: Scenario, batch: int) -> None:
@@ -70,7 +72,7 @@ class _Monitor:
 
         ``reading`` is the sensor reading at ``(t, x)``.
         """
-        bad = ~_healthy(x)
+        bad = ~healthy(x)
         for b in np.flatnonzero(bad & self.active):
             self.diverge(int(b), t, x[b])
         active = self.active & ~bad
@@ -124,7 +126,7 @@ class _Monitor:
             return 0
         k_all = times.shape[0]
         with np.errstate(invalid="ignore"):
-            bad = ~_healthy(states)
+            bad = ~healthy(states)
             in_goal = self._in_goal(states)
         index = np.arange(k_all)[:, None]
         start = np.maximum.accumulate(np.where(in_goal, -1, index), axis=0) + 1
@@ -163,7 +165,7 @@ class _Monitor:
                 self.stop_index[b] = last
 
 
-def _healthy(x: FloatArray) -> BoolArray:
+def healthy(x: FloatArray) -> BoolArray:
     """Rows of ``x (B, 8)`` that are finite and within the absurdity limits."""
     # NaN and ±inf fail the comparison: finite and within the limits in one test
     ok: BoolArray = np.all(np.abs(x) <= STATE_LIMITS, axis=-1)

@@ -24,12 +24,12 @@ from plant.loop import TIME_TOL
 
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
-    from plant.monitor import _Monitor
+    from plant.monitor import Monitor
     from plant.obstacles import Obstacle
     from plant.params import Row
     from plant.scenario import Scenario
 
-__all__ = ["Metrics", "SimResult", "compute_metrics"]
+__all__ = ["Metrics", "SimResult", "assemble", "compute_metrics", "time_to_goal"]
 
 
 @dataclass(frozen=True)
@@ -238,11 +238,11 @@ class SimResult:
         )
 
 
-def _assemble(
+def assemble(
     row: Row,
     loop: ClosedLoop,
     scenario: Scenario,
-    monitor: _Monitor,
+    monitor: Monitor,
     rhs_calls: int,
     wall: float,
 ) -> SimResult:
@@ -299,7 +299,7 @@ def _with_metrics(result: SimResult, metrics: Metrics) -> SimResult:
     return replace(result, metrics=metrics)
 
 
-def _time_to_goal(t: FloatArray, in_goal: BoolArray, settle: float) -> float | None:
+def time_to_goal(t: FloatArray, in_goal: BoolArray, settle: float) -> float | None:
     """Entry time of the first in-goal stretch lasting ``settle`` [s] (or None)."""
     if not in_goal.any():
         return None
@@ -348,7 +348,7 @@ def compute_metrics(
     return Metrics(
         reached_goal=result.status == "goal",
         final_error_deg=(math.degrees(result.e[-1, 0]), math.degrees(result.e[-1, 1])),
-        time_to_goal_s=_time_to_goal(result.time, in_goal, goal.settle_time),
+        time_to_goal_s=time_to_goal(result.time, in_goal, goal.settle_time),
         min_clearance_m=float(finite_c.min()) if finite_c.size else math.inf,
         collided=bool(np.any(result.clearance <= 0.0)),
         slowdown=slowdown,

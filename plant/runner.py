@@ -1,7 +1,7 @@
 """One run of one row: the kernels driven block by block, the samples handed to the monitor.
 
 :class:`RowRun` owns one member's record (:func:`plant.params.row`), its solver state and its
-:class:`plant.monitor._Monitor`. It calls :func:`plant.kernels.advance.advance` (continuous mode)
+:class:`plant.monitor.Monitor`. It calls :func:`plant.kernels.advance.advance` (continuous mode)
 or :func:`plant.kernels.digital.advance_digital` (digital mode) for a block of output samples at
 a time, senses those samples in one kernel call, lets the monitor decide whether the member
 stops, and repeats. A planner whose ruleset has no factorised table (any other ruleset the
@@ -20,7 +20,7 @@ import numpy as np
 
 from fuzzyrled._types import FloatArray
 from plant.loop import STATE_LIMITS, TIME_TOL, SimulationConfigError
-from plant.monitor import _healthy, _Monitor, divergence_reason
+from plant.monitor import Monitor, divergence_reason, healthy
 
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
@@ -84,7 +84,7 @@ class RowRun:
         self.sim = scenario.simulation
         self.t_end = float(t_end)
         self.x = np.array(x0, dtype=np.float64).reshape(8)
-        self.monitor = _Monitor(loop, scenario, batch=1)
+        self.monitor = Monitor(loop, scenario, batch=1)
         self.python_planner = needs_python_planner(loop)
         self.held = np.full(2, np.nan)
         self.calls = 0
@@ -124,7 +124,7 @@ class RowRun:
         from plant.sensing import SensorReading
 
         k = len(times)
-        safe = np.ascontiguousarray(np.where(_healthy(states)[..., None], states, 0.0))
+        safe = np.ascontiguousarray(np.where(healthy(states)[..., None], states, 0.0))
         d, force = np.empty((k, 2)), np.empty((k, 2))
         nearest, clearance = np.empty((k, 2), dtype=np.intp), np.empty(k)
         k_loop.observe(
@@ -165,7 +165,7 @@ class RowRun:
 
     # ------------------------------------------------------------------- the runs
 
-    def run(self) -> _Monitor:
+    def run(self) -> Monitor:
         """Run to the end or until the monitor stops the member; return the monitor."""
         if self.scenario.controller.rate is not None:
             self._run_digital()

@@ -34,38 +34,16 @@ import numpy.typing as npt
 
 from fuzzyrled._types import FloatArray
 from plant.digital import check_digital
-
-# STATE_NAMES, compute_metrics: public but not in __all__, re-exported by the ``X as X`` form
-from plant.loop import STATE_NAMES as STATE_NAMES
-from plant.loop import (
-    ClosedLoop,
-    Disturbance,
-    SimulationConfigError,
-    initial_state,
-    initial_states,
-)
-from plant.monitor import _healthy
-from plant.results import Metrics, SimResult, _assemble
-from plant.results import compute_metrics as compute_metrics
+from plant.loop import ClosedLoop, SimulationConfigError, initial_state
+from plant.monitor import healthy
+from plant.results import SimResult, assemble
 from plant.runner import RowRun
 
 if TYPE_CHECKING:
     from plant.planner import FuzzyPlanner
     from plant.scenario import Scenario
 
-__all__ = [
-    "ClosedLoop",
-    "Disturbance",
-    "Metrics",
-    "SimResult",
-    "SimulationConfigError",
-    "check_digital",
-    "initial_state",
-    "initial_states",
-    "simulate",
-    "simulate_batch",
-    "simulate_members",
-]
+__all__ = ["simulate", "simulate_batch", "simulate_members"]
 
 # --------------------------------------------------------------------- the entry point
 
@@ -157,7 +135,7 @@ def simulate_batch(
         x0 = initial_state(loop, scenario)
     else:
         x0 = np.array(initial_states, dtype=float)
-        if x0.ndim != 2 or x0.shape[1] != 8 or x0.shape[0] == 0 or not np.all(_healthy(x0)):
+        if x0.ndim != 2 or x0.shape[1] != 8 or x0.shape[0] == 0 or not np.all(healthy(x0)):
             raise SimulationConfigError(
                 f"initial_states: expected finite states of shape (B, 8), got shape {x0.shape}"
             )
@@ -277,6 +255,6 @@ def _run(
             list(pool.map(RowRun.run, runs))
     wall = _time.perf_counter() - started
     return [
-        _assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall)
+        assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall)
         for b, run in enumerate(runs)
     ]

@@ -17,11 +17,12 @@ from plant.analysis import clearances
 from plant.arm import TwoLinkArm
 from plant.baselines import PotentialField, torque_only_control
 from plant.kernels.planner import forces
+from plant.loop import ClosedLoop, initial_state
 from plant.motor import Motors
 from plant.obstacles import Box, Disc, Obstacle, Segment
 from plant.robust import NominalModel, RobustGains, control
 from plant.scenario import Scenario
-from plant.simulate import ClosedLoop, initial_state, simulate
+from plant.simulate import simulate
 
 ARM = TwoLinkArm()  # l = (1.2, 1.1) m
 

@@ -14,8 +14,9 @@ from matplotlib.image import imread
 from PIL import Image
 
 from plant import figures
+from plant.results import SimResult
 from plant.scenario import load_scenario
-from plant.simulate import SimResult, simulate
+from plant.simulate import simulate
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -11,23 +11,14 @@ import numpy as np
 import pytest
 
 from plant import params
-from plant.digital import _etd_coefficients
+from plant.digital import _etd_coefficients, check_digital
 from plant.kernels import loop as k_loop
 from plant.kernels.control import control
+from plant.loop import ClosedLoop, SimulationConfigError, initial_state
 from plant.obstacles import Disc
-from plant.results import _time_to_goal
+from plant.results import Metrics, SimResult, compute_metrics, time_to_goal
 from plant.scenario import Scenario, load_scenario
-from plant.simulate import (
-    ClosedLoop,
-    Metrics,
-    SimResult,
-    SimulationConfigError,
-    check_digital,
-    compute_metrics,
-    initial_state,
-    simulate,
-    simulate_batch,
-)
+from plant.simulate import simulate, simulate_batch
 
 
 def near_goal(**sections: Any) -> Scenario:
@@ -407,9 +398,9 @@ def test_metrics_are_json_ready(tiny_run: SimResult) -> None:
 def test_time_to_goal_is_the_entry_of_the_first_stretch_long_enough() -> None:
     t = np.arange(10) * 0.5
     inside = np.array([0, 1, 0, 1, 1, 1, 0, 1, 1, 1], dtype=bool)
-    assert _time_to_goal(t, inside, settle=1.0) == 1.5  # [1.5, 2.5] lasts 1 s; [0.5] does not
-    assert _time_to_goal(t, inside, settle=2.0) is None
-    assert _time_to_goal(t, np.zeros(10, dtype=bool), settle=0.0) is None
+    assert time_to_goal(t, inside, settle=1.0) == 1.5  # [1.5, 2.5] lasts 1 s; [0.5] does not
+    assert time_to_goal(t, inside, settle=2.0) is None
+    assert time_to_goal(t, np.zeros(10, dtype=bool), settle=0.0) is None
 
 
 def test_slowdown_is_the_median_speed_near_a_moving_obstacle_only() -> None:

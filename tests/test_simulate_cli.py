@@ -8,7 +8,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from cli.main import app
-from plant.simulate import SimResult
+from plant.results import SimResult
 
 RUNNER = CliRunner()
 METRICS = {

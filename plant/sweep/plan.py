@@ -175,7 +175,8 @@ class SweepPlan:
         """
         import pydantic
 
-        from plant.simulate import ClosedLoop, SimulationConfigError, check_digital
+        from plant.digital import check_digital
+        from plant.loop import ClosedLoop, SimulationConfigError
 
         values, problems = self.values(), []
         planner = self.planner() if self.scenario.controller.rate is not None else None

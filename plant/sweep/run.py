@@ -23,8 +23,8 @@ from plant.sweep.plan import SweepPlan
 
 if TYPE_CHECKING:
     from plant.planner import FuzzyPlanner
+    from plant.results import SimResult
     from plant.scenario import Scenario
-    from plant.simulate import SimResult
 
 __all__ = ["STATUSES", "SweepResult", "run_chunk"]
 
