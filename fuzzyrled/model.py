@@ -35,11 +35,15 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
 from fuzzyrled.errors import Path, RulesetError
+from fuzzyrled.model_checks import RulesetParts, semantic_issues
 from fuzzyrled.norms import SNormName, TNormName
-from fuzzyrled.rules import And, Assignment, Proposition, Rule, parse_rule
+from fuzzyrled.rule_parser import parse_rule
+from fuzzyrled.rules import And, Assignment, Proposition, Rule
 from fuzzyrled.terms import Term
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
+"""What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
+the keywords and hedges of the rule language, :data:`fuzzyrled.rules.RESERVED`)."""
 NO_RULE = ("~", "-", "")
 """Cell values of a rule table that mean "no rule here" (besides YAML null)."""
 
@@ -52,35 +56,6 @@ not when its class is defined; validating a :class:`Ruleset` builds one validato
 tree instead of one per model class, which keeps ``fuzzyrled validate`` quick to start. (For the
 same reason the model modules do not use ``from __future__ import annotations``: pydantic would
 evaluate every field annotation again from its string when a class is defined.)"""
-
-
-def _check_name(name: str) -> str | None:
-    if NAME_PATTERN.match(name) is None:
-        return (
-            "expected a name of letters, digits, '_' or '.', not starting with a digit, "
-            f"got {name!r}"
-        )
-    if name.lower() in RESERVED:
-        return f"{name!r} is a keyword of the rule language and cannot be a name"
-    return None
-
-
-RESERVED = frozenset(
-    {
-        "if",
-        "then",
-        "and",
-        "or",
-        "is",
-        "with",
-        "not",
-        "very",
-        "somewhat",
-        "extremely",
-        "seldom",
-        "any",
-    }
-)
 
 
 class Variable(BaseModel):
@@ -368,9 +343,11 @@ class Ruleset(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> "Ruleset":
-        from fuzzyrled.model_checks import semantic_issues
-
-        issues = list(semantic_issues(self))
+        defuzzifiers = {name: self.output_defuzzifier(name).type for name in self.outputs}
+        parts = RulesetParts(
+            self.inputs, self.outputs, defuzzifiers, self.rules.table, self.rules.sentences
+        )
+        issues = list(semantic_issues(parts))
         if issues:
             raise RulesetError(issues)
         return self

@@ -4,31 +4,92 @@
 :class:`~fuzzyrled.model.Ruleset` (each term family checks its own numbers) and finds what only
 the whole ruleset can tell: unknown names, rule-table shape, terms that do not suit their output's
 defuzzifier, ranges, formulas that read unknown variables, outputs read before any rule assigns
-them.
+them. :func:`check_names` does the same for one parsed rule sentence.
+
+The checks read the ruleset's parts through the small protocols below, so this module imports
+nothing from :mod:`fuzzyrled.model` (the model imports it). Every name look-up is a dict or set
+look-up: checking is linear in the number of rules and terms.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
-from typing import TYPE_CHECKING, Any
+from collections.abc import Collection, Iterator, Mapping, Sequence
+from typing import Any, NamedTuple, Protocol
 
-from fuzzyrled.errors import Issue, Path, RuleSyntaxError, TextOffset, suggest
-from fuzzyrled.rules import check_names, parse_rule
+from fuzzyrled.defuzzify import WEIGHTED_DEFUZZIFIERS
+from fuzzyrled.errors import Issue, Path, RuleSyntaxError, TextOffset, expected_one_of, suggest
+from fuzzyrled.rule_parser import parse_rule
+from fuzzyrled.rules import RESERVED, Assignment, Proposition, Rule, is_identifier, propositions
 from fuzzyrled.terms import Constant, Function, Linear
 
-if TYPE_CHECKING:
-    from fuzzyrled.model import Ruleset, Variable
-
-__all__ = ["semantic_issues"]
+__all__ = ["RulesetParts", "check_names", "semantic_issues"]
 
 
-def semantic_issues(rs: Ruleset) -> Iterator[Issue]:
+class VariableLike(Protocol):
+    """What the checks read of an input or output variable (:class:`~fuzzyrled.model.Variable`)."""
+
+    @property
+    def range(self) -> tuple[float, float]:
+        """``(low, high)`` of the universe."""
+
+    @property
+    def terms(self) -> Mapping[str, Any]:
+        """Term name -> term, in order."""
+
+
+class TableLike(Protocol):
+    """What the checks read of a rule table (:class:`~fuzzyrled.model.RuleTable`)."""
+
+    @property
+    def rows(self) -> str:
+        """Input whose terms index the rows."""
+
+    @property
+    def columns(self) -> str:
+        """Input whose terms index the columns."""
+
+    @property
+    def output(self) -> str:
+        """Output the cells assign."""
+
+    @property
+    def column_terms(self) -> tuple[str, ...] | None:
+        """Order of the columns, when not the column input's term order."""
+
+    @property
+    def cells(self) -> Mapping[str, Sequence[str | None]]:
+        """Row term -> one output term (or a no-rule mark) per column."""
+
+
+class RulesetParts(NamedTuple):
+    """What the checks read of a ruleset; :class:`~fuzzyrled.model.Ruleset` fills it in.
+
+    Attributes
+    ----------
+    inputs, outputs : mapping of str to variable
+        Variable name -> variable, in order.
+    defuzzifiers : mapping of str to str
+        Output name -> the name of its defuzzifier (its own, else the ruleset's).
+    table : TableLike or None
+        The rule table, if any.
+    sentences : sequence of str
+        The rule sentences.
+    """
+
+    inputs: Mapping[str, VariableLike]
+    outputs: Mapping[str, VariableLike]
+    defuzzifiers: Mapping[str, str]
+    table: TableLike | None
+    sentences: Sequence[str]
+
+
+def semantic_issues(rs: RulesetParts) -> Iterator[Issue]:
     """Every naming and consistency problem of a structurally valid ruleset.
 
     Parameters
     ----------
-    rs : Ruleset
-        A ruleset whose fields already passed pydantic validation.
+    rs : RulesetParts
+        The parts of a ruleset whose fields already passed pydantic validation.
 
     Yields
     ------
@@ -43,40 +104,54 @@ def semantic_issues(rs: Ruleset) -> Iterator[Issue]:
     yield from _sentence_issues(rs)
 
 
-def _name_issues(rs: Ruleset) -> Iterator[Issue]:
-    from fuzzyrled.model import _check_name  # the model imports this module lazily
+def _weighted(rs: RulesetParts, output: str) -> bool:
+    return rs.defuzzifiers[output] in WEIGHTED_DEFUZZIFIERS
 
+
+def _name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a variable or a term, or None."""
+    if is_identifier(name):
+        return None
+    if name.lower() in RESERVED:
+        return f"{name!r} is a keyword of the rule language and cannot be a name"
+    return (
+        "expected a name of letters, digits, '_' or '.', not starting with a digit, "
+        f"got {name!r}"
+    )
+
+
+def _name_issues(rs: RulesetParts) -> Iterator[Issue]:
     for group in ("inputs", "outputs"):
-        variables: Mapping[str, Variable] = getattr(rs, group)
+        variables: Mapping[str, VariableLike] = getattr(rs, group)
         for name, var in variables.items():
-            problem = _check_name(name)
+            problem = _name_problem(name)
             if problem:
                 yield Issue(problem, (group, name), value=name)
             for term in var.terms:
-                problem = _check_name(term)
+                problem = _name_problem(term)
                 if problem:
                     yield Issue(problem, (group, name, "terms", term), value=term)
     for name in set(rs.inputs) & set(rs.outputs):
         yield Issue(f"'{name}' is both an input and an output", ("outputs", name), value=name)
 
 
-def _range_issues(rs: Ruleset) -> Iterator[Issue]:
+def _range_issues(rs: RulesetParts) -> Iterator[Issue]:
     for group in ("inputs", "outputs"):
-        variables: Mapping[str, Variable] = getattr(rs, group)
+        variables: Mapping[str, VariableLike] = getattr(rs, group)
         for name, var in variables.items():
             lo, hi = var.range
-            if lo < hi or (group == "outputs" and rs.output_defuzzifier(name).is_weighted):
+            if lo < hi or (group == "outputs" and _weighted(rs, name)):
                 continue
             yield Issue(f"expected low < high, got [{lo}, {hi}]", (group, name, "range"))
 
 
-def _term_issues(rs: Ruleset) -> Iterator[Issue]:
+def _term_issues(rs: RulesetParts) -> Iterator[Issue]:
     for vname, var in rs.inputs.items():
         for tname, term in var.terms.items():
             yield from _one_term_issues(rs, term, var, ("inputs", vname, "terms", tname), None)
     for index, (vname, out_var) in enumerate(rs.outputs.items()):
-        defuzzifier = rs.output_defuzzifier(vname).type
-        weighted = rs.output_defuzzifier(vname).is_weighted
+        defuzzifier = rs.defuzzifiers[vname]
+        weighted = _weighted(rs, vname)
         readable = (*rs.inputs, *list(rs.outputs)[:index]) if weighted else ()
         for tname, term in out_var.terms.items():
             path: Path = ("outputs", vname, "terms", tname)
@@ -110,7 +185,7 @@ def _weighted_term_issues(defuzzifier: str, term: Any, path: Path) -> Iterator[I
         )
 
 
-def _mixed_kinds(vname: str, var: Variable) -> Iterator[Issue]:
+def _mixed_kinds(vname: str, var: VariableLike) -> Iterator[Issue]:
     kinds = {"Takagi–Sugeno" if _is_level(t) else "Tsukamoto" for t in var.terms.values()}
     if len(kinds) > 1:
         yield Issue(
@@ -121,7 +196,7 @@ def _mixed_kinds(vname: str, var: Variable) -> Iterator[Issue]:
 
 
 def _one_term_issues(
-    rs: Ruleset, term: Any, var: Variable, path: Path, readable: tuple[str, ...] | None
+    rs: RulesetParts, term: Any, var: VariableLike, path: Path, readable: tuple[str, ...] | None
 ) -> Iterator[Issue]:
     """Checks every term gets; ``readable`` is None for inputs, else what a formula may read."""
     if readable is None and isinstance(term, Linear):
@@ -158,8 +233,8 @@ def _one_term_issues(
             )
 
 
-def _table_issues(rs: Ruleset) -> Iterator[Issue]:
-    table = rs.rules.table
+def _table_issues(rs: RulesetParts) -> Iterator[Issue]:
+    table = rs.table
     if table is None:
         return
     base: Path = ("rules", "table")
@@ -177,8 +252,8 @@ def _table_issues(rs: Ruleset) -> Iterator[Issue]:
         return
     if table.rows == table.columns:
         yield Issue(f"rows and columns are the same input '{table.rows}'", (*base, "columns"))
-    row_terms = rs.inputs[table.rows].term_names
-    col_terms = rs.inputs[table.columns].term_names
+    row_terms = rs.inputs[table.rows].terms  # dicts: look-ups in constant time
+    col_terms: Collection[str] = rs.inputs[table.columns].terms
     if table.column_terms is not None:
         for j, name in enumerate(table.column_terms):
             if name not in col_terms:
@@ -188,7 +263,7 @@ def _table_issues(rs: Ruleset) -> Iterator[Issue]:
                     value=name,
                 )
         col_terms = table.column_terms
-    out_terms = rs.outputs[table.output].term_names
+    out_terms = rs.outputs[table.output].terms
     for row, cells in table.cells.items():
         path: Path = (*base, "cells", row)
         if row not in row_terms:
@@ -214,23 +289,123 @@ def _unknown(kind: str, name: str, choices: Any) -> str:
     return f"unknown {kind} '{name}' (expected one of {shown}{suggest(name, choices)})"
 
 
-def _sentence_issues(rs: Ruleset) -> Iterator[Issue]:
+def _sentence_issues(rs: RulesetParts) -> Iterator[Issue]:
     """Rule sentences: syntax, names; an output may be read once an earlier rule assigns it."""
-    inputs = {name: var.term_names for name, var in rs.inputs.items()}
-    outputs = {name: var.term_names for name, var in rs.outputs.items()}
-    assigned: dict[str, tuple[str, ...]] = {}
-    if rs.rules.table is not None and rs.rules.table.output in outputs:
-        assigned[rs.rules.table.output] = outputs[rs.rules.table.output]
-    for i, text in enumerate(rs.rules.sentences):
+    outputs = {name: var.terms for name, var in rs.outputs.items()}
+    readable: dict[str, Collection[str]] = {name: var.terms for name, var in rs.inputs.items()}
+    table = rs.table
+    if table is not None and table.output in outputs:
+        readable.setdefault(table.output, outputs[table.output])
+    for i, text in enumerate(rs.sentences):
         path: Path = ("rules", "list", i)
         try:
             rule = parse_rule(text)
         except RuleSyntaxError as exc:
             yield Issue(exc.reason, path, value=TextOffset(exc.offset))
             continue
-        readable = {**inputs, **{k: v for k, v in assigned.items() if k not in inputs}}
         for offset, message in check_names(rule, readable, outputs):
             yield Issue(message, path, value=TextOffset(offset))
         for a in rule.consequents:
             if a.variable in outputs:
-                assigned[a.variable] = outputs[a.variable]
+                readable.setdefault(a.variable, outputs[a.variable])
+
+
+# --------------------------------------------------------------------------- names in one rule
+
+
+def _unknown_in_rule(kind: str, name: str, choices: Collection[str]) -> str:
+    if not choices:
+        return f"unknown {kind} '{name}' (there are none)"
+    return expected_one_of(kind, name, list(choices))
+
+
+def _check_proposition(
+    p: Proposition,
+    inputs: Mapping[str, Collection[str]],
+    outputs: Mapping[str, Collection[str]],
+) -> list[tuple[int, str]]:
+    if p.variable in inputs:
+        terms = inputs[p.variable]
+        if p.term and p.term not in terms:
+            kind = f"term of input '{p.variable}'"
+            return [(p.term_offset, _unknown_in_rule(kind, p.term, terms))]
+        return []
+    if p.variable in outputs:
+        return [
+            (
+                p.variable_offset,
+                f"output variable '{p.variable}' used in the antecedent "
+                f"(expected one of the inputs {', '.join(inputs)})",
+            )
+        ]
+    return [(p.variable_offset, _unknown_in_rule("input variable", p.variable, inputs))]
+
+
+def _check_assignment(
+    a: Assignment,
+    inputs: Mapping[str, Collection[str]],
+    outputs: Mapping[str, Collection[str]],
+) -> list[tuple[int, str]]:
+    if a.variable in outputs:
+        terms = outputs[a.variable]
+        if a.term not in terms:
+            kind = f"term of output '{a.variable}'"
+            return [(a.term_offset, _unknown_in_rule(kind, a.term, terms))]
+        return []
+    if a.variable in inputs:
+        return [
+            (
+                a.variable_offset,
+                f"input variable '{a.variable}' assigned in the consequent "
+                f"(expected one of the outputs {', '.join(outputs)})",
+            )
+        ]
+    return [(a.variable_offset, _unknown_in_rule("output variable", a.variable, outputs))]
+
+
+def check_names(
+    rule: Rule,
+    inputs: Mapping[str, Collection[str]],
+    outputs: Mapping[str, Collection[str]],
+) -> list[tuple[int, str]]:
+    """Find every name in a rule that the variables do not define.
+
+    Parameters
+    ----------
+    rule : Rule
+        A parsed rule (offsets point into ``rule.text``).
+    inputs, outputs : mapping of str to collection of str
+        Variable name -> its term names, in the order messages should list them. Pass dicts
+        or sets (a variable's ``terms`` dict will do) for look-ups in constant time; a list
+        works too but costs time in proportion to its length.
+
+    Returns
+    -------
+    list of (int, str)
+        ``(offset, message)`` per problem, in reading order: unknown input or output variables,
+        unknown terms, an output in the antecedent, an input in a consequent, an output assigned
+        twice. Empty when the rule is consistent.
+
+    Examples
+    --------
+    >>> from fuzzyrled.rule_parser import parse_rule
+    >>> r = parse_rule("if d is CLL then F is Z")
+    >>> check_names(r, {"d": ["FL", "L", "CL"]}, {"F": ["Z"]})
+    [(8, "unknown term of input 'd' 'CLL' (expected one of FL, L, CL; did you mean 'CL'?)")]
+    """
+    problems: list[tuple[int, str]] = []
+    for p in propositions(rule.antecedent):
+        problems += _check_proposition(p, inputs, outputs)
+    first: dict[str, int] = {}
+    for a in rule.consequents:
+        problems += _check_assignment(a, inputs, outputs)
+        if a.variable in first and a.variable in outputs:
+            problems.append(
+                (
+                    a.variable_offset,
+                    f"output '{a.variable}' assigned more than once "
+                    f"in one rule (first at offset {first[a.variable]})",
+                )
+            )
+        first.setdefault(a.variable, a.variable_offset)
+    return problems

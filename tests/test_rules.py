@@ -1,4 +1,7 @@
-"""Tests of the rule-sentence parser, printer and name checks (fuzzyrled.rules)."""
+"""Tests of the rule-sentence parser, printer and name checks.
+
+(:mod:`fuzzyrled.rules`, :mod:`fuzzyrled.rule_parser`, :func:`fuzzyrled.model_checks.check_names`)
+"""
 
 from __future__ import annotations
 
@@ -9,6 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fuzzyrled.errors import RuleSyntaxError
+from fuzzyrled.model_checks import check_names
+from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import (
     HEDGES,
     And,
@@ -18,10 +23,8 @@ from fuzzyrled.rules import (
     Or,
     Proposition,
     Rule,
-    check_names,
     format_rule,
     is_identifier,
-    parse_rule,
     propositions,
     simple_conjunction,
     variables,

@@ -66,16 +66,8 @@ from fuzzyrled.io.foreign import (
     validate_located,
 )
 from fuzzyrled.model import Ruleset
-from fuzzyrled.rules import (
-    And,
-    Assignment,
-    Expr,
-    Not,
-    Or,
-    Rule,
-    format_rule,
-    parse_rule,
-)
+from fuzzyrled.rule_parser import parse_rule
+from fuzzyrled.rules import And, Assignment, Expr, Not, Or, Rule, format_rule
 
 __all__ = ["ACTIVATIONS", "DEFUZZIFIERS", "FAMILIES", "SNORMS", "TNORMS", "dump", "dumps", "load",
            "loads"]  # fmt: skip
