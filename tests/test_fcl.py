@@ -7,7 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_fll import broken_files, check_broken_file  # tests/ is on sys.path under pytest
+from test_fll import (  # tests/ is on sys.path under pytest
+    broken_files,
+    check_broken_file,
+    example_engines,
+    requires_fuzzylite,
+)
 
 import fuzzyrled
 from fuzzyrled.errors import RulesetError
@@ -138,10 +143,10 @@ def test_builtin_rulesets_round_trip_through_fcl(name: str) -> None:
         np.testing.assert_array_equal(again[out], first[out])
 
 
-fl = pytest.importorskip("fuzzylite")
-EXAMPLES = sorted((Path(fl.__file__).parent / "examples").rglob("*.fll"))
+EXAMPLES = example_engines()
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_conformance_engines_round_trip_through_fcl(path: Path) -> None:
     with warnings.catch_warnings():

@@ -7,7 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_fll import broken_files, check_broken_file  # tests/ is on sys.path under pytest
+from test_fll import (  # tests/ is on sys.path under pytest
+    broken_files,
+    check_broken_file,
+    example_engines,
+    requires_fuzzylite,
+)
 
 import fuzzyrled
 from fuzzyrled.errors import RulesetError
@@ -161,8 +166,7 @@ def test_builtin_rulesets_round_trip_through_fis(name: str) -> None:
         np.testing.assert_array_equal(again[out], first[out])
 
 
-fl = pytest.importorskip("fuzzylite")
-EXAMPLES = sorted((Path(fl.__file__).parent / "examples").rglob("*.fll"))
+EXAMPLES = example_engines()
 
 
 def _expressible(path: Path) -> Ruleset | None:
@@ -176,10 +180,12 @@ def _expressible(path: Path) -> Ruleset | None:
     return rs
 
 
+@requires_fuzzylite
 def test_most_conformance_engines_can_be_written_as_fis() -> None:
     assert sum(_expressible(p) is not None for p in EXAMPLES) == 50
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_conformance_engines_round_trip_through_fis(path: Path) -> None:
     rs = _expressible(path)

@@ -19,9 +19,17 @@ from fuzzyrled.io import yaml as fyaml
 from fuzzyrled.io.foreign import ConversionWarning, canonical
 from fuzzyrled.model import Ruleset
 
-fl = pytest.importorskip("fuzzylite")
+try:  # pyfuzzylite is the oracle, and its wheel ships the example engines
+    import fuzzylite as fl
+except ModuleNotFoundError:
+    fl = None
 
-EXAMPLES = Path(fl.__file__).parent / "examples"
+requires_fuzzylite = pytest.mark.skipif(
+    fl is None, reason="needs pyfuzzylite (the oracle and its example engines)"
+)
+"""Marks the tests that need pyfuzzylite; the tests of our own readers and writers run without."""
+
+EXAMPLES = Path(fl.__file__).parent / "examples" if fl is not None else Path("no-fuzzylite")
 BUILTINS = fuzzyrled.builtin_names()
 
 DIMMER = """\
@@ -121,6 +129,7 @@ def test_weighted_output_of_an_import_is_the_hand_average() -> None:
     assert ctl({"ambient": 2.0})["power"][0] == pytest.approx(0.2, rel=1e-15)
 
 
+@requires_fuzzylite
 def test_import_agrees_with_pyfuzzylite_on_a_hybrid_engine() -> None:
     rs = fll.loads(DIMMER)
     inputs = {"ambient": np.linspace(-0.5, 1.5, 101)}
@@ -130,6 +139,7 @@ def test_import_agrees_with_pyfuzzylite_on_a_hybrid_engine() -> None:
     np.testing.assert_allclose(ours["level"], theirs[:, 1], rtol=0, atol=1e-12)
 
 
+@requires_fuzzylite
 def test_tsukamoto_none_aggregation_is_fuzzylites_unbounded_sum() -> None:
     text = DIMMER.replace("Constant 0.2", "Ramp 0 0.4").replace("Constant 0.9", "Ramp 1 0.5")
     text = text.replace("WeightedAverage TakagiSugeno", "WeightedAverage Tsukamoto")
@@ -149,6 +159,7 @@ def test_a_term_defined_twice_keeps_the_last_definition_with_a_warning() -> None
     assert rs.outputs["power"].terms["high"].model_dump()["value"] == 0.9
 
 
+@requires_fuzzylite
 def test_hedges_leaking_into_later_consequents_are_made_explicit() -> None:
     text = DIMMER.replace(
         "then power is high and level is high", "then power is very high and level is high"
@@ -169,6 +180,7 @@ ACTIVATIONS = ["First 2 0.1", "Last 1 0.0", "Highest 2", "Lowest 1", "Threshold 
                "Threshold < 0.6"]  # fmt: skip
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("activation", ACTIVATIONS)
 def test_activation_methods_agree_with_pyfuzzylite(activation: str) -> None:
     text = (EXAMPLES / "mamdani" / "matlab" / "tipper1.fll").read_text()
@@ -243,6 +255,7 @@ def test_builtin_rulesets_round_trip_through_fll(name: str) -> None:
         np.testing.assert_array_equal(again[out], ours[out])
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("name", BUILTINS)
 def test_pyfuzzylite_reads_our_fll_with_the_same_meaning(name: str) -> None:
     rs = fuzzyrled.load_builtin(name)
@@ -253,9 +266,15 @@ def test_pyfuzzylite_reads_our_fll_with_the_same_meaning(name: str) -> None:
         np.testing.assert_allclose(ours[out], theirs[:, k], rtol=0, atol=1e-12)
 
 
-EXAMPLE_FILES = sorted(EXAMPLES.rglob("*.fll"))
+def example_engines() -> list[Path]:
+    """pyfuzzylite's example engines (``.fll`` beside ``.fld``); none without pyfuzzylite."""
+    return sorted(EXAMPLES.rglob("*.fll")) if fl is not None else []
 
 
+EXAMPLE_FILES = example_engines()
+
+
+@requires_fuzzylite
 @pytest.mark.parametrize("path", EXAMPLE_FILES, ids=[p.stem for p in EXAMPLE_FILES])
 def test_example_engines_round_trip_through_fll(path: Path) -> None:
     with warnings.catch_warnings():
@@ -271,6 +290,7 @@ def test_example_engines_round_trip_through_fll(path: Path) -> None:
     np.testing.assert_array_equal(again.values, first.values)
 
 
+@requires_fuzzylite
 def test_fuzzylites_own_exporter_is_read_with_the_same_meaning() -> None:
     for path in EXAMPLE_FILES[::6]:
         text = fl.FllExporter().to_string(fl.FllImporter().from_file(path))
@@ -316,6 +336,7 @@ def test_policies_fll_lacks_are_written_with_a_warning() -> None:
     assert "default: nan" in text
 
 
+@requires_fuzzylite
 def test_hedged_consequent_before_another_is_split_for_fuzzylite() -> None:
     data = fll.loads(DIMMER).to_data()
     data["rules"]["list"][0] = "if ambient is dark then power is very high and level is high"
@@ -414,14 +435,22 @@ FAMILY_SAMPLES = [
 ]  # fmt: skip
 
 
-def _family_pair(spec: str) -> tuple[MembershipTerm, Any]:
-    text = DIMMER.replace("term: dark Ramp 1 0", f"term: dark {spec}")
-    ours = fll.loads(text).inputs["ambient"].terms["dark"]
-    theirs = fl.FllImporter().from_string(text).input_variable(0).term("dark")
+def _family_text(spec: str) -> str:
+    return DIMMER.replace("term: dark Ramp 1 0", f"term: dark {spec}")
+
+
+def _our_family_term(spec: str) -> MembershipTerm:
+    ours = fll.loads(_family_text(spec)).inputs["ambient"].terms["dark"]
     assert isinstance(ours, MembershipTerm)
-    return ours, theirs
+    return ours
 
 
+def _family_pair(spec: str) -> tuple[MembershipTerm, Any]:
+    theirs = fl.FllImporter().from_string(_family_text(spec)).input_variable(0).term("dark")
+    return _our_family_term(spec), theirs
+
+
+@requires_fuzzylite
 @pytest.mark.parametrize(("spec", "kind"), FAMILY_SAMPLES, ids=[s for s, _ in FAMILY_SAMPLES])
 def test_extra_family_memberships_agree_with_pyfuzzylite(spec: str, kind: str) -> None:
     ours, theirs = _family_pair(spec)
@@ -436,6 +465,7 @@ def test_extra_family_memberships_agree_with_pyfuzzylite(spec: str, kind: str) -
 MONOTONIC = [s for s, k in FAMILY_SAMPLES if k in ("ramp", "s_shape", "z_shape", "concave", "arc")]
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("spec", MONOTONIC)
 def test_tsukamoto_inverse_agrees_with_pyfuzzylite_and_inverts_the_membership(spec: str) -> None:
     ours, theirs = _family_pair(spec)
@@ -448,7 +478,7 @@ def test_tsukamoto_inverse_agrees_with_pyfuzzylite_and_inverts_the_membership(sp
 
 
 def test_non_monotonic_families_have_no_tsukamoto_inverse() -> None:
-    ours, _ = _family_pair("Cosine 0.5 0.4")
+    ours = _our_family_term("Cosine 0.5 0.4")
     with pytest.raises(TypeError, match="not monotonic"):
         ours.tsukamoto(0.5)
 
