@@ -9,6 +9,7 @@ a message that says what was expected and what was found, and the offending valu
 from __future__ import annotations
 
 import difflib
+import reprlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
@@ -59,6 +60,20 @@ def suggest(name: str, choices: Iterable[str]) -> str:
         if name.lower() in lowered:
             close = [lowered[name.lower()]]
     return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def short_repr(value: Any, limit: int = 60) -> str:
+    """``repr`` of a value, cut to ``limit`` characters and three levels of nesting.
+
+    Examples
+    --------
+    >>> short_repr({"a": [1, [2, [3, [4]]]]})
+    "{'a': [1, [2, [...]]]}"
+    """
+    shortener = reprlib.Repr()
+    shortener.maxlevel, shortener.maxstring, shortener.maxother = 3, limit, limit
+    text = shortener.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def expected_one_of(kind: str, name: str, choices: Sequence[str], limit: int = 12) -> str:

@@ -14,7 +14,7 @@ scenario is ``name: mine``. A minimal example::
       - {shape: disc, center: [1.9, 1.4], radius: 0.15, velocity: [0, -0.3]}
 
 :func:`load_scenario` reads a file (or a built-in scenario by name) through
-:mod:`fuzzyrled.io.yamlsource`, so every mistake is reported as
+:mod:`fuzzyrled.io.yamlreader`, so every mistake is reported as
 ``file:line:column: field.path: message``. The ``build_*`` methods turn the description into the
 plant objects (:class:`~plant.arm.TwoLinkArm`, :class:`~plant.motor.Motors`, ...).
 """
@@ -716,7 +716,8 @@ def load_scenario(source: str | os.PathLike[str]) -> Scenario:
     >>> load_scenario("paper_case1").planner.ruleset
     'rled_avoidance'
     """
-    from fuzzyrled.io.yamlsource import locate_issues, read_yaml_file, validate
+    from fuzzyrled.io.issues import locate_issues, validate
+    from fuzzyrled.io.yamlreader import read_yaml_file
 
     path = Path(source)
     if not path.is_file():

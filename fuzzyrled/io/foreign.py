@@ -99,7 +99,7 @@ def validate_located(data: Mapping[str, Any], locations: Locations) -> Ruleset:
     fuzzyrled.errors.RulesetError
         The reading problems recorded in ``locations`` and every validation problem.
     """
-    from fuzzyrled.io.yamlsource import issues_from_validation_error
+    from fuzzyrled.io.issues import issues_from_validation_error
 
     fail(locations)
     try:

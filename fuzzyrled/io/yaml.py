@@ -2,7 +2,7 @@
 
 Loading is safe (no tags beyond YAML's standard types, nothing is ever evaluated), rejects
 duplicate keys, and bounds the size, depth and alias expansion of a document (see
-:mod:`fuzzyrled.io.yamlsource`). Every error names ``file:line:column`` and the field path.
+:mod:`fuzzyrled.io.yamlreader`). Every error names ``file:line:column`` and the field path.
 
 Examples
 --------
@@ -21,7 +21,9 @@ from typing import Any
 import yaml
 
 from fuzzyrled.errors import Issue, RulesetError
-from fuzzyrled.io.yamlsource import YamlDocument, read_yaml, read_yaml_file, validate
+from fuzzyrled.io.issues import validate
+from fuzzyrled.io.located import YamlDocument
+from fuzzyrled.io.yamlreader import read_yaml, read_yaml_file
 from fuzzyrled.model import Ruleset
 
 

@@ -4,9 +4,10 @@ PyYAML alone cannot say where a value came from once it is loaded, and it silent
 of two duplicate keys. This module builds plain Python data (``dict`` / ``list`` / ``str`` /
 ``int`` / ``float`` / ``bool`` / ``None``) from PyYAML's *event stream* with an explicit stack (no
 recursion: deep nesting cannot exhaust the Python stack) and records, for every value, the
-1-based line and column it starts at, keyed by its field path. :func:`validate` then runs a pydantic
-model over the data and turns every validation error into an :class:`~fuzzyrled.errors.Issue`
-that names ``file:line:column`` and the field path.
+1-based line and column it starts at, keyed by its field path (a
+:class:`~fuzzyrled.io.located.YamlDocument`). :func:`fuzzyrled.io.issues.validate` then runs a
+pydantic model over the data and turns every validation error into an
+:class:`~fuzzyrled.errors.Issue` that names ``file:line:column`` and the field path.
 
 Conventions
 -----------
@@ -34,44 +35,32 @@ from __future__ import annotations
 import codecs
 import os
 import re
-import reprlib
-import types
 import typing
 from collections import Counter
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
-from typing import Any, NamedTuple, TypeVar, Union
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
-import pydantic
 import yaml
 from yaml.constructor import SafeConstructor
 from yaml.reader import Reader
 from yaml.resolver import Resolver
 
-from fuzzyrled.errors import (
-    Issue,
-    Path,
-    PathPart,
-    RulesetError,
-    RuleSyntaxError,
-    TextOffset,
-    expected_one_of,
+from fuzzyrled.errors import Issue, Path, RulesetError, short_repr
+from fuzzyrled.io.located import (
+    DEFAULT_LIMITS,
+    MISSING,
+    Limits,
+    Mark,
+    MarkMap,
+    Missing,
+    ScalarSpan,
+    YamlDocument,
+    children,
+    copy_tree,
+    path_part,
 )
 
-__all__ = [
-    "DEFAULT_LIMITS",
-    "Limits",
-    "Mark",
-    "TextOffset",
-    "YamlDocument",
-    "issues_from_validation_error",
-    "locate_issues",
-    "read_yaml",
-    "read_yaml_file",
-    "validate",
-]
-
-M = TypeVar("M", bound=pydantic.BaseModel)
+__all__ = ["read_yaml", "read_yaml_file"]
 
 _LOADER: type[Any] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _Y = "tag:yaml.org,2002:"
@@ -81,286 +70,14 @@ _KEEP_AS_TEXT = frozenset({_Y + "timestamp", _Y + "value", _MERGE})  # implicit,
 _MERGE_PART = "\x00<<"  # path part of a merge value while it is built (NUL never occurs in YAML)
 _MAX_ISSUES = 100
 _BREAK = re.compile("\r\n|[\r\n\x85\u2028\u2029]")
-
-
-class _Missing:
-    """Sentinel type: no value here."""
-
-
-_MISSING: Any = _Missing()
-_NO_KEY: Any = _Missing()  # a mapping frame waits for a key
-_INVALID: Any = _Missing()  # the pending key was rejected: drop its value
-_MERGE_KEY: Any = _Missing()  # the pending key is ``<<``
-
-
-class Mark(NamedTuple):  # a tuple, ordered by (line, column); cheaper to define than a dataclass
-    """A position in a YAML text.
-
-    Attributes
-    ----------
-    line, column : int
-        1-based line and column (columns count characters, a tab is one).
-
-    Examples
-    --------
-    >>> str(Mark(3, 5))
-    'line 3, column 5'
-    """
-
-    line: int
-    column: int
-
-    def __str__(self) -> str:
-        return f"line {self.line}, column {self.column}"
-
-
-@dataclass(frozen=True)
-class Limits:
-    """Resource limits for reading untrusted YAML.
-
-    Attributes
-    ----------
-    max_bytes : int
-        Largest accepted input, in bytes of UTF-8 (a file is checked before it is read).
-    max_depth : int
-        Deepest accepted nesting of mappings and sequences.
-    max_nodes : int
-        Most nodes (scalars and collections, alias expansions included) in one document.
-    allow_aliases : bool
-        Whether ``*alias`` references are accepted at all.
-
-    Examples
-    --------
-    >>> Limits(max_depth=8).max_depth
-    8
-    """
-
-    max_bytes: int = 10_000_000
-    max_depth: int = 64
-    max_nodes: int = 1_000_000
-    allow_aliases: bool = True
-
-    def __post_init__(self) -> None:
-        for name in ("max_bytes", "max_depth", "max_nodes"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"Limits.{name} must be at least 1, got {getattr(self, name)}")
-
-
-DEFAULT_LIMITS = Limits()
-
-
-class _Span(NamedTuple):
-    """Where the characters of a one-line string scalar sit: ``kind`` says how to count."""
-
-    line: int
-    column: int  # 1-based column of the value's first character
-    kind: str  # "exact" (source == value), "single" ('' escapes), "escaped" (double-quoted)
-    raw: str | None  # source between the quotes, for "escaped"
-
-
-@dataclass(frozen=True)
-class YamlDocument:
-    r"""A YAML document read by :func:`read_yaml`: plain data and the position of every value.
-
-    Attributes
-    ----------
-    data : Any
-        Plain Python data: ``dict`` (insertion-ordered), ``list``, ``str``, ``int``, ``float``,
-        ``bool`` or ``None`` (also for an empty document). Do not mutate it: the marks of aliased
-        subtrees are looked up through it.
-    marks : Mapping[Path, Mark]
-        Position of each value (where a collection starts: its ``{``, ``[``, first key or ``-``)
-        by its path; the root value has path ``()``.
-    key_marks : Mapping[Path, Mark]
-        Position of each mapping key, by the path of its value.
-    filename : str or None
-        Name used in error messages.
-
-    Examples
-    --------
-    >>> doc = read_yaml("a:\n  b: [1, 2]\n", "x.yaml")
-    >>> doc.marks[("a", "b", 1)], doc.key_marks[("a", "b")]
-    (Mark(line=2, column=10), Mark(line=2, column=3))
-    >>> doc.locate(("a", "b", 7, "c"))
-    Mark(line=2, column=6)
-    """
-
-    data: Any
-    marks: Mapping[Path, Mark] = field(repr=False)
-    key_marks: Mapping[Path, Mark] = field(repr=False)
-    filename: str | None = None
-    _spans: Mapping[Path, _Span] = field(default_factory=dict, repr=False, compare=False)
-
-    def locate(self, path: Sequence[PathPart], *, key: bool = False) -> Mark | None:
-        """Position of the deepest existing prefix of ``path``.
-
-        Parameters
-        ----------
-        path : sequence of str or int
-            Field path (str keys, int list indices).
-        key : bool
-            Return the position of the mapping key instead of its value, when there is one.
-
-        Returns
-        -------
-        Mark or None
-            ``None`` only when not even the root has a position (an empty document).
-        """
-        parts = tuple(path)
-        for n in range(len(parts), -1, -1):
-            prefix = parts[:n]
-            mark = self.marks.get(prefix)
-            if mark is not None:
-                key_mark = self.key_marks.get(prefix) if key else None
-                return key_mark or mark
-        return None
-
-    def scalar_offset_mark(self, path: Sequence[PathPart], offset: int) -> Mark | None:
-        r"""Position of character ``offset`` (0-based) inside the string scalar at ``path``.
-
-        Exact for a plain, single- or double-quoted scalar written on one line (escapes such as
-        ``''`` and ``\u00e9`` are accounted for); otherwise (block scalars, multi-line or
-        aliased strings, offsets outside the string) the scalar's own position, or
-        :meth:`locate` of the path when it is not a string.
-
-        Examples
-        --------
-        >>> doc = read_yaml("r: 'it''s bad'\n")
-        >>> doc.scalar_offset_mark(("r",), 5)  # the 'b', after the doubled quote
-        Mark(line=1, column=11)
-        """
-        parts = tuple(path)
-        span = self._spans.get(parts)
-        value = _get(self.data, parts)
-        if span is None or not isinstance(value, str) or not 0 <= offset <= len(value):
-            return self.locate(parts)
-        if span.kind == "exact":
-            column = span.column + offset
-        elif span.kind == "single":
-            column = span.column + offset + value.count("'", 0, offset)
-        else:
-            column = span.column + _escaped_width(span.raw or "", offset)
-        return Mark(span.line, column)
-
-
-def _escaped_width(raw: str, offset: int) -> int:
-    """Count the source characters of a double-quoted text that produce ``offset`` characters."""
-    widths = {"x": 4, "u": 6, "U": 10}
-    i = produced = 0
-    while produced < offset and i < len(raw):
-        i += widths.get(raw[i + 1 : i + 2], 2) if raw[i] == "\\" else 1
-        produced += 1
-    return i
-
-
-# -- paths over plain data ------------------------------------------------------------------
-
-
-def _part(key: Any) -> str:
-    """Path part of a mapping key."""
-    return key if isinstance(key, str) else str(key)
-
-
-def _step(node: Any, part: PathPart) -> tuple[Any, PathPart]:
-    """Child of ``node`` named by ``part`` and its path part, or ``_MISSING``."""
-    if isinstance(node, list):
-        if isinstance(part, int) and not isinstance(part, bool) and 0 <= part < len(node):
-            return node[part], part
-    elif isinstance(node, dict):
-        if isinstance(part, str) and part in node:
-            return node[part], part
-        for key, child in node.items():
-            if not isinstance(key, str) and (key == part or str(key) == part):
-                return child, str(key)
-    return _MISSING, part
-
-
-def _get(node: Any, path: Path) -> Any:
-    """Value at ``path`` inside ``node``, or ``_MISSING``."""
-    for part in path:
-        node, _ = _step(node, part)
-        if node is _MISSING:
-            break
-    return node
-
-
-def _children(node: Any, path: Path) -> list[tuple[Path, Any]]:
-    """Paths and values of the direct children of a collection."""
-    if isinstance(node, dict):
-        return [((*path, _part(k)), v) for k, v in node.items()]
-    if isinstance(node, list):
-        return [((*path, i), v) for i, v in enumerate(node)]
-    return []
-
-
-def _copy_tree(value: Any) -> Any:
-    """Deep copy of plain data, iteratively (scalars are immutable and shared)."""
-    if not isinstance(value, (dict, list)):
-        return value
-    root = value.copy()
-    stack: list[Any] = [root]
-    while stack:
-        node = stack.pop()
-        items = node.items() if isinstance(node, dict) else enumerate(node)
-        for key, child in items:
-            if isinstance(child, (dict, list)):
-                node[key] = copy = child.copy()
-                stack.append(copy)
-    return root
-
-
-class _MarkMap(Mapping[Path, Mark]):
-    """Marks recorded per node, plus aliased subtrees located lazily at their alias."""
-
-    def __init__(
-        self, direct: dict[Path, Mark], aliases: dict[Path, Mark], root: Any, *, keys: bool
-    ) -> None:
-        self._direct, self._aliases, self._root, self._keys = direct, aliases, root, keys
-
-    def __getitem__(self, path: Path) -> Mark:
-        path = tuple(path)
-        mark = self._direct.get(path)
-        if mark is not None:
-            return mark
-        for n in range(len(path) - 1, -1, -1) if self._aliases else ():
-            alias_mark = self._aliases.get(path[:n])
-            if alias_mark is not None:
-                parent = _get(self._root, path[:-1])
-                if (not self._keys or isinstance(parent, dict)) and (
-                    _step(parent, path[-1])[0] is not _MISSING
-                ):
-                    return alias_mark
-                break
-        raise KeyError(path)
-
-    def __iter__(self) -> Iterator[Path]:
-        yield from self._direct
-        for alias_path in self._aliases:
-            stack = [(alias_path, _get(self._root, alias_path))]
-            while stack:
-                path, node = stack.pop()
-                if path != alias_path and (not self._keys or isinstance(path[-1], str)):
-                    yield path
-                stack.extend(_children(node, path))
-
-    def __len__(self) -> int:
-        return sum(1 for _ in self)
-
-
-# -- building data from events ---------------------------------------------------------------
+_NO_KEY: Any = Missing()  # a mapping frame waits for a key
+_INVALID: Any = Missing()  # the pending key was rejected: drop its value
+_MERGE_KEY: Any = Missing()  # the pending key is ``<<``
 
 
 def _mark(mark: Any) -> Mark:
     """1-based :class:`Mark` from a PyYAML mark."""
     return Mark(mark.line + 1, mark.column + 1) if mark is not None else Mark(1, 1)
-
-
-def _short(value: Any, limit: int = 60) -> str:
-    """``repr`` of a value, cut to ``limit`` characters and three levels of nesting."""
-    shortener = reprlib.Repr()
-    shortener.maxlevel, shortener.maxstring, shortener.maxother = 3, limit, limit
-    text = shortener.repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _tag_name(tag: str) -> str:
@@ -396,7 +113,7 @@ class _Frame:
         self.key: Any = _NO_KEY
         self.seen_names: dict[str, Mark] = {}
         self.seen_keys: dict[Any, Mark] = {}
-        self.merge: Any = _MISSING
+        self.merge: Any = MISSING
 
 
 class _Anchor(NamedTuple):
@@ -419,7 +136,7 @@ class _Builder:
         self.marks: dict[Path, Mark] = {}
         self.key_marks: dict[Path, Mark] = {}
         self.aliases: dict[Path, Mark] = {}
-        self.spans: dict[Path, _Span] = {}
+        self.spans: dict[Path, ScalarSpan] = {}
         self.anchors: dict[str, _Anchor] = {}
         self.open_anchors: Counter[str] = Counter()
         self.issues: list[Issue] = []
@@ -463,11 +180,11 @@ class _Builder:
         if self.issues:
             raise RulesetError(self.issues)
         for container, key in self.shared:
-            container[key] = _copy_tree(container[key])
+            container[key] = copy_tree(container[key])
         return YamlDocument(
             self.root,
-            _MarkMap(self.marks, self.aliases, self.root, keys=False),
-            _MarkMap(self.key_marks, self.aliases, self.root, keys=True),
+            MarkMap(self.marks, self.aliases, self.root, keys=False),
+            MarkMap(self.key_marks, self.aliases, self.root, keys=True),
             self.filename,
             self.spans,
         )
@@ -500,7 +217,7 @@ class _Builder:
             return None
         if frame.key is _MERGE_KEY:
             return (*frame.path, _MERGE_PART)
-        return (*frame.path, _part(frame.key))
+        return (*frame.path, path_part(frame.key))
 
     def on_scalar(self, event: yaml.ScalarEvent) -> None:
         path, mark = self.child_path(), _mark(event.start_mark)
@@ -535,19 +252,19 @@ class _Builder:
             self.issue(f"invalid {_tag_name(tag)} value {event.value!r}", path, mark, event.value)
             return event.value, _STR
 
-    def span(self, event: yaml.ScalarEvent, value: str) -> _Span | None:
+    def span(self, event: yaml.ScalarEvent, value: str) -> ScalarSpan | None:
         start, end = event.start_mark, event.end_mark
         if start is None or end is None or start.line != end.line:
             return None
         width, line = end.column - start.column, start.line + 1
         if not event.style and width == len(value):
-            return _Span(line, start.column + 1, "exact", None)
+            return ScalarSpan(line, start.column + 1, "exact", None)
         if event.style == "'" and width == len(value) + 2 + value.count("'"):
-            return _Span(line, start.column + 2, "single", None)
+            return ScalarSpan(line, start.column + 2, "single", None)
         if event.style == '"':
             if width == len(value) + 2:
-                return _Span(line, start.column + 2, "exact", None)
-            return _Span(
+                return ScalarSpan(line, start.column + 2, "exact", None)
+            return ScalarSpan(
                 line, start.column + 2, "escaped", self.text[start.index + 1 : end.index - 1]
             )
         return None
@@ -581,7 +298,7 @@ class _Builder:
     def on_end(self, event: yaml.CollectionEndEvent) -> None:
         frame = self.stack.pop()
         value = frame.container
-        if frame.merge is not _MISSING:
+        if frame.merge is not MISSING:
             value = self.apply_merge(frame)
         if frame.anchor is not None:
             self.open_anchors[frame.anchor] -= 1
@@ -652,7 +369,7 @@ class _Builder:
             self.issue(f"expected a scalar mapping key, got {found}{hint}", frame.path, mark, key)
             frame.key = _INVALID
             return
-        name = "<<" if merge else _part(key)
+        name = "<<" if merge else path_part(key)
         first = frame.seen_names.get(name) or frame.seen_keys.get(_MERGE_KEY if merge else key)
         if first is not None:
             shown = text if text is not None else name
@@ -680,7 +397,7 @@ class _Builder:
         ):
             frame.merge = value
         else:
-            got = "a list with non-mappings" if isinstance(value, list) else _short(value)
+            got = "a list with non-mappings" if isinstance(value, list) else short_repr(value)
             self.issue(
                 f"merge key '<<' expects a mapping or a list of mappings, got {got}",
                 frame.path,
@@ -704,7 +421,7 @@ class _Builder:
                 else None
             )
             for key, value in source.items():
-                name = _part(key)
+                name = path_part(key)
                 new = name not in frame.seen_names and name not in merged_names
                 new = new and key not in explicit and key not in merged
                 if new:
@@ -738,7 +455,7 @@ class _Builder:
                 if table is self.aliases and entry is not None:
                     break
             else:
-                stack.extend(_children(node, path))
+                stack.extend(children(node, path))
 
 
 # -- reading ---------------------------------------------------------------------------------
@@ -905,281 +622,3 @@ def read_yaml_file(
     if len(raw) > limits.max_bytes:
         raise _too_big(len(raw), limits, "file", filename)
     return read_yaml(_decode(raw, filename), filename, limits=limits)
-
-
-# -- validation ------------------------------------------------------------------------------
-
-
-def _loc_to_path(loc: Sequence[PathPart], data: Any, *, keep_last: bool) -> Path:
-    """Document path of a pydantic ``loc``: union labels and ``[key]`` markers are dropped."""
-    path: list[PathPart] = []
-    node = data
-    for i, part in enumerate(loc):
-        child, name = _step(node, part)
-        if child is not _MISSING:
-            path.append(name)
-            node = child
-        elif keep_last and i == len(loc) - 1:
-            path.append(part if isinstance(part, int) else str(part))
-    return tuple(path)
-
-
-def _strip(tp: Any) -> Any:
-    """``X`` for ``Annotated[X, ...]``."""
-    while typing.get_origin(tp) is typing.Annotated:
-        tp = typing.get_args(tp)[0]
-    return tp
-
-
-def _labelled(member: Any, label: PathPart) -> bool:
-    """Whether pydantic labels errors in union member ``member`` with ``label``."""
-    if getattr(member, "__name__", None) == label:
-        return True
-    if isinstance(member, type) and issubclass(member, pydantic.BaseModel):
-        for info in member.model_fields.values():
-            if typing.get_origin(info.annotation) is typing.Literal:
-                if label in typing.get_args(info.annotation):
-                    return True
-    return False
-
-
-def _inner_type(tp: Any, part: PathPart) -> tuple[Any, bool]:
-    """Type reached from ``tp`` through loc ``part``; whether ``part`` was consumed."""
-    origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if isinstance(tp, type) and issubclass(tp, pydantic.BaseModel):
-        for name, info in tp.model_fields.items():
-            if part in (name, info.alias):
-                return info.annotation, True
-        return None, True
-    if origin in (Union, types.UnionType):
-        members = [m for m in args if m is not type(None)]
-        labelled = [m for m in members if _labelled(_strip(m), part)]
-        if labelled:
-            return labelled[0], True
-        return (members[0] if len(members) == 1 else None), False
-    if origin is tuple and args and args[-1] is not Ellipsis and isinstance(part, int):
-        return (args[part] if part < len(args) else None), True
-    if origin in (list, tuple, set, frozenset, Sequence) and args:
-        return args[0], True
-    if origin in (dict, Mapping) and len(args) == 2:
-        return args[1], True
-    return None, True
-
-
-def _fields_at(model: type[pydantic.BaseModel], loc: Sequence[PathPart]) -> list[str] | None:
-    """Field names of the model that a pydantic ``loc`` points into, when that is clear."""
-    tp: Any = model
-    parts = list(loc)
-    while tp is not None:
-        tp = _strip(tp)
-        if not parts and typing.get_origin(tp) not in (Union, types.UnionType):
-            break
-        tp, consumed = _inner_type(tp, parts[0] if parts else "")
-        if consumed and parts:
-            parts.pop(0)
-    if isinstance(tp, type) and issubclass(tp, pydantic.BaseModel):
-        return [info.alias or name for name, info in tp.model_fields.items()]
-    return None
-
-
-def _quoted_choices(text: Any) -> list[str] | None:
-    """``['a', 'b']`` from pydantic's ``"'a' or 'b'"`` / ``"'a', 'b'"``; ``None`` otherwise."""
-    parts = re.split(r", | or ", str(text))
-    if parts and all(len(p) >= 2 and p[0] == p[-1] == "'" for p in parts):
-        return [p[1:-1] for p in parts]
-    return None
-
-
-def _unknown_name(err: Any) -> tuple[str, Path] | None:
-    """Message and path suffix for a bad discriminator tag or a string not among the literals."""
-    kind, ctx, found = err["type"], err.get("ctx") or {}, err["input"]
-    if kind in ("union_tag_invalid", "union_tag_not_found") and isinstance(found, dict):
-        field = str(ctx.get("discriminator", "")).strip("'")
-        choices = _quoted_choices(ctx.get("expected_tags"))
-        if not field.isidentifier():
-            return None
-        if kind == "union_tag_not_found":
-            return f"missing required field '{field}'", (field,)
-        if choices:
-            return expected_one_of(field, str(ctx.get("tag")), choices), (field,)
-    if kind == "literal_error" and isinstance(found, str):
-        choices = _quoted_choices(ctx.get("expected"))
-        if choices:
-            return expected_one_of("value", found, choices), ()
-    return None
-
-
-def _describe(err: Any, model: type[pydantic.BaseModel] | None) -> tuple[str, Path]:
-    """User-facing message of one pydantic error, and a path suffix below its ``loc``."""
-    kind, loc = err["type"], err["loc"]
-    if kind == "missing" and loc:
-        name = loc[-1]
-        if isinstance(name, int):
-            return f"missing item {name}", ()
-        return f"missing required field '{name}'", ()
-    if kind == "extra_forbidden" and loc:
-        name = str(loc[-1])
-        choices = _fields_at(model, loc[:-1]) if model is not None else None
-        if choices:
-            return expected_one_of("field", name, choices), ()
-        return f"unknown field '{name}'", ()
-    unknown = _unknown_name(err)
-    if unknown is not None:
-        return unknown
-    text: str = err["msg"]
-    for prefix in ("Value error, ", "Assertion failed, "):
-        if text.startswith(prefix):
-            return text[len(prefix) :], ()
-    return f"{text} (got {_short(err['input'])})", ()
-
-
-def issues_from_validation_error(
-    exc: pydantic.ValidationError,
-    doc: YamlDocument | None,
-    *,
-    model: type[pydantic.BaseModel] | None = None,
-) -> list[Issue]:
-    r"""Turn a pydantic ``ValidationError`` into located issues, one per error.
-
-    The error's ``loc`` is mapped to a document path (union labels such as ``'int'`` or a
-    discriminator tag, and ``'[key]'`` markers, are dropped); the position is the value's mark,
-    the key's mark for an unknown field or a bad key, and the parent's mark for a missing field.
-    An unknown field, discriminator tag (located at the tag's value) or string literal gets an
-    "expected one of ...; did you mean ...?" message.
-    A :class:`~fuzzyrled.errors.RuleSyntaxError` raised by a validator (pydantic wraps it as a
-    ``value_error``) is located at its character offset inside the string being validated.
-
-    Parameters
-    ----------
-    exc : pydantic.ValidationError
-        The error.
-    doc : YamlDocument or None
-        The document that was validated; without it the issues have paths but no positions.
-    model : type of BaseModel, optional
-        The validated model: lets an unknown field's message list the valid names.
-
-    Returns
-    -------
-    list of Issue
-
-    Examples
-    --------
-    >>> class P(pydantic.BaseModel):
-    ...     n: list[int]
-    >>> doc = read_yaml("n: [1, x]\n", "p")
-    >>> try:
-    ...     P.model_validate(doc.data)
-    ... except pydantic.ValidationError as exc:
-    ...     print(issues_from_validation_error(exc, doc)[0])
-    p:1:8: n[1]: Input should be a valid integer, unable to parse string as an integer (got 'x')
-    """
-    data = doc.data if doc is not None else _MISSING
-    issues: list[Issue] = []
-    for err in exc.errors(include_url=False):
-        loc: tuple[PathPart, ...] = tuple(err["loc"])
-        if doc is None:
-            base: Path = tuple(p for p in loc if p != "[key]")
-        else:
-            base = _loc_to_path(loc, data, keep_last=err["type"] == "missing")
-        inner = (err.get("ctx") or {}).get("error")
-        if isinstance(inner, RuleSyntaxError):  # raised by a validator of a rule sentence
-            issue = Issue(inner.reason, base, value=TextOffset(inner.offset))
-            issues.extend(locate_issues([issue], doc) if doc is not None else [issue])
-            continue
-        message, suffix = _describe(err, model)
-        value = None if err["type"] == "missing" else _get(err["input"], suffix)
-        base = (*base, *suffix)
-        issue = Issue(message, base, value=None if value is _MISSING else value)
-        if doc is not None:
-            key = err["type"] == "extra_forbidden" or loc[-1:] == ("[key]",)
-            mark = doc.locate(base, key=key)
-            issue = issue.located(
-                doc.filename, *((mark.line, mark.column) if mark else (None, None))
-            )
-        issues.append(issue)
-    return issues
-
-
-def locate_issues(issues: Sequence[Issue], doc: YamlDocument) -> list[Issue]:
-    r"""Give issues without a position the position of their path in ``doc``.
-
-    An issue whose ``value`` is a :class:`TextOffset` is placed at that character of the string
-    at its path (:meth:`YamlDocument.scalar_offset_mark`); others at :meth:`YamlDocument.locate`.
-    A position an issue already has is kept.
-
-    Examples
-    --------
-    >>> doc = read_yaml("a:\n  b: 1\nrules:\n  - if d is XX then F is Z\n", "f.yaml")
-    >>> str(locate_issues([Issue("too small", ("a", "b"))], doc)[0])
-    'f.yaml:2:6: a.b: too small'
-    >>> issue = Issue("unknown term 'XX'", ("rules", 0), value=TextOffset(8))
-    >>> str(locate_issues([issue], doc)[0])
-    "f.yaml:4:13: rules[0]: unknown term 'XX'"
-    """
-    located = []
-    for issue in issues:
-        if isinstance(issue.value, TextOffset):
-            mark = doc.scalar_offset_mark(issue.path, issue.value.offset)
-        else:
-            mark = doc.locate(issue.path)
-        file = issue.file or doc.filename
-        if issue.line is not None:
-            same_line = mark is not None and mark.line == issue.line
-            column = (
-                issue.column
-                if issue.column is not None
-                else (mark.column if same_line and mark else None)
-            )
-            located.append(replace(issue, file=file, column=column))
-        elif mark is None:
-            located.append(replace(issue, file=file))
-        else:
-            located.append(replace(issue, file=file, line=mark.line, column=mark.column))
-    return located
-
-
-def validate(model: type[M], doc: YamlDocument, *, context: Mapping[str, Any] | None = None) -> M:
-    r"""Validate a document's data with a pydantic model; errors name file, line and column.
-
-    Parameters
-    ----------
-    model : type of BaseModel
-        The model; ``model.model_validate(doc.data, context=context)`` is called.
-    doc : YamlDocument
-        The document read by :func:`read_yaml`.
-    context : mapping, optional
-        Passed to pydantic's validators.
-
-    Returns
-    -------
-    M
-        The validated model instance.
-
-    Raises
-    ------
-    RulesetError
-        With one located issue per validation error (see :func:`issues_from_validation_error`).
-        A :class:`~fuzzyrled.errors.RulesetError` raised by a validator (it is not a
-        ``ValueError``, so pydantic lets it through) has its issues located by
-        :func:`locate_issues`: their paths must be relative to the document root.
-
-    Examples
-    --------
-    >>> class Range(pydantic.BaseModel, extra="forbid"):
-    ...     low: float
-    ...     high: float
-    >>> doc = read_yaml("low: 0\nhigth: 1\n", "r.yaml")
-    >>> validate(Range, doc)
-    Traceback (most recent call last):
-    ...
-    fuzzyrled.errors.RulesetError: r.yaml:1:1: high: missing required field 'high'
-    r.yaml:2:1: higth: unknown field 'higth' (expected one of low, high; did you mean 'high'?)
-    """
-    try:
-        return model.model_validate(
-            doc.data, context=dict(context) if context is not None else None
-        )
-    except pydantic.ValidationError as exc:
-        raise RulesetError(issues_from_validation_error(exc, doc, model=model)) from exc
-    except RulesetError as exc:
-        raise RulesetError(locate_issues(exc.issues, doc)) from exc

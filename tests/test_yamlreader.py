@@ -1,4 +1,6 @@
-"""Tests of located, safe YAML reading (fuzzyrled.io.yamlsource).
+"""Tests of located, safe YAML reading and located validation errors.
+
+(:mod:`fuzzyrled.io.yamlreader`, :mod:`fuzzyrled.io.located`, :mod:`fuzzyrled.io.issues`)
 
 Positions in the hand-written documents below were counted by hand (1-based line, column).
 """
@@ -17,19 +19,11 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fuzzyrled.errors import Issue, RulesetError, RuleSyntaxError
-from fuzzyrled.io import yamlsource
-from fuzzyrled.io.yamlsource import (
-    Limits,
-    Mark,
-    TextOffset,
-    YamlDocument,
-    issues_from_validation_error,
-    locate_issues,
-    read_yaml,
-    read_yaml_file,
-    validate,
-)
+from fuzzyrled.errors import Issue, RulesetError, RuleSyntaxError, TextOffset
+from fuzzyrled.io import yamlreader
+from fuzzyrled.io.issues import issues_from_validation_error, locate_issues, validate
+from fuzzyrled.io.located import Limits, Mark, YamlDocument
+from fuzzyrled.io.yamlreader import read_yaml, read_yaml_file
 
 LOADERS = [yaml.SafeLoader] + ([yaml.CSafeLoader] if hasattr(yaml, "CSafeLoader") else [])
 
@@ -37,7 +31,7 @@ LOADERS = [yaml.SafeLoader] + ([yaml.CSafeLoader] if hasattr(yaml, "CSafeLoader"
 @pytest.fixture(params=LOADERS, ids=lambda loader: loader.__name__)
 def loader(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> type:
     """Run a test with PyYAML's pure-Python and (when built) libyaml parsers."""
-    monkeypatch.setattr(yamlsource, "_LOADER", request.param)
+    monkeypatch.setattr(yamlreader, "_LOADER", request.param)
     return request.param  # type: ignore[no-any-return]
 
 
@@ -397,7 +391,7 @@ def test_ten_thousand_deep_nesting_fails_with_a_line(loader: type) -> None:
 
 
 def test_deep_nesting_within_the_limit_needs_no_recursion(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(yamlsource, "_LOADER", yaml.SafeLoader)  # libyaml stops at 1000 levels
+    monkeypatch.setattr(yamlreader, "_LOADER", yaml.SafeLoader)  # libyaml stops at 1000 levels
     depth = 3000  # three times Python's default recursion limit
     doc = read_yaml("- " * depth + "1\n", limits=Limits(max_depth=depth))
     node, path = doc.data, ()
@@ -440,7 +434,7 @@ def test_big_file_is_refused_before_it_is_opened(
     def no_open(*args: Any, **kwargs: Any) -> Any:
         raise AssertionError("the file was opened")
 
-    monkeypatch.setattr(yamlsource, "open", no_open, raising=False)
+    monkeypatch.setattr(yamlreader, "open", no_open, raising=False)
     monkeypatch.setattr(builtins, "open", no_open)
     with pytest.raises(RulesetError, match=r"20,000,000 bytes, more than the limit") as info:
         read_yaml_file(big)
