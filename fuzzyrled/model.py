@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
 from fuzzyrled.errors import Path, RulesetError
-from fuzzyrled.model_checks import RulesetParts, semantic_issues
+from fuzzyrled.model_checks import NO_RULE, RulesetParts, semantic_issues
 from fuzzyrled.norms import SNormName, TNormName
 from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import And, Assignment, Proposition, Rule
@@ -44,8 +44,6 @@ from fuzzyrled.terms import Term
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 """What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
 the keywords and hedges of the rule language, :data:`fuzzyrled.rules.RESERVED`)."""
-NO_RULE = ("~", "-", "")
-"""Cell values of a rule table that mean "no rule here" (besides YAML null)."""
 
 WEIGHTED = tuple(WEIGHTED_DEFUZZIFIERS)
 INTEGRAL = tuple(INTEGRAL_DEFUZZIFIERS)

@@ -22,7 +22,10 @@ from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import RESERVED, Assignment, Proposition, Rule, is_identifier, propositions
 from fuzzyrled.terms import Constant, Function, Linear
 
-__all__ = ["RulesetParts", "check_names", "semantic_issues"]
+__all__ = ["NO_RULE", "RulesetParts", "check_names", "semantic_issues"]
+
+NO_RULE = ("~", "-", "")
+"""Cell values of a rule table that mean "no rule here" (besides YAML null)."""
 
 
 class VariableLike(Protocol):
@@ -252,8 +255,7 @@ def _table_issues(rs: RulesetParts) -> Iterator[Issue]:
         return
     if table.rows == table.columns:
         yield Issue(f"rows and columns are the same input '{table.rows}'", (*base, "columns"))
-    row_terms = rs.inputs[table.rows].terms  # dicts: look-ups in constant time
-    col_terms: Collection[str] = rs.inputs[table.columns].terms
+    col_terms: Collection[str] = rs.inputs[table.columns].terms  # dicts: constant-time look-ups
     if table.column_terms is not None:
         for j, name in enumerate(table.column_terms):
             if name not in col_terms:
@@ -263,9 +265,15 @@ def _table_issues(rs: RulesetParts) -> Iterator[Issue]:
                     value=name,
                 )
         col_terms = table.column_terms
+    yield from _cell_issues(rs, table, col_terms)
+
+
+def _cell_issues(rs: RulesetParts, table: TableLike, col_terms: Collection[str]) -> Iterator[Issue]:
+    """Each row names a term of the row input and has one known output term per column."""
+    row_terms = rs.inputs[table.rows].terms
     out_terms = rs.outputs[table.output].terms
     for row, cells in table.cells.items():
-        path: Path = (*base, "cells", row)
+        path: Path = ("rules", "table", "cells", row)
         if row not in row_terms:
             yield Issue(_unknown(f"term of input '{table.rows}'", row, row_terms), path, value=row)
         if len(cells) != len(col_terms):
@@ -276,7 +284,7 @@ def _table_issues(rs: RulesetParts) -> Iterator[Issue]:
                 value=list(cells),
             )
         for j, cell in enumerate(cells):
-            if cell is not None and cell not in ("~", "-", "") and cell not in out_terms:
+            if cell is not None and cell not in NO_RULE and cell not in out_terms:
                 yield Issue(
                     _unknown(f"term of output '{table.output}'", cell, out_terms),
                     (*path, j),

@@ -86,6 +86,65 @@ def test_reserved_and_invalid_names_are_rejected() -> None:
     assert any("inputs.e.terms.2x: expected a name" in m for m in found)
 
 
+def test_a_name_with_a_trailing_line_break_is_rejected() -> None:
+    data = copy.deepcopy(PAPER_DATA)
+    data["inputs"]["d"]["terms"]["CL\n"] = data["inputs"]["d"]["terms"].pop("CL")
+    found = issues_of(data)
+    assert any("expected a name of letters, digits" in m and "'CL\\n'" in m for m in found)
+
+
+def large_ruleset_data(terms: int, rules: int) -> dict[str, Any]:
+    """Two inputs and an output of ``terms`` terms, a table of 4 columns, ``rules`` sentences."""
+    triangles = {f"t{i}": {"type": "triangle", "a": i - 1, "b": i, "c": i + 1} for i in range(terms)}
+    sentences = [
+        f"if x is t{k % terms} and y is t{(7 * k) % terms} then z is o{(3 * k) % terms}"
+        for k in range(rules)
+    ]
+    return {
+        "name": "large",
+        "inputs": {
+            "x": {"range": [0, terms], "terms": triangles},
+            "y": {"range": [0, terms], "terms": triangles},
+        },
+        "outputs": {
+            "z": {
+                "range": [0, terms],
+                "terms": {f"o{i}": {"type": "constant", "value": i} for i in range(terms)},
+            }
+        },
+        "defuzzifier": "weighted_average",
+        "rules": {
+            "table": {
+                "rows": "x",
+                "columns": "y",
+                "output": "z",
+                "column_terms": ["t0", "t1", "t2", "t3"],
+                "cells": {f"t{i}": [f"o{(i + j) % terms}" for j in range(4)] for i in range(terms)},
+            },
+            "list": sentences,
+        },
+    }
+
+
+def test_a_large_ruleset_validates_and_its_far_mistakes_are_found() -> None:
+    # 2,000 terms per variable, 8,000 table rules and 4,000 sentences: the name checks are
+    # dict look-ups (they were a scan of the term list per name: quadratic). Timing is measured
+    # by benchmarks/bench_validate.py, not here.
+    data = large_ruleset_data(2_000, 4_000)
+    rs = Ruleset.model_validate(data)
+    assert len(rs.parsed_rules) == 8_000 + 4_000
+    last = rs.parsed_rules[-1]
+    assert last.path == ("rules", "list", 3_999)
+    assert last.rule.consequents[0].term == f"o{(3 * 3_999) % 2_000}"
+    data["rules"]["list"][3_999] = "if x is t1999 and y is t20000 then z is o1999"
+    data["rules"]["table"]["cells"]["t1999"][3] = "o19999"
+    found = issues_of(data)
+    assert len(found) == 2
+    assert found[0].startswith("rules.table.cells.t1999[3]: unknown term of output 'z' 'o19999'")
+    assert found[1].startswith("rules.list[3999]: unknown term of input 'y' 't20000'")
+    assert "did you mean 't2000'?" not in found[1]  # t2000 does not exist: t0 .. t1999
+
+
 def test_linear_coefficients_must_name_inputs() -> None:
     data = fuzzyrled.load_builtin("sugeno_linear").to_data()
     data["outputs"]["y"]["terms"]["left"]["coefficients"] = {"xx": 1.0}
