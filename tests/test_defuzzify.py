@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import fuzzylite as fl
 import numpy as np
 import pytest
+from oracles import fuzzylite as fl  # tests/ is on sys.path under pytest
+from oracles import requires_fuzzylite
 
 from fuzzyrled.defuzzify import (
     INTEGRAL_DEFUZZIFIERS,
@@ -26,29 +27,38 @@ from fuzzyrled.terms import Trapezoid, Triangle
 
 pytestmark = pytest.mark.filterwarnings("error")
 
-FL_INTEGRAL: dict[str, Any] = {
-    "centroid": fl.Centroid,
-    "bisector": fl.Bisector,
-    "mom": fl.MeanOfMaximum,
-    "som": fl.SmallestOfMaximum,
-    "lom": fl.LargestOfMaximum,
-}
+FL_INTEGRAL: dict[str, Any] = (
+    {
+        "centroid": fl.Centroid,
+        "bisector": fl.Bisector,
+        "mom": fl.MeanOfMaximum,
+        "som": fl.SmallestOfMaximum,
+        "lom": fl.LargestOfMaximum,
+    }
+    if fl is not None
+    else {}
+)
+FL_WEIGHTED: dict[str, Any] = (
+    {"weighted_average": fl.WeightedAverage, "weighted_sum": fl.WeightedSum}
+    if fl is not None
+    else {}
+)
 
 
-class _Sampled(fl.Term):  # type: ignore[misc]
+def _sampled(mu: np.ndarray) -> Any:
     """A fuzzylite term whose membership is a fixed (N, R) matrix: the aggregate we sampled."""
+    assert fl is not None
 
-    def __init__(self, mu: np.ndarray) -> None:
-        super().__init__("sampled")
-        self.mu = mu
+    class Sampled(fl.Term):  # type: ignore[misc]
+        def membership(self, x: Any) -> Any:
+            return mu
 
-    def membership(self, x: Any) -> Any:
-        return self.mu
+    return Sampled("sampled")
 
 
 def _fuzzylite_integral(name: str, lo: float, hi: float, mu: np.ndarray) -> np.ndarray:
     with np.errstate(all="ignore"):
-        out = FL_INTEGRAL[name](mu.shape[-1]).defuzzify(_Sampled(mu), lo, hi)
+        out = FL_INTEGRAL[name](mu.shape[-1]).defuzzify(_sampled(mu), lo, hi)
     return np.atleast_1d(out)
 
 
@@ -57,6 +67,7 @@ def test_registries_have_the_documented_names() -> None:
     assert list(WEIGHTED_DEFUZZIFIERS) == ["weighted_average", "weighted_sum"]
 
 
+@requires_fuzzylite
 def test_universe_is_the_midpoints_pyfuzzylite_samples() -> None:
     np.testing.assert_array_equal(universe(0.0, 1.0, 4), [0.125, 0.375, 0.625, 0.875])
     np.testing.assert_array_equal(universe(-2.8, 2.8, 1000), fl.Op.midpoints(-2.8, 2.8, 1000))
@@ -151,6 +162,7 @@ def _random_aggregates(rng: np.random.Generator, n: int, res: int) -> np.ndarray
     return np.concatenate([smooth, quantised, np.zeros((2, res))])
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("name", list(INTEGRAL_DEFUZZIFIERS))
 def test_integral_defuzzifier_agrees_with_pyfuzzylite_on_random_aggregates(name: str) -> None:
     rng = np.random.default_rng(0)
@@ -160,6 +172,7 @@ def test_integral_defuzzifier_agrees_with_pyfuzzylite_on_random_aggregates(name:
     np.testing.assert_allclose(ours, _fuzzylite_integral(name, lo, hi, mu), rtol=1e-12, atol=1e-12)
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("name", list(INTEGRAL_DEFUZZIFIERS))
 def test_integral_defuzzifier_agrees_with_pyfuzzylite_on_mamdani_aggregates(name: str) -> None:
     # max-min aggregate of three triangles with random activation degrees, built both ways
@@ -198,10 +211,10 @@ def _fuzzylite_weighted(kind: Any, w: np.ndarray, z: np.ndarray) -> float:
         return float(kind().defuzzify(fl.Aggregated("F", terms=activated)))
 
 
-@pytest.mark.parametrize(
-    ("name", "kind"), [("weighted_average", fl.WeightedAverage), ("weighted_sum", fl.WeightedSum)]
-)
-def test_weighted_defuzzifier_agrees_with_pyfuzzylite(name: str, kind: Any) -> None:
+@requires_fuzzylite
+@pytest.mark.parametrize("name", list(WEIGHTED_DEFUZZIFIERS))
+def test_weighted_defuzzifier_agrees_with_pyfuzzylite(name: str) -> None:
+    kind = FL_WEIGHTED[name]
     rng = np.random.default_rng(0)
     w = rng.uniform(0, 1, (25, 6)) * (rng.uniform(0, 1, (25, 6)) < 0.6)
     w[0] = 0.0

@@ -7,12 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_fll import (  # tests/ is on sys.path under pytest
-    broken_files,
-    check_broken_file,
-    example_engines,
-    requires_fuzzylite,
-)
+from oracles import example_engines, requires_fuzzylite
+from test_fll import broken_files, check_broken_file  # tests/ is on sys.path under pytest
 
 import fuzzyrled
 from fuzzyrled.errors import RulesetError

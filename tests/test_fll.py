@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from oracles import example_engines, requires_fuzzylite  # tests/ is on sys.path under pytest
+from oracles import fuzzylite as fl
 from typer.testing import CliRunner
 
 import fuzzyrled
@@ -18,16 +20,6 @@ from fuzzyrled.io import fld, fll
 from fuzzyrled.io import yaml as fyaml
 from fuzzyrled.io.foreign import ConversionWarning, canonical
 from fuzzyrled.model import Ruleset
-
-try:  # pyfuzzylite is the oracle, and its wheel ships the example engines
-    import fuzzylite as fl
-except ModuleNotFoundError:
-    fl = None
-
-requires_fuzzylite = pytest.mark.skipif(
-    fl is None, reason="needs pyfuzzylite (the oracle and its example engines)"
-)
-"""Marks the tests that need pyfuzzylite; the tests of our own readers and writers run without."""
 
 EXAMPLES = Path(fl.__file__).parent / "examples" if fl is not None else Path("no-fuzzylite")
 BUILTINS = fuzzyrled.builtin_names()
@@ -264,11 +256,6 @@ def test_pyfuzzylite_reads_our_fll_with_the_same_meaning(name: str) -> None:
     theirs = _fuzzylite_eval(fll.dumps(rs), inputs)
     for k, out in enumerate(rs.outputs):
         np.testing.assert_allclose(ours[out], theirs[:, k], rtol=0, atol=1e-12)
-
-
-def example_engines() -> list[Path]:
-    """pyfuzzylite's example engines (``.fll`` beside ``.fld``); none without pyfuzzylite."""
-    return sorted(EXAMPLES.rglob("*.fll")) if fl is not None else []
 
 
 EXAMPLE_FILES = example_engines()

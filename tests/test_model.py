@@ -95,7 +95,9 @@ def test_a_name_with_a_trailing_line_break_is_rejected() -> None:
 
 def large_ruleset_data(terms: int, rules: int) -> dict[str, Any]:
     """Two inputs and an output of ``terms`` terms, a table of 4 columns, ``rules`` sentences."""
-    triangles = {f"t{i}": {"type": "triangle", "a": i - 1, "b": i, "c": i + 1} for i in range(terms)}
+    triangles = {
+        f"t{i}": {"type": "triangle", "a": i - 1, "b": i, "c": i + 1} for i in range(terms)
+    }
     sentences = [
         f"if x is t{k % terms} and y is t{(7 * k) % terms} then z is o{(3 * k) % terms}"
         for k in range(rules)

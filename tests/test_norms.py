@@ -4,45 +4,54 @@ from __future__ import annotations
 
 from typing import Any
 
-import fuzzylite as fl
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from oracles import fuzzylite as fl  # tests/ is on sys.path under pytest
+from oracles import requires_fuzzylite
 
 from fuzzyrled.norms import HEDGES, SNORMS, TNORMS, reduce_snorm, reduce_tnorm
 
 pytestmark = pytest.mark.filterwarnings("error")
 
-FL_TNORMS: dict[str, Any] = {
-    "min": fl.Minimum(),
-    "product": fl.AlgebraicProduct(),
-    "bounded_difference": fl.BoundedDifference(),
-    "drastic_product": fl.DrasticProduct(),
-    "einstein_product": fl.EinsteinProduct(),
-    "hamacher_product": fl.HamacherProduct(),
-    "nilpotent_min": fl.NilpotentMinimum(),
+# our names -> pyfuzzylite class names (the list of names holds without pyfuzzylite)
+FL_TNORMS: dict[str, str] = {
+    "min": "Minimum",
+    "product": "AlgebraicProduct",
+    "bounded_difference": "BoundedDifference",
+    "drastic_product": "DrasticProduct",
+    "einstein_product": "EinsteinProduct",
+    "hamacher_product": "HamacherProduct",
+    "nilpotent_min": "NilpotentMinimum",
 }
-FL_SNORMS: dict[str, Any] = {
-    "max": fl.Maximum(),
-    "probabilistic_sum": fl.AlgebraicSum(),
-    "bounded_sum": fl.BoundedSum(),
-    "drastic_sum": fl.DrasticSum(),
-    "einstein_sum": fl.EinsteinSum(),
-    "hamacher_sum": fl.HamacherSum(),
-    "nilpotent_max": fl.NilpotentMaximum(),
-    "normalized_sum": fl.NormalizedSum(),
-    "unbounded_sum": fl.UnboundedSum(),
+FL_SNORMS: dict[str, str] = {
+    "max": "Maximum",
+    "probabilistic_sum": "AlgebraicSum",
+    "bounded_sum": "BoundedSum",
+    "drastic_sum": "DrasticSum",
+    "einstein_sum": "EinsteinSum",
+    "hamacher_sum": "HamacherSum",
+    "nilpotent_max": "NilpotentMaximum",
+    "normalized_sum": "NormalizedSum",
+    "unbounded_sum": "UnboundedSum",
 }
-FL_HEDGES: dict[str, Any] = {
-    "not": fl.Not(),
-    "very": fl.Very(),
-    "somewhat": fl.Somewhat(),
-    "extremely": fl.Extremely(),
-    "seldom": fl.Seldom(),
-    "any": fl.Any(),
+FL_HEDGES: dict[str, str] = {
+    "not": "Not",
+    "very": "Very",
+    "somewhat": "Somewhat",
+    "extremely": "Extremely",
+    "seldom": "Seldom",
+    "any": "Any",
 }
+
+
+def theirs(table: dict[str, str], name: str) -> Any:
+    """pyfuzzylite's object for one of our names."""
+    return getattr(fl, table[name])()
+
+
 PROPER_SNORMS = [n for n in SNORMS if n != "unbounded_sum"]  # S(a, 1) = 1 fails for a + b
 
 # degrees in [0, 1] with the edge values 0, 1/2 and 1 drawn often
@@ -125,13 +134,14 @@ def test_tnorms_lie_below_min_below_max_below_snorms(
 # ----------------------------------------------------------------------------- fuzzylite
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("name", list(TNORMS) + list(SNORMS))
 def test_norm_agrees_with_pyfuzzylite_on_random_arrays(name: str) -> None:
     a, b = _random_degrees((2, 500))
     ours = {**TNORMS, **SNORMS}[name]
-    theirs = {**FL_TNORMS, **FL_SNORMS}[name]
+    their = theirs({**FL_TNORMS, **FL_SNORMS}, name)
     with np.errstate(all="ignore"):
-        expected = theirs.compute(a, b)
+        expected = their.compute(a, b)
     np.testing.assert_allclose(ours(a, b), expected, rtol=1e-15, atol=0)
 
 
@@ -186,19 +196,21 @@ def _fuzzylite_fold(norm: Any, values: np.ndarray, start: float | None) -> np.nd
     return acc
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("name", list(TNORMS))
 def test_reduce_tnorm_folds_like_pyfuzzylite(name: str) -> None:
     values = _random_degrees((40, 5))
     with np.errstate(all="ignore"):
-        expected = _fuzzylite_fold(FL_TNORMS[name], values, None)
+        expected = _fuzzylite_fold(theirs(FL_TNORMS, name), values, None)
     np.testing.assert_allclose(reduce_tnorm(name, values), expected, rtol=1e-14, atol=1e-300)
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("name", list(SNORMS))
 def test_reduce_snorm_folds_like_pyfuzzylite_aggregation(name: str) -> None:
     values = _random_degrees((40, 5))
     with np.errstate(all="ignore"):
-        expected = _fuzzylite_fold(FL_SNORMS[name], values, 0.0)
+        expected = _fuzzylite_fold(theirs(FL_SNORMS, name), values, 0.0)
     np.testing.assert_allclose(reduce_snorm(name, values), expected, rtol=1e-14, atol=1e-300)
 
 
@@ -245,10 +257,11 @@ def test_hedge_matches_hand_values(name: str, x: list[float], expected: list[flo
     np.testing.assert_allclose(HEDGES[name](np.array(x)), expected, rtol=1e-15)
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("name", list(HEDGES))
 def test_hedge_agrees_with_pyfuzzylite_and_keeps_shape(name: str) -> None:
     x = _random_degrees((7, 30))
     out = HEDGES[name](x)
     assert out.shape == x.shape
-    np.testing.assert_allclose(out, FL_HEDGES[name].hedge(x), rtol=1e-15)
+    np.testing.assert_allclose(out, theirs(FL_HEDGES, name).hedge(x), rtol=1e-15)
     assert np.isnan(HEDGES[name](np.array([np.nan]))).all()

@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import fuzzylite as fl
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from oracles import fuzzylite as fl  # tests/ is on sys.path under pytest
+from oracles import requires_fuzzylite
 from pydantic import TypeAdapter, ValidationError
 
 from fuzzyrled.errors import InputError
@@ -283,6 +284,7 @@ def _fuzzylite(term: MembershipTerm) -> Any:
     return fl.Discrete("t", np.array(term.points, dtype=float), h)
 
 
+@requires_fuzzylite
 @settings(max_examples=200, deadline=None)
 @given(term=membership_terms, x=xs_arrays)
 def test_membership_agrees_with_pyfuzzylite(term: MembershipTerm, x: list[float]) -> None:
@@ -292,6 +294,7 @@ def test_membership_agrees_with_pyfuzzylite(term: MembershipTerm, x: list[float]
     np.testing.assert_allclose(term.membership(probe), expected, rtol=1e-12, atol=1e-300)
 
 
+@requires_fuzzylite
 def test_constant_and_linear_agree_with_pyfuzzylite() -> None:
     rng = np.random.default_rng(0)
     d, e = rng.uniform(-5, 5, (2, 50))
