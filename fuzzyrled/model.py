@@ -3,8 +3,8 @@
 A :class:`Ruleset` is a frozen pydantic model. Building one (from YAML, from the Python DSL or from
 a foreign format) validates it completely: parameter checks come from pydantic (each term family
 checks its own numbers), name checks (unknown terms and variables in rules, table shape, Sugeno
-versus Mamdani outputs) from :func:`semantic_issues`, which reports every problem at once as a
-:class:`~fuzzyrled.errors.RulesetError` whose issues carry field paths.
+versus Mamdani outputs) from :func:`fuzzyrled.model_checks.semantic_issues`, which reports every
+problem at once as a :class:`~fuzzyrled.errors.RulesetError` whose issues carry field paths.
 
 The YAML form, field by field, is described in the README ("The ruleset format") and, for
 editors, by the JSON Schema of this model (``Ruleset.model_json_schema()``).

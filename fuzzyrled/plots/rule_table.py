@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
 from fuzzyrled.plots.style import axis_label, level_norm, new_figure
 
@@ -90,11 +91,7 @@ def plot_rule_table(ruleset: Ruleset, *, ax: Axes | None = None) -> Axes:
     columns = list(table.column_terms or ruleset.inputs[table.columns].term_names)
     out = ruleset.outputs[table.output]
     levels = output_levels(out)
-    grid = np.full((len(rows), len(columns)), np.nan)
-    for i, row in enumerate(rows):
-        for j, cell in enumerate(table.cells[row]):
-            if cell in levels:
-                grid[i, j] = levels[cell]
+    grid = _level_grid(table.cells, levels, len(columns))
     if ax is None:
         ax = new_figure(0.9 * len(columns) + 2.8, 0.6 * len(rows) + 1.6).add_subplot()
     cmap, norm = level_norm(*out.range, list(levels.values()))
@@ -102,35 +99,14 @@ def plot_rule_table(ruleset: Ruleset, *, ax: Axes | None = None) -> Axes:
     image = ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, norm=norm, aspect="auto")
     for i, row in enumerate(rows):
         for j, cell in enumerate(table.cells[row]):
-            empty = cell is None or cell not in levels
+            empty = cell is None or cell not in levels or math.isnan(grid[i, j])
             text = "~" if cell is None or cell in ("", "-") else cell
-            color = (
-                "0.6" if empty or math.isnan(grid[i, j]) else _text_color(cmap(norm(grid[i, j])))
-            )
-            ax.text(
-                j,
-                i,
-                text,
-                ha="center",
-                va="center",
-                color=color,
-                fontsize=10,
-                fontweight="bold",
-                gid=f"cell {row} {j}",
-            )
-    ax.set_xticks(range(len(columns)), columns)
-    ax.set_yticks(range(len(rows)), rows)
-    ax.xaxis.tick_top()
-    ax.xaxis.set_label_position("top")
+            color = "0.6" if empty else _text_color(cmap(norm(grid[i, j])))
+            ax.text(j, i, text, ha="center", va="center", color=color, fontsize=10,
+                    fontweight="bold", gid=f"cell {row} {j}")  # fmt: skip
+    _grid_axes(ax, columns, rows)
     ax.set_xlabel(axis_label(table.columns, ruleset.inputs[table.columns].units))
     ax.set_ylabel(axis_label(table.rows, ruleset.inputs[table.rows].units))
-    ax.set_xticks(np.arange(len(columns) + 1) - 0.5, minor=True)
-    ax.set_yticks(np.arange(len(rows) + 1) - 0.5, minor=True)
-    ax.grid(which="minor", color="white", lw=2)
-    ax.tick_params(which="minor", length=0)
-    ax.tick_params(which="major", length=0)
-    for spine in ax.spines.values():
-        spine.set_visible(False)
     bar = ax.figure.colorbar(image, ax=ax, shrink=0.95, pad=0.03)
     named = sorted((v, k) for k, v in levels.items() if math.isfinite(v))
     bar.set_ticks([v for v, _ in named], labels=[f"{k} ({v:g})" for v, k in named])
@@ -140,3 +116,30 @@ def plot_rule_table(ruleset: Ruleset, *, ax: Axes | None = None) -> Axes:
         f"{ruleset.name}: {table.output} by {table.rows} × {table.columns}", fontsize=10, pad=8
     )
     return ax
+
+
+def _level_grid(
+    cells: Mapping[str, Sequence[str | None]], levels: Mapping[str, float], n_columns: int
+) -> FloatArray:
+    """Output level of each cell, shape (rows, columns); NaN where no rule or no level."""
+    grid = np.full((len(cells), n_columns), np.nan)
+    for i, row in enumerate(cells.values()):
+        for j, cell in enumerate(row):
+            if cell is not None and cell in levels:
+                grid[i, j] = levels[cell]
+    return grid
+
+
+def _grid_axes(ax: Axes, columns: Sequence[str], rows: Sequence[str]) -> None:
+    """Term names as ticks (columns on top), white lines between the cells, no frame."""
+    ax.set_xticks(range(len(columns)), columns)
+    ax.set_yticks(range(len(rows)), rows)
+    ax.xaxis.tick_top()
+    ax.xaxis.set_label_position("top")
+    ax.set_xticks(np.arange(len(columns) + 1) - 0.5, minor=True)
+    ax.set_yticks(np.arange(len(rows) + 1) - 0.5, minor=True)
+    ax.grid(which="minor", color="white", lw=2)
+    ax.tick_params(which="minor", length=0)
+    ax.tick_params(which="major", length=0)
+    for spine in ax.spines.values():
+        spine.set_visible(False)
