@@ -111,6 +111,12 @@ def measure(terms: int, rules: int, repeat: int) -> dict[str, Any]:
     }
 
 
+def _where(package: Path) -> str:
+    """The measured package: ``fuzzyrled`` of this checkout, else the installed one's path."""
+    root = HERE.parent
+    return str(package.relative_to(root)) if package.is_relative_to(root) else str(package)
+
+
 def main() -> None:
     """Measure, print, write the JSON report."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -123,7 +129,7 @@ def main() -> None:
     full = measure(args.terms, args.rules, args.repeat)
     report = {
         "python": sys.version.split()[0],
-        "fuzzyrled": str(Path(fuzzyrled.__file__).parent),
+        "fuzzyrled": _where(Path(fuzzyrled.__file__).parent),
         "machine": platform.machine(),
         "repeat": args.repeat,
         "half": half,
