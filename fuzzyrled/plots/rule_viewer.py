@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import math
 import textwrap
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fuzzyrled._types import FloatArray
+from fuzzyrled._types import FloatArray, IntArray
 from fuzzyrled.errors import InputError
 from fuzzyrled.plots.style import FIRE, MARK, RESOLUTION, axis_label, new_figure
 
@@ -122,9 +122,7 @@ def plot_rules(
 
     values = _point(ctl, point)
     aggregates = ctl.aggregate(values)
-    strengths = ctl.firing_strengths(values)[0]
-    fired = np.flatnonzero(strengths > 0.0)
-    shown = np.sort(fired[np.argsort(-strengths[fired], kind="stable")[: max(int(max_rules), 1)]])
+    fired, shown = _rules_to_show(ctl.firing_strengths(values)[0], max_rules)
     rs = ctl.ruleset
     n_cols = len(ctl.inputs) + len(ctl.outputs)
     n_rows = len(shown) + 1
@@ -134,22 +132,8 @@ def plot_rules(
     if isinstance(engine, ConstrainedLayoutEngine):
         engine.set(h_pad=0.12, hspace=0.08)
     axes = fig.subplots(n_rows, n_cols, squeeze=False, sharex="col", sharey=True)
-    rules = [s.rule for s in rs.parsed_rules]
     for row, r in enumerate(shown):
-        for col, name in enumerate(ctl.inputs):
-            _antecedent_panel(axes[row, col], rs, rules[r].antecedent, name, values[name])
-        for k, name in enumerate(ctl.outputs):
-            _consequent_panel(axes[row, len(ctl.inputs) + k], rs, aggregates[name], name, int(r))
-        axes[row, 0].set_ylabel(f"rule {r + 1}", rotation=0, ha="right", va="center")
-        axes[row, 0].text(
-            0.0,
-            1.04,
-            textwrap.shorten(ctl.rule_texts[r], 110),
-            fontsize=7.5,
-            transform=axes[row, 0].transAxes,
-            color="0.25",
-            in_layout=False,
-        )
+        _rule_row(axes[row], ctl, int(r), values, aggregates)
     for col, name in enumerate(ctl.inputs):
         axes[-1, col].set_axis_off()
         last = axes[max(len(shown) - 1, 0), col]
@@ -174,6 +158,39 @@ def plot_rules(
         axes[-1, 1].text(0.5, 0.5, "no rule fired", ha="center", transform=axes[-1, 1].transAxes)
     fig.suptitle(_viewer_title(ctl, values, aggregates, len(fired) - len(shown)), fontsize=10)
     return fig
+
+
+def _rules_to_show(strengths: FloatArray, max_rules: int) -> tuple[IntArray, IntArray]:
+    """The fired rules, and the at most ``max_rules`` strongest of them in rule order."""
+    fired = np.flatnonzero(strengths > 0.0)
+    strongest = np.argsort(-strengths[fired], kind="stable")[: max(int(max_rules), 1)]
+    return fired, np.sort(fired[strongest])
+
+
+def _rule_row(
+    axes: Sequence[Axes],
+    ctl: Controller,
+    r: int,
+    values: Mapping[str, float],
+    aggregates: Mapping[str, Aggregate],
+) -> None:
+    """One rule: its antecedent on each input, its consequent on each output, its sentence."""
+    rs = ctl.ruleset
+    antecedent = rs.parsed_rules[r].rule.antecedent
+    for col, name in enumerate(ctl.inputs):
+        _antecedent_panel(axes[col], rs, antecedent, name, values[name])
+    for k, name in enumerate(ctl.outputs):
+        _consequent_panel(axes[len(ctl.inputs) + k], rs, aggregates[name], name, r)
+    axes[0].set_ylabel(f"rule {r + 1}", rotation=0, ha="right", va="center")
+    axes[0].text(
+        0.0,
+        1.04,
+        textwrap.shorten(ctl.rule_texts[r], 110),
+        fontsize=7.5,
+        transform=axes[0].transAxes,
+        color="0.25",
+        in_layout=False,
+    )
 
 
 def _viewer_title(
