@@ -99,38 +99,12 @@ def plot_variable(
             formulas.append(_linear_text(tname, term))
             continue
         if isinstance(term, Constant):
-            ax.vlines(term.value, 0.0, 1.0, color=color, lw=2.0)
-            ax.plot([term.value], [1.0], "o", color=color, ms=6)
-            px, py = term.value, 1.0
             lo, hi = min(lo, term.value), max(hi, term.value)
-        else:
-            ys = term.membership(xs)
-            ax.plot(xs, ys, color=color, lw=1.8)
-            ax.fill_between(xs, ys, color=color, alpha=0.12, lw=0)
-            px, py = _peak(xs, ys)
-        ax.annotate(
-            tname,
-            (px, py),
-            xytext=(0, 3),
-            textcoords="offset points",
-            ha="center",
-            va="bottom",
-            color=color,
-            fontweight="bold",
-            fontsize=9,
-        )
+        _draw_term(ax, tname, term, xs, color)
     if formulas:
-        ax.text(
-            0.01,
-            0.97,
-            "\n".join(formulas),
-            transform=ax.transAxes,
-            va="top",
-            ha="left",
-            fontsize=8,
-            family="monospace",
-            bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"},
-        )
+        ax.text(0.01, 0.97, "\n".join(formulas), transform=ax.transAxes, va="top", ha="left",
+                fontsize=8, family="monospace",
+                bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"})  # fmt: skip
     ax.set_xlim(lo - margin, hi + margin)
     ax.set_ylim(0.0, 1.18)
     ax.set_yticks([0.0, 0.5, 1.0])
@@ -141,6 +115,23 @@ def plot_variable(
         ax.set_title(textwrap.shorten(var.description, 90), fontsize=9, loc="left")
     ax.grid(True, axis="y", color="0.85", lw=0.6)
     return ax
+
+
+def _draw_term(ax: Axes, name: str, term: Any, xs: FloatArray, color: Any) -> None:
+    """Draw one term: a constant as a stem, a membership term as a curve; its name at its peak."""
+    from fuzzyrled.terms import Constant
+
+    if isinstance(term, Constant):
+        ax.vlines(term.value, 0.0, 1.0, color=color, lw=2.0)
+        ax.plot([term.value], [1.0], "o", color=color, ms=6)
+        px, py = term.value, 1.0
+    else:
+        ys = term.membership(xs)
+        ax.plot(xs, ys, color=color, lw=1.8)
+        ax.fill_between(xs, ys, color=color, alpha=0.12, lw=0)
+        px, py = _peak(xs, ys)
+    ax.annotate(name, (px, py), xytext=(0, 3), textcoords="offset points", ha="center",
+                va="bottom", color=color, fontweight="bold", fontsize=9)  # fmt: skip
 
 
 def plot_variables(
