@@ -3,8 +3,8 @@
 A :class:`Ruleset` is a frozen pydantic model. Building one (from YAML, from the Python DSL or from
 a foreign format) validates it completely: parameter checks come from pydantic (each term family
 checks its own numbers), name checks (unknown terms and variables in rules, table shape, Sugeno
-versus Mamdani outputs) from :func:`semantic_issues`, which reports every problem at once as a
-:class:`~fuzzyrled.errors.RulesetError` whose issues carry field paths.
+versus Mamdani outputs) from :func:`fuzzyrled.model_checks.semantic_issues`, which reports every
+problem at once as a :class:`~fuzzyrled.errors.RulesetError` whose issues carry field paths.
 
 The YAML form, field by field, is described in the README ("The ruleset format") and, for
 editors, by the JSON Schema of this model (``Ruleset.model_json_schema()``).
@@ -35,13 +35,15 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
 from fuzzyrled.errors import Path, RulesetError
+from fuzzyrled.model_checks import NO_RULE, RulesetParts, semantic_issues
 from fuzzyrled.norms import SNormName, TNormName
-from fuzzyrled.rules import And, Assignment, Proposition, Rule, parse_rule
+from fuzzyrled.rule_parser import parse_rule
+from fuzzyrled.rules import And, Assignment, Proposition, Rule
 from fuzzyrled.terms import Term
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
-NO_RULE = ("~", "-", "")
-"""Cell values of a rule table that mean "no rule here" (besides YAML null)."""
+"""What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
+the keywords and hedges of the rule language, :data:`fuzzyrled.rules.RESERVED`)."""
 
 WEIGHTED = tuple(WEIGHTED_DEFUZZIFIERS)
 INTEGRAL = tuple(INTEGRAL_DEFUZZIFIERS)
@@ -52,35 +54,6 @@ not when its class is defined; validating a :class:`Ruleset` builds one validato
 tree instead of one per model class, which keeps ``fuzzyrled validate`` quick to start. (For the
 same reason the model modules do not use ``from __future__ import annotations``: pydantic would
 evaluate every field annotation again from its string when a class is defined.)"""
-
-
-def _check_name(name: str) -> str | None:
-    if NAME_PATTERN.match(name) is None:
-        return (
-            "expected a name of letters, digits, '_' or '.', not starting with a digit, "
-            f"got {name!r}"
-        )
-    if name.lower() in RESERVED:
-        return f"{name!r} is a keyword of the rule language and cannot be a name"
-    return None
-
-
-RESERVED = frozenset(
-    {
-        "if",
-        "then",
-        "and",
-        "or",
-        "is",
-        "with",
-        "not",
-        "very",
-        "somewhat",
-        "extremely",
-        "seldom",
-        "any",
-    }
-)
 
 
 class Variable(BaseModel):
@@ -368,9 +341,11 @@ class Ruleset(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> "Ruleset":
-        from fuzzyrled.model_checks import semantic_issues
-
-        issues = list(semantic_issues(self))
+        defuzzifiers = {name: self.output_defuzzifier(name).type for name in self.outputs}
+        parts = RulesetParts(
+            self.inputs, self.outputs, defuzzifiers, self.rules.table, self.rules.sentences
+        )
+        issues = list(semantic_issues(parts))
         if issues:
             raise RulesetError(issues)
         return self

@@ -1,7 +1,11 @@
-"""Textbook formulas, written for clarity (not speed), to test the kernels against.
+"""The tests' independent oracles: pyfuzzylite (when installed) and textbook formulas.
 
-Nothing here imports the code under test's arithmetic: the arm's dynamics come from the point
-Jacobians of its bodies (Spong, Hutchinson & Vidyasagar, *Robot Modeling and Control*, §7.4:
+**pyfuzzylite.** Only the tests that compare with pyfuzzylite (or read the example engines its
+wheel ships) carry :data:`requires_fuzzylite`; every test of our own code runs without it.
+
+**Textbook formulas**, written for clarity (not speed), to test the kernels against. Nothing
+here imports the arithmetic under test: the arm's dynamics come from the point Jacobians of its
+bodies (Spong, Hutchinson & Vidyasagar, *Robot Modeling and Control*, §7.4:
 ``M = Σ m J_vᵀ J_v + I J_ωᵀ J_ω``, ``C`` from the Christoffel symbols of ``M``,
 ``G = Σ m g J_v,yᵀ``), the motors and the controller from DESIGN.md §3 written out per term, the
 distances by dense sampling of the link and the obstacle's boundary. Parameter objects
@@ -11,14 +15,35 @@ distances by dense sampling of the link and the obstacle's boundary. Parameter o
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
+import pytest
 
 from plant.arm import TwoLinkArm
 from plant.motor import Motors
 from plant.obstacles import Disc, Obstacle, Segment
 from plant.robust import NominalModel, RobustGains
+
+fuzzylite: ModuleType | None
+try:
+    import fuzzylite
+except ModuleNotFoundError:
+    fuzzylite = None
+
+requires_fuzzylite = pytest.mark.skipif(
+    fuzzylite is None, reason="needs pyfuzzylite (the oracle and its example engines)"
+)
+
+
+def example_engines() -> list[Path]:
+    """pyfuzzylite's example engines (``.fll`` beside ``.fld``); none without pyfuzzylite."""
+    if fuzzylite is None:
+        return []
+    return sorted((Path(fuzzylite.__file__ or "").parent / "examples").rglob("*.fll"))
+
 
 # ------------------------------------------------------------------------------------ the arm
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from oracles import example_engines, requires_fuzzylite
 from test_fll import broken_files, check_broken_file  # tests/ is on sys.path under pytest
 
 import fuzzyrled
@@ -138,10 +139,10 @@ def test_builtin_rulesets_round_trip_through_fcl(name: str) -> None:
         np.testing.assert_array_equal(again[out], first[out])
 
 
-fl = pytest.importorskip("fuzzylite")
-EXAMPLES = sorted((Path(fl.__file__).parent / "examples").rglob("*.fll"))
+EXAMPLES = example_engines()
 
 
+@requires_fuzzylite
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_conformance_engines_round_trip_through_fcl(path: Path) -> None:
     with warnings.catch_warnings():
