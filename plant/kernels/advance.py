@@ -15,7 +15,7 @@ import numpy as np
 
 from fuzzyrled.jit import kernel
 from plant.kernels.planner import forces
-from plant.kernels.radau import FAILED, FINISHED, RUNNING, collocation, linearise, step
+from plant.kernels.radau import FAILED, FINISHED, RUNNING, collocation, step
 
 BLOCK, END, FAILURE, UNHEALTHY, PLAN = 0, 1, 2, 3, 4
 """Why :func:`advance` returned."""
@@ -41,11 +41,13 @@ def _start_interval(row, held, s, y, work, plan, t_end, tol):
     plan.index += 1
     plan.next = plan.index * plan.period
     s.t_bound = min(plan.next, t_end) if plan.next < t_end - tol else t_end
-    s.has_f = False  # the right-hand side jumped: a fresh start there, as a new solver would
-    s.has_q = False
+    s.has_f = False  # the right-hand side jumped: a fresh start there (the Jacobian is kept: the
+    s.has_q = False  # state is continuous across the jump)
     s.h_old = s.err_old = math.nan
+    if s.h_restart == s.h_restart:  # begin with the step the last restart's transient took
+        s.h = max(s.h_restart, 0.25 * s.h)
+    s.fresh = True
     s.status = RUNNING
-    linearise(row, held, s, y, work)
     return True
 
 

@@ -58,12 +58,15 @@ SOLVER = np.dtype([
     ("t", "f8"), ("t_bound", "f8"), ("h", "f8"), ("h_old", "f8"), ("err_old", "f8"),
     ("inverted_at", "f8"), ("t_old", "f8"), ("has_f", "b1"), ("jac_current", "b1"),
     ("has_q", "b1"), ("rtol", "f8"), ("atol", "f8"), ("newton_tol", "f8"), ("calls", "i8"),
-    ("step", "f8"), ("status", "i8"),
+    ("step", "f8"), ("status", "i8"), ("steps", "i8"), ("rejected", "i8"), ("jacobians", "i8"),
+    ("factorisations", "i8"), ("fresh", "b1"), ("h_restart", "f8"),
 ])  # fmt: skip
 """The solver's scalars: time, end, next and last step sizes, the last error, the step size the
 inverses were made for (NaN: none), the last step's start, flags (f at ``y`` known, Jacobian
 current, a collocation polynomial exists), tolerances, right-hand-side calls (a stacked call
-counts once), the last accepted step and the status (:data:`RUNNING`, ...)."""
+counts once), the last accepted step and the status (:data:`RUNNING`, ...); counts of accepted
+and rejected steps, Jacobians and matrix inversions; whether the solver was just restarted (a
+planner sample) and the size of the first step accepted after the last restart."""
 RUNNING, FINISHED, FAILED = 0, 1, 2
 
 
@@ -75,6 +78,7 @@ def new_solver(t0: float, t_bound: float, rtol: float, atol: float) -> np.ndarra
     s["h_old"] = s["err_old"] = s["inverted_at"] = math.nan
     s["rtol"], s["atol"] = rtol, atol
     s["newton_tol"] = max(10 * np.finfo(float).eps / rtol, min(0.03, rtol**0.5))
+    s["h_restart"] = math.nan
     return st
 
 
@@ -106,6 +110,7 @@ def linearise(row, held, s, y, work):
         for k in range(n):
             work.jac[i, k] = (out[1 + k, i] - out[0, i]) / dy[k]
     s.jac_current = True
+    s.jacobians += 1
     s.inverted_at = math.nan
 
 
@@ -165,6 +170,7 @@ def _matrices(s, work, h):
             cplx[k, m] = (mu_c if k == m else 0.0) - jac[k, m]
     invert(real, work.real_inv)
     invert(cplx, work.complex_inv)
+    s.factorisations += 1
     s.inverted_at = h
 
 
@@ -347,6 +353,7 @@ def step(row, held, s, y, work):
             break
         h *= max(0.2, safety * _factor(s, h, err))
         s.inverted_at = math.nan
+        s.rejected += 1
         rejected = True
     recompute = n_iter > 2 and rate == rate and rate > 1e-3
     factor = min(10.0, safety * _factor(s, h, err))
@@ -359,6 +366,9 @@ def step(row, held, s, y, work):
         for k in range(n):
             work.q[j, k] = z[0, k] * P[0, j] + z[1, k] * P[1, j] + z[2, k] * P[2, j]
     s.has_q = True
+    s.steps += 1
+    if s.fresh:  # the step a restart's transient allowed: where the next restart begins
+        s.h_restart, s.fresh = h, False
     s.t = t + h if h < s.t_bound - t else s.t_bound
     y[:] = y1
     s.step = h
