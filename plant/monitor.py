@@ -1,12 +1,13 @@
-"""Watching a run: recorded samples, per-member statuses and the reasons a run stopped.
+"""Watching a run: its recorded samples, its status and the reason it stopped.
 
 Runs stop early with a status (data, not an exception): ``"goal"`` (both ``|e_i|`` below the
 tolerance and ``‖q̇‖`` below ``goal.speed_tolerance`` for ``goal.settle_time``; with
 ``stop_at_goal: false`` the run goes on and ends ``"goal"`` if it is still settled at the end),
 ``"collision"`` (a clearance ``≤ 0``, with ``stop_on_collision``), ``"diverged"`` (a non-finite
 or absurd state, or a failed solver step; :attr:`plant.results.SimResult.message` says which),
-else ``"timeout"``. The checks run at the recording rate (``output_rate``), so a contact shorter
-than one output period can be missed.
+else ``"timeout"``. :class:`Monitor` takes the samples a block at a time (as the kernels hand
+them over) and decides with array operations, no Python loop per sample. The checks run at the
+recording rate (``output_rate``), so a contact shorter than one output period can be missed.
 """
 
 from __future__ import annotations
@@ -19,154 +20,123 @@ import numpy as np
 from fuzzyrled._types import BoolArray, FloatArray
 from plant.loop import STATE_LIMITS, STATE_NAMES, STATE_UNITS, TIME_TOL
 
-__all__ = ["Monitor", "divergence_reason", "healthy"]
-
 if TYPE_CHECKING:
-    from plant.loop import ClosedLoop
     from plant.scenario import Scenario
-    from plant.sensing import SensorReading
+
+__all__ = ["Monitor", "divergence_reason", "healthy"]
 
 
 class Monitor:
-    """Collects output samples of a batch and decides, per member, when to stop."""
+    """The recorded samples of one run and the decision when it stops.
 
-    def __init__(self, loop: ClosedLoop, scenario: Scenario, batch: int) -> None:
-        self.loop = loop
+    Parameters
+    ----------
+    scenario : Scenario
+        For the goal (angles, tolerances, settle time) and the stop settings.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
         self.goal = scenario.goal
+        self.q_goal = np.asarray(scenario.goal.q, dtype=float)
         self.sim = scenario.simulation
-        self.times: list[float] = []
-        self.states: list[FloatArray] = []
-        self.forces: list[FloatArray] = []
-        self.status = ["running"] * batch
-        self.message = [""] * batch
-        self.stop_index = np.full(batch, -1)
-        self.goal_since = np.full(batch, np.nan)
-        self._active = np.ones(batch, dtype=bool)
+        self.blocks: list[tuple[FloatArray, ...]] = []
+        self.status = "running"
+        self.message = ""
+        self.goal_since = math.nan
+        self.last_time: float | None = None
 
     @property
-    def active(self) -> BoolArray:
-        """Members still running (a fresh array after every change: do not modify it)."""
-        return self._active
+    def running(self) -> bool:
+        """Whether the run goes on."""
+        return self.status == "running"
 
-    def _set(self, b: int, status: str) -> None:
-        self.status[b] = status
-        self._active = np.array([s == "running" for s in self.status])
+    def diverge(self, t: float, reason: str) -> None:
+        """Stop the run as diverged at time ``t`` [s] for ``reason``."""
+        if self.running:
+            self.status = "diverged"
+            self.message = f"diverged at t = {t:.4f} s: {reason}"
 
-    def _stop(self, b: int, status: str, message: str) -> None:
-        self._set(b, status)
-        self.message[b] = message
-        self.stop_index[b] = len(self.times) - 1
+    def observe(
+        self,
+        times: FloatArray,
+        states: FloatArray,
+        forces: FloatArray,
+        d: FloatArray,
+        clearance: FloatArray,
+    ) -> None:
+        """Record a block of output samples up to the first at which the run stops; decide it.
 
-    def diverge(self, b: int, t: float, x: FloatArray | None, reason: str = "") -> None:
-        """Mark member ``b`` diverged at time ``t`` (naming the state that blew up)."""
-        if self.status[b] != "running":
-            return
-        if x is not None:
-            reason = divergence_reason(x) or reason
-        self._set(b, "diverged")
-        self.message[b] = f"diverged at t = {t:.4f} s: {reason}"
-        self.stop_index[b] = len(self.times) - 1
-
-    def observe(self, t: float, x: FloatArray, f_art: FloatArray, reading: SensorReading) -> None:
-        """Record an output sample ``x (B, 8)`` with the force in effect; update statuses.
-
-        ``reading`` is the sensor reading at ``(t, x)``.
+        The block: ``states (K, 8)`` at ``times (K,)``, the forces in effect ``(K, 2)``, the
+        planner's distances ``(K, 2)`` and the clearances ``(K,)``. A non-finite or absurd
+        state stops the run before its sample (diverged); a clearance ``≤ 0`` (with
+        ``stop_on_collision``) or a settled goal (with ``stop_at_goal``) after it.
         """
-        bad = ~healthy(x)
-        for b in np.flatnonzero(bad & self.active):
-            self.diverge(int(b), t, x[b])
-        active = self.active & ~bad
-        if not active.any():
+        if not self.running or len(times) == 0:
             return
-        self.times.append(t)
-        previous = self.states[-1] if self.states else np.where(bad[:, None], 0.0, x)
-        x_rec = np.where(active[:, None], x, previous)
-        self.states.append(x_rec)
-        self.forces.append(np.where(active[:, None], f_art, 0.0))
-        in_goal = self._in_goal(x_rec)
-        self.goal_since = np.where(
-            in_goal, np.where(np.isnan(self.goal_since), t, self.goal_since), np.nan
-        )
-        settled = in_goal & (t - self.goal_since >= self.goal.settle_time - TIME_TOL)
-        for b in np.flatnonzero(active):
-            if reading.collided[b] and self.sim.stop_on_collision:
-                self._stop(
-                    int(b),
-                    "collision",
-                    f"collision at t = {t:.4f} s (clearance {reading.clearance[b]:.4g} m)",
-                )
-            elif settled[b] and self.sim.stop_at_goal:
-                self._stop(
-                    int(b),
-                    "goal",
-                    f"goal reached at t = {self.goal_since[b]:.4f} s, settled at t = {t:.4f} s",
-                )
+        k = len(times)
+        bad = ~healthy(states)
+        with np.errstate(invalid="ignore"):
+            in_goal = self._in_goal(states) & ~bad
+        index = np.arange(k)
+        start = np.maximum.accumulate(np.where(in_goal, -1, index)) + 1
+        first = self.goal_since if not math.isnan(self.goal_since) else times[0]
+        since = np.where(start == 0, first, times[np.minimum(start, k - 1)])
+        since = np.where(in_goal, since, np.nan)
+        settled = in_goal & (times - since >= self.goal.settle_time - TIME_TOL)
+        collided = (clearance <= 0.0) & self.sim.stop_on_collision & ~bad
+        stops = collided | (settled & self.sim.stop_at_goal)
+        events = np.flatnonzero(bad | stops)
+        m = int(events[0]) if events.size else k
+        keep = m + 1 if events.size and not bad[m] else m
+        if keep:
+            self.blocks.append((times[:keep], states[:keep], forces[:keep], d[:keep],
+                                clearance[:keep]))  # fmt: skip
+            self.last_time = float(times[keep - 1])
+            self.goal_since = float(since[keep - 1])
+        if not events.size:
+            return
+        t = float(times[m])
+        if bad[m]:
+            self.diverge(t, divergence_reason(states[m]))
+        elif collided[m]:
+            self.status = "collision"
+            self.message = f"collision at t = {t:.4f} s (clearance {clearance[m]:.4g} m)"
+        else:
+            self.status = "goal"
+            self.message = f"goal reached at t = {self.goal_since:.4f} s, settled at t = {t:.4f} s"
 
     def _in_goal(self, x: FloatArray) -> BoolArray:
-        """Rows of states ``x (..., 8)`` within the goal's angle and speed tolerances."""
-        err = np.abs(x[..., 0:2] - np.asarray(self.loop.q_goal))
+        """Rows of states ``x (K, 8)`` within the goal's angle and speed tolerances."""
+        err = np.abs(x[:, 0:2] - self.q_goal)
         in_goal: BoolArray = np.all(err < self.goal.tolerance, axis=-1) & (
-            np.linalg.norm(x[..., 2:4], axis=-1) < self.goal.speed_tolerance
+            np.hypot(x[:, 2], x[:, 3]) < self.goal.speed_tolerance
         )
         return in_goal
 
-    def observe_quiet(
-        self, times: FloatArray, states: FloatArray, forces: FloatArray, reading: SensorReading
-    ) -> int:
-        """Record the leading samples of a block in which nothing happens; return how many.
+    def finish(self) -> None:
+        """End of the run: a run still going times out (or sits at the goal)."""
+        if not self.running:
+            return
+        t = self.last_time if self.last_time is not None else 0.0
+        settled = not math.isnan(self.goal_since) and (
+            t - self.goal_since >= self.goal.settle_time - TIME_TOL
+        )
+        self.status = "goal" if settled else "timeout"
+        self.message = (
+            f"at the goal at the end (t = {t:.4f} s)" if settled else f"time out at t = {t:.4f} s"
+        )
 
-        ``states (K, B, 8)``, ``forces (K, B, 2)`` and ``reading`` (fields ``(K, B, ...)``) at
-        ``times (K,)``. While every member runs, samples before the first one at which a member
-        diverges, collides (when that stops it) or settles at the goal (when that stops it)
-        change nothing but the records and the goal clocks: they are taken in one go, with the
-        numbers :meth:`observe` gives one by one. The sample where something happens and those
-        after it are left to :meth:`observe`.
-        """
-        if not self._active.all():
-            return 0
-        k_all = times.shape[0]
-        with np.errstate(invalid="ignore"):
-            bad = ~healthy(states)
-            in_goal = self._in_goal(states)
-        index = np.arange(k_all)[:, None]
-        start = np.maximum.accumulate(np.where(in_goal, -1, index), axis=0) + 1
-        first = np.where(np.isnan(self.goal_since), times[0], self.goal_since)
-        since = np.where(start == 0, first, times[np.minimum(start, k_all - 1)])
-        since = np.where(in_goal, since, np.nan)
-        settled = in_goal & (times[:, None] - since >= self.goal.settle_time - TIME_TOL)
-        event = bad.copy()
-        if self.sim.stop_on_collision:
-            event |= reading.collided
-        if self.sim.stop_at_goal:
-            event |= settled
-        hit = np.flatnonzero(event.any(axis=1))
-        m = int(hit[0]) if hit.size else k_all
-        if m:
-            self.times.extend(times[:m].tolist())
-            self.states.extend(states[:m])
-            self.forces.extend(forces[:m])
-            self.goal_since = since[m - 1]
-        return m
-
-    def finish(self, t: float) -> None:
-        """End of the run: members still running time out (or sit at the goal)."""
-        last = len(self.times) - 1
-        for b, status in enumerate(self.status):
-            if status == "running":
-                settled = not np.isnan(self.goal_since[b]) and (
-                    t - self.goal_since[b] >= self.goal.settle_time - TIME_TOL
-                )
-                self._set(b, "goal" if settled else "timeout")
-                self.message[b] = (
-                    f"at the goal at the end (t = {t:.4f} s)"
-                    if settled
-                    else f"time out at t = {t:.4f} s"
-                )
-                self.stop_index[b] = last
+    def recorded(self) -> tuple[FloatArray, ...]:
+        """``(times (K,), states (K, 8), forces (K, 2), d (K, 2), clearance (K,))`` recorded."""
+        if not self.blocks:
+            return (np.zeros(0), np.zeros((0, 8)), np.zeros((0, 2)), np.zeros((0, 2)),
+                    np.zeros(0))  # fmt: skip
+        parts = zip(*self.blocks, strict=True)
+        return tuple(np.ascontiguousarray(np.concatenate(part)) for part in parts)
 
 
 def healthy(x: FloatArray) -> BoolArray:
-    """Rows of ``x (B, 8)`` that are finite and within the absurdity limits."""
+    """Rows of ``x (..., 8)`` that are finite and within the absurdity limits."""
     # NaN and ±inf fail the comparison: finite and within the limits in one test
     ok: BoolArray = np.all(np.abs(x) <= STATE_LIMITS, axis=-1)
     return ok
@@ -184,10 +154,3 @@ def divergence_reason(x: FloatArray, limits: tuple[float, ...] = STATE_LIMITS) -
                 f"{limits[k]:g} {STATE_UNITS[k]}"
             )
     return ""
-
-
-class _Counter:
-    """Right-hand-side evaluations of one run, Jacobian columns included."""
-
-    def __init__(self) -> None:
-        self.calls = 0

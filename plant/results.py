@@ -251,16 +251,10 @@ def assemble(
     from plant.kernels import batch
     from plant.kernels import loop as k_loop
 
-    stop = int(monitor.stop_index[0]) + 1
-    t = np.ascontiguousarray(monitor.times[:stop], dtype=float)
-    x = np.stack([s[0] for s in monitor.states[:stop]]) if stop else np.zeros((0, 8))
-    f = np.stack([s[0] for s in monitor.forces[:stop]]) if stop else np.zeros((0, 2))
-    x, f = np.ascontiguousarray(x), np.ascontiguousarray(f)
+    t, x, f, d, clearance = monitor.recorded()
     k, n_obs = len(t), len(loop.obstacles)
     signals = np.empty((k, 12))  # u, I_d, İ_d, a, η, γ_2 per joint
     k_loop.record(row, x, f, signals)
-    d, nearest, clearance = np.empty((k, 2)), np.empty((k, 2), dtype=np.intp), np.empty(k)
-    k_loop.observe(row, np.full(2, np.nan), t, x, d, nearest, clearance, np.empty((k, 2)))
     per_link = np.empty((k, 2, n_obs))
     batch.clearances(row.sensor, row.obstacles, x, t, per_link)
     lyapunov = np.empty(k)
@@ -280,8 +274,8 @@ def assemble(
         clearance=clearance,
         obstacles=obstacle_positions(loop.obstacles, t).reshape(k, n_obs, 2),
         obstacle_clearance=per_link.min(axis=1) if n_obs else np.zeros((k, 0)),
-        status=monitor.status[0],
-        message=monitor.message[0],
+        status=monitor.status,
+        message=monitor.message,
         scenario_name=scenario.name,
         metrics=_placeholder_metrics(),
     )

@@ -84,7 +84,7 @@ class RowRun:
         self.sim = scenario.simulation
         self.t_end = float(t_end)
         self.x = np.array(x0, dtype=np.float64).reshape(8)
-        self.monitor = Monitor(loop, scenario, batch=1)
+        self.monitor = Monitor(scenario)
         self.python_planner = needs_python_planner(loop)
         self.held = np.full(2, np.nan)
         self.calls = 0
@@ -120,49 +120,27 @@ class RowRun:
     # ------------------------------------------------------------------ recording
 
     def observe(self, times: FloatArray, states: FloatArray, held: FloatArray | None) -> None:
-        """Hand output samples ``states (K, 8)`` at ``times (K,)`` to the monitor in order."""
+        """Hand output samples ``states (K, 8)`` at ``times (K,)`` to the monitor.
+
+        They are sensed in one kernel call; the forces in effect are ``held (K, 2)`` for a
+        sampled planner, else the planner's at each sample.
+        """
         from plant.kernels import loop as k_loop
-        from plant.sensing import SensorReading
 
         k = len(times)
+        times = np.ascontiguousarray(times)
         safe = np.ascontiguousarray(np.where(healthy(states)[..., None], states, 0.0))
         d, force = np.empty((k, 2)), np.empty((k, 2))
         nearest, clearance = np.empty((k, 2), dtype=np.intp), np.empty(k)
-        k_loop.observe(
-            self.row, np.full(2, np.nan), np.ascontiguousarray(times), safe, d, nearest,
-            clearance, force,
-        )  # fmt: skip
+        k_loop.observe(self.row, np.full(2, np.nan), times, safe, d, nearest, clearance, force)
         if held is not None:
-            force = held
-        reading = SensorReading(
-            d=d[:, None], clearance=clearance[:, None], nearest=nearest[:, None],
-            collided=clearance[:, None] <= 0.0,
-        )  # fmt: skip
-        forces, batch = force[:, None], states[:, None]
-        done = 0
-        listed = times.tolist()
-        while done < k:
-            part = SensorReading(
-                d=reading.d[done:], clearance=reading.clearance[done:],
-                nearest=reading.nearest[done:], collided=reading.collided[done:],
-            )  # fmt: skip
-            m = self.monitor.observe_quiet(times[done:], batch[done:], forces[done:], part)
-            if self.progress is not None:
-                for t in listed[done : done + m]:
+            force = np.array(held)
+        before = len(self.monitor.blocks)
+        self.monitor.observe(times, np.array(states), force, d, clearance)
+        if self.progress is not None:
+            for block in self.monitor.blocks[before:]:
+                for t in block[0].tolist():
                     self.progress(t)
-            done += m
-            if done == k:
-                break
-            one = SensorReading(
-                d=reading.d[done], clearance=reading.clearance[done],
-                nearest=reading.nearest[done], collided=reading.collided[done],
-            )  # fmt: skip
-            self.monitor.observe(listed[done], batch[done], forces[done].copy(), one)
-            if self.progress is not None:
-                self.progress(listed[done])
-            done += 1
-            if not self.monitor.active[0]:
-                return
 
     # ------------------------------------------------------------------- the runs
 
@@ -172,7 +150,7 @@ class RowRun:
             self._run_digital()
         else:
             self._run_continuous()
-        self.monitor.finish(self.monitor.times[-1] if self.monitor.times else 0.0)
+        self.monitor.finish()
         return self.monitor
 
     def _run_continuous(self) -> None:
@@ -210,14 +188,12 @@ class RowRun:
             if event == PLAN:
                 held[:] = self._force(t, y)
                 continue
-            if event == FAILURE and self.monitor.active[0]:
-                self.monitor.diverge(
-                    0, t, y.copy(),
-                    f"RADAU5 failed: step size {float(st[0]['step']):.3g} s below round-off",
-                )  # fmt: skip
+            if event == FAILURE:
+                step = float(st[0]["step"])
+                self.monitor.diverge(t, f"RADAU5 failed: step size {step:.3g} s below round-off")
             elif event == UNHEALTHY:
-                self.monitor.diverge(0, t, None, divergence_reason(y, tuple(self.limits)))
-            if event != 0 or not self.monitor.active[0]:  # anything but a full block
+                self.monitor.diverge(t, divergence_reason(y, tuple(self.limits)))
+            if event != 0 or not self.monitor.running:  # anything but a full block
                 break
         self.calls = int(st[0]["calls"])
         self.solver_counts = {k: int(st[0][k]) for k in ("steps", "rejected", "jacobians",
@@ -262,9 +238,9 @@ class RowRun:
             if event == PLAN:
                 held[:] = self.planner_force(float(st[0]["k"]) * ts, x)
                 continue
-            if event == UNHEALTHY and self.monitor.active[0]:
+            if event == UNHEALTHY:
                 t_bad = (float(st[0]["k"]) + 1) * ts
-                self.monitor.diverge(0, t_bad, None, divergence_reason(bad, tuple(self.limits)))
-            if event != 0 or not self.monitor.active[0]:
+                self.monitor.diverge(t_bad, divergence_reason(bad, tuple(self.limits)))
+            if event != 0 or not self.monitor.running:
                 break
         self.calls = int(st[0]["calls"])
