@@ -115,43 +115,59 @@ def linearise(row, held, s, y, work):
 
 
 @kernel
-def invert(a, out):
-    """``out = a⁻¹`` by Gauss-Jordan elimination with partial pivoting (``a`` is overwritten).
+def lu_factor(a, pivots):
+    """LU decomposition of ``a (n, n)`` in place, with partial pivoting (as LAPACK's getrf).
 
-    A singular matrix gives NaN: the Newton iteration then fails and the step is cut.
+    Row ``k`` is swapped with row ``pivots[k]``; real or complex matrices. Returns False for a
+    singular matrix (the Newton iteration then fails and the step is cut).
     """
     n = a.shape[0]
-    out[:, :] = 0.0
-    for k in range(n):
-        out[k, k] = 1.0
     for col in range(n):
         pivot, best = col, abs(a[col, col])
         for r in range(col + 1, n):
             if abs(a[r, col]) > best:
                 pivot, best = r, abs(a[r, col])
+        pivots[col] = pivot
         if not best > 0.0:
-            out[:, :] = math.nan
-            return
+            return False
         if pivot != col:
             for c in range(n):
                 a[col, c], a[pivot, c] = a[pivot, c], a[col, c]
-                out[col, c], out[pivot, c] = out[pivot, c], out[col, c]
         d = a[col, col]
-        for c in range(n):
-            a[col, c] /= d
-            out[col, c] /= d
-        for r in range(n):
-            if r != col:
-                factor = a[r, col]
-                if factor != 0.0:
-                    for c in range(n):
-                        a[r, c] -= factor * a[col, c]
-                        out[r, c] -= factor * out[col, c]
+        for r in range(col + 1, n):
+            a[r, col] /= d
+            factor = a[r, col]
+            if factor != 0.0:
+                for c in range(col + 1, n):
+                    a[r, c] -= factor * a[col, c]
+    return True
+
+
+@kernel
+def lu_solve(lu, pivots, b, out):
+    """``out = a⁻¹ b`` from :func:`lu_factor`'s ``lu`` and ``pivots`` (``b`` is not changed)."""
+    n = lu.shape[0]
+    for k in range(n):
+        out[k] = b[k]
+    for k in range(n):  # the row swaps, in order
+        p = pivots[k]
+        if p != k:
+            out[k], out[p] = out[p], out[k]
+    for r in range(n):  # L y = P b, unit diagonal
+        acc = out[r]
+        for c in range(r):
+            acc -= lu[r, c] * out[c]
+        out[r] = acc
+    for r in range(n - 1, -1, -1):  # U x = y
+        acc = out[r]
+        for c in range(r + 1, n):
+            acc -= lu[r, c] * out[c]
+        out[r] = acc / lu[r, r]
 
 
 @kernel
 def _matrices(s, work, h):
-    """``(μ_r/h − J)⁻¹`` and ``(μ_c/h − J)⁻¹`` for step size ``h``.
+    """LU decompositions of ``μ_r/h − J`` and ``μ_c/h − J`` for step size ``h``.
 
     Kept while ``h`` stays within a relative 1e-9 of the size they were made for: a step cut
     to an interval's end (a planner sample) differs from the last one by rounding only, and the
@@ -159,17 +175,16 @@ def _matrices(s, work, h):
     """
     if abs(s.inverted_at - h) <= 1e-9 * h:
         return
-    jac = work.jac
+    jac, real, cplx = work.jac, work.real_lu, work.complex_lu
     n = jac.shape[0]
-    real = np.empty((n, n))
-    cplx = np.empty((n, n), dtype=np.complex128)
     mu_r, mu_c = MU_REAL / h, MU_COMPLEX / h
     for k in range(n):
         for m in range(n):
             real[k, m] = (mu_r if k == m else 0.0) - jac[k, m]
             cplx[k, m] = (mu_c if k == m else 0.0) - jac[k, m]
-    invert(real, work.real_inv)
-    invert(cplx, work.complex_inv)
+    ok = lu_factor(real, work.real_pivots) and lu_factor(cplx, work.complex_pivots)
+    if not ok:  # singular: NaN solutions make the Newton iteration fail and the step shrink
+        real[:, :] = math.nan
     s.factorisations += 1
     s.inverted_at = h
 
@@ -188,16 +203,6 @@ def _rms(v, scale):
 
 
 @kernel
-def matvec(a, v, out):
-    """``out = a v``, each entry summed left to right."""
-    for i in range(a.shape[0]):
-        acc = 0.0
-        for k in range(a.shape[1]):
-            acc += a[i, k] * v[k]
-        out[i] = acc
-
-
-@kernel
 def _newton(row, held, s, h, y0, z, need_f, work):
     """Simplified Newton iterations on ``z (3, n)``; returns (converged, iterations, rate).
 
@@ -206,20 +211,14 @@ def _newton(row, held, s, h, y0, z, need_f, work):
     """
     n = y0.shape[0]
     t = s.t
-    scale = np.empty(n)
+    sc, times = work.scratch, work.times  # rows 0-15 are this function's
+    scale, states, out, w, dw, f_real = sc[0], sc[1:5], sc[5:9], sc[9:12], sc[12:15], sc[15]
+    f_cplx, d_cplx = work.complex_scratch[0], work.complex_scratch[1]
     for k in range(n):
         scale[k] = s.atol + abs(y0[k]) * s.rtol
-    times = np.empty(4)
     for i in range(3):
         times[i] = t + C[i] * h
     times[3] = t
-    states = np.empty((4, n))
-    out = np.empty((4, n))
-    w = np.empty((3, n))
-    dw = np.empty((3, n))
-    f_real = np.empty(n)
-    f_cplx = np.empty(n, dtype=np.complex128)
-    d_cplx = np.empty(n, dtype=np.complex128)
     mu_r, mu_c = MU_REAL / h, MU_COMPLEX / h
     for i in range(3):
         for k in range(n):
@@ -247,8 +246,8 @@ def _newton(row, held, s, h, y0, z, need_f, work):
             f_real[k] -= mu_r * w[0, k]
             fc = TI_COMPLEX[0] * out[0, k] + TI_COMPLEX[1] * out[1, k] + TI_COMPLEX[2] * out[2, k]
             f_cplx[k] = fc - mu_c * (w[1, k] + 1j * w[2, k])
-        matvec(work.real_inv, f_real, dw[0])
-        matvec(work.complex_inv, f_cplx, d_cplx)
+        lu_solve(work.real_lu, work.real_pivots, f_real, dw[0])
+        lu_solve(work.complex_lu, work.complex_pivots, f_cplx, d_cplx)
         for k in range(n):
             dw[1, k], dw[2, k] = d_cplx[k].real, d_cplx[k].imag
         norm = _rms(dw, scale)
@@ -294,16 +293,10 @@ def step(row, held, s, y, work):
     h = min(s.h, s.t_bound - t)
     need_f = not s.has_f
     rejected = False
-    z = np.empty((3, n))
-    y0 = y.copy()
-    y1 = np.empty(n)
-    g = np.empty(n)
-    error = np.empty((1, n))
-    scale = np.empty(n)
-    ze = np.empty(n)
-    state = np.empty((1, n))
-    f_e = np.empty((1, n))
-    tt = np.empty(1)
+    sc = work.scratch  # rows 16-26 are this function's
+    z, y0, y1, g, error = sc[16:19], sc[19], sc[20], sc[21], sc[22:23]
+    scale, ze, state, f_e, tt = sc[23], sc[24], sc[25:26], sc[26:27], work.times[:1]
+    y0[:] = y
     n_iter = 0
     rate = math.nan
     err = 0.0
@@ -337,7 +330,7 @@ def step(row, held, s, y, work):
             ze[k] = (E[0] * z[0, k] + E[1] * z[1, k] + E[2] * z[2, k]) / h
             g[k] = f[k] + ze[k]
             scale[k] = s.atol + max(abs(y0[k]), abs(y1[k])) * s.rtol
-        matvec(work.real_inv, g, error[0])
+        lu_solve(work.real_lu, work.real_pivots, g, error[0])
         err = _rms(error, scale)
         safety = 0.9 * (2 * MAXITER + 1) / (2 * MAXITER + n_iter)
         if rejected and err > 1.0:
@@ -347,7 +340,7 @@ def step(row, held, s, y, work):
             _call(row, held, s, tt, state, f_e)
             for k in range(n):
                 g[k] = f_e[0, k] + ze[k]
-            matvec(work.real_inv, g, error[0])
+            lu_solve(work.real_lu, work.real_pivots, g, error[0])
             err = _rms(error, scale)
         if err <= 1.0:
             break
