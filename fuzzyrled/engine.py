@@ -1,21 +1,16 @@
-"""Compile a ruleset into plain arrays and evaluate it on batches.
+"""The compiled controller: evaluate a ruleset on batches, by the table path or the reference path.
 
-:func:`compile` turns a validated :class:`~fuzzyrled.model.Ruleset` into a :class:`Controller`:
-rule antecedents become index arrays over a table of propositions, consequents become arrays of
-rule and term indices, Mamdani output terms are sampled once on their universe. Evaluation touches
-only those arrays and is vectorised over the batch: the Python loops run over terms, rule groups
-and output assignments, never over samples (the kernels are in :mod:`fuzzyrled.inference`).
-Inputs are checked once per call (names, finite values, the range policy), cheaply for Python
-floats and for arrays of one shape.
+:func:`compile` turns a validated :class:`~fuzzyrled.model.Ruleset` into a :class:`Controller`
+(the arrays are built by :mod:`fuzzyrled.compiler`). A call checks its inputs once (names,
+finite values, the range policy; cheaply for Python floats and for arrays of one shape) and takes
+one of two paths, for every batch size (a scalar is a batch of one):
 
-A zero-order Takagi–Sugeno rule base whose rules are all un-hedged product conjunctions of one
-term of each of two inputs (the paper's 6 × 5 table) is evaluated in factorised form: with
-membership vectors ``μ_r`` and ``μ_c`` of the two inputs, per-cell weight sums ``W`` and weighted
-consequents ``F``, the weighted average is ``(μ_rᵀ F μ_c) / (μ_rᵀ W μ_c)``: no rule-strength
-matrix at all. The general path computes the same numbers and is used for explanations. A call
-on a few points (a scalar is a batch of one) runs the kernel's few-point form: the same
-operations on Python floats, hence the same bits as that point inside any batch
-(:mod:`fuzzyrled.kernels`).
+- the **table path** (:mod:`fuzzyrled.table`) when the ruleset is a two-input zero-order
+  Takagi–Sugeno table of piecewise-linear terms (the paper's 6 × 5 table): one numba kernel,
+  a cell look-up and a bilinear interpolation per point;
+- the **reference path** (:mod:`fuzzyrled.inference`) otherwise: any terms, operators, hedges,
+  Mamdani; vectorised over the batch. It also gives the explanations (:meth:`Controller.evaluate`,
+  :meth:`Controller.firing_strengths`, :meth:`Controller.aggregate`) for every ruleset.
 
 Outputs are finished one after the other, in declaration order: a formula term of a weighted
 output may read the final value of an output declared before it (fuzzylite's semantics).
@@ -25,50 +20,54 @@ Examples
 >>> import fuzzyrled
 >>> ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
 >>> out = ctl({"d": [-2.8, 0.2], "e": [-2.0, 0.0]})
->>> out["F"].shape
-(2,)
+>>> out["F"].shape, ctl.factorised
+((2,), True)
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
-from fuzzyrled.defuzzify import universe
-from fuzzyrled.errors import InputError, suggest
-from fuzzyrled.factorised import FactorisedRuleset
-from fuzzyrled.inference import (
+from fuzzyrled.compiler import (
     CompiledOutput,
-    OutputKind,
-    Program,
-    Tables,
+    CompiledRules,
+    compile_rules,
+    output_tables,
+    table_ineligibility,
+)
+from fuzzyrled.errors import FuzzyError, InputError, expected_one_of, suggest
+from fuzzyrled.inference import (
     aggregate,
-    bilinear_form,
     consequent_degrees,
     defuzzify,
     finish_output,
     levels,
-    memberships,
     strengths,
 )
 from fuzzyrled.model import InputVariable, Ruleset
-from fuzzyrled.rules import And, Expr, Not, Or, Proposition, simple_conjunction
-from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm
 
-__all__ = ["CHUNK", "Aggregate", "Controller", "Evaluation", "compile"]
+if TYPE_CHECKING:
+    from fuzzyrled.table import Table
+
+__all__ = ["CHUNK", "Aggregate", "Controller", "Evaluation", "NotFactorisedError", "compile"]
 
 CHUNK = 32_768
-"""Rows evaluated at a time: bounds memory (N × rules temporaries) and stays in cache."""
+"""Rows the reference path evaluates at a time: bounds memory (N × rules temporaries)."""
 
 MAMDANI_CHUNK = 131_072
 """Rows × resolution samples of a Mamdani output evaluated at a time (1 MiB per scratch array:
 measured the quickest of 32 Ki .. 1 Mi on the conformance engines)."""
+
+
+class NotFactorisedError(FuzzyError, ValueError):
+    """A table was asked of a controller whose ruleset does not qualify for the table path."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +131,8 @@ class Aggregate:
 class Controller:
     """A compiled ruleset. Call it with a mapping of input names to scalars or arrays.
 
+    Build it with :func:`compile`.
+
     Attributes
     ----------
     ruleset : Ruleset
@@ -153,30 +154,11 @@ class Controller:
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
     rule_texts: tuple[str, ...]
-    _tables: Tables = field(repr=False)
-    _bilinear_inputs: tuple[int, int] | None = field(repr=False)
-    _kernel: FactorisedRuleset | None = field(repr=False, default=None)
-    _clamp: tuple[FloatArray, FloatArray] | None = field(init=False, repr=False)  # (n_in, 1)
-    _strict: tuple[int, ...] = field(init=False, repr=False)
-    _lean: tuple[FactorisedRuleset, int, int] | None = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        # the kernel gives the whole call (clamp, no-fire default / NaN, clip) when lean
-        lean = None
-        if self._bilinear_inputs is not None and self._kernel is not None:
-            if self._kernel.policy_lean:
-                lean = (self._kernel, *self._bilinear_inputs)
-        object.__setattr__(self, "_lean", lean)
-        in_vars = self._tables.in_vars
-        clamped = [v.out_of_range == "clamp" for v in in_vars]
-        bounds = None
-        if any(clamped):  # -inf / inf: the column is left as it is
-            lo = [v.range[0] if c else -math.inf for v, c in zip(in_vars, clamped, strict=True)]
-            hi = [v.range[1] if c else math.inf for v, c in zip(in_vars, clamped, strict=True)]
-            bounds = (np.array(lo, dtype=float)[:, None], np.array(hi, dtype=float)[:, None])
-        object.__setattr__(self, "_clamp", bounds)
-        strict = tuple(i for i, v in enumerate(in_vars) if v.out_of_range == "error")
-        object.__setattr__(self, "_strict", strict)
+    _rules: CompiledRules
+    _tables: tuple[Table, ...] | None  # one per output on the table path, else None
+    _not_factorised: str | None  # why there are no tables
+    _clamp: tuple[FloatArray, FloatArray] | None  # (n_in, 1) bounds, -inf / inf: not clamped
+    _strict: tuple[int, ...]  # inputs whose out_of_range policy is error
 
     @property
     def n_rules(self) -> int:
@@ -185,12 +167,61 @@ class Controller:
 
     @property
     def factorised(self) -> bool:
-        """Whether calls use the factorised two-input fast path."""
-        return self._bilinear_inputs is not None
+        """Whether calls take the table path (see :meth:`table`)."""
+        return self._tables is not None
 
     @property
     def _outs(self) -> tuple[CompiledOutput, ...]:
-        return self._tables.outs
+        return self._rules.outs
+
+    def table(self, output: str, *, row: str | None = None) -> Table:
+        """The table the table path evaluates for ``output``: the record its kernels read.
+
+        For callers that evaluate the controller inside their own numba kernels with
+        :func:`fuzzyrled.table.lookup` (``lookup(table, x_row, x_col) -> (value, fired)``).
+
+        Parameters
+        ----------
+        output : str
+            An output name.
+        row : str, optional
+            The input that is the table's row (the first argument of ``lookup``); the other is
+            the column. By default the ruleset's first input, ``inputs[0]``.
+
+        Returns
+        -------
+        fuzzyrled.table.Table
+
+        Raises
+        ------
+        NotFactorisedError
+            The ruleset does not qualify for the table path (the message says why).
+        fuzzyrled.errors.InputError
+            ``output`` or ``row`` is not a variable of the ruleset.
+
+        Examples
+        --------
+        >>> import fuzzyrled
+        >>> from fuzzyrled.table import lookup
+        >>> ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
+        >>> lookup(ctl.table("F", row="e"), -2.0, -2.5)
+        (0.5, True)
+        """
+        if output not in self.outputs:
+            raise InputError(expected_one_of("output", output, list(self.outputs)))
+        if row is not None and row not in self.inputs:
+            raise InputError(expected_one_of("input", row, list(self.inputs)))
+        if self._tables is None:
+            raise NotFactorisedError(
+                f"ruleset '{self.ruleset.name}' has no table for output '{output}': "
+                f"{self._not_factorised}"
+            )
+        table = self._tables[self.outputs.index(output)]
+        if row is None or row == self.inputs[0]:
+            return table
+        from fuzzyrled.table import transposed
+
+        return transposed(table)
 
     def __call__(
         self,
@@ -230,25 +261,11 @@ class Controller:
         fuzzyrled.errors.NoRuleFiredError
             No rule fired for an output whose policy is ``error``.
         """
-        if self._lean is not None:  # the kernel clamps and applies the no-fire policies itself
-            kernel, r, c = self._lean
-            values = self._values(inputs)
-            if all(isinstance(v, float) and math.isfinite(v) for v in values):  # a scalar call
-                row, col = float(values[r]), float(values[c])  # type: ignore[arg-type]
-                few = kernel.few_outputs([row], [col])
-                return {name: np.array(v) for name, v in zip(self.outputs, few, strict=True)}
-            x, shape = self._checked(values, allow_nan, clamp=True)  # in place: no copies
-            lean = kernel.with_policies(x[r], x[c])
-            return {name: lean[o].reshape(shape) for o, name in enumerate(self.outputs)}
-        x, shape = self._prepare(inputs, allow_nan)
-        if self._bilinear_inputs is None:
+        if self._tables is None:
+            x, shape = self._prepare(inputs, allow_nan)
             return self._general(x, shape, previous, sequence)[0]
-        raw, fired = self._bilinear(x)
-        result = {}
-        for out in self._outs:
-            value = finish_output(out, raw[out.name], fired[out.name], shape, previous, sequence)
-            result[out.name] = value.reshape(shape)
-        return result
+        x, shape = self._prepare(inputs, allow_nan, clamp=False)  # the kernel clamps
+        return self._lookup(self._tables, x, shape, previous, sequence)
 
     def evaluate(
         self,
@@ -258,7 +275,7 @@ class Controller:
         sequence: bool = False,
         allow_nan: bool = False,
     ) -> Evaluation:
-        """Evaluate by the general path and keep the rules' firing strengths.
+        """Evaluate by the reference path and keep the rules' firing strengths.
 
         Parameters and errors as :meth:`__call__`.
         """
@@ -331,12 +348,7 @@ class Controller:
         check, so the message is the same whichever way the values came in. With ``clamp``,
         inputs whose policy is ``clamp`` are clamped to their range.
         """
-        return self._checked(self._values(inputs), allow_nan, clamp=clamp)
-
-    def _checked(
-        self, values: list[ArrayLike], allow_nan: bool, *, clamp: bool
-    ) -> tuple[FloatArray, tuple[int, ...]]:
-        """:meth:`_prepare` after the names are checked: ``values`` in input order."""
+        values = self._values(inputs)
         names = self.inputs
         if all(isinstance(v, float) for v in values):
             x = np.array(values, dtype=np.float64).reshape(len(values), 1)
@@ -345,7 +357,7 @@ class Controller:
         else:
             x, shape = self._matrix(values)
             clean = math.isfinite(np.add.reduce(x, axis=None))  # NaN or inf poisons the sum
-        in_vars = self._tables.in_vars
+        in_vars = self._rules.in_vars
         if not clean:  # find the first problem, input by input (or let NaN through)
             for i, (name, var) in enumerate(zip(names, in_vars, strict=True)):
                 _check_column(name, var, x[i], allow_nan)
@@ -407,15 +419,38 @@ class Controller:
 
     # ---------------------------------------------------------------- evaluation paths
 
+    def _lookup(
+        self,
+        tables: tuple[Table, ...],
+        x: FloatArray,
+        shape: tuple[int, ...],
+        previous: Mapping[str, ArrayLike] | None,
+        sequence: bool,
+    ) -> dict[str, FloatArray]:
+        """The table path: the kernel per output, then ``hold`` / ``error`` where none fired."""
+        from fuzzyrled.table import lookup_batch
+
+        n = x.shape[1]
+        result: dict[str, FloatArray] = {}
+        for out, table in zip(self._outs, tables, strict=True):
+            value = np.empty(n)
+            fired = np.empty(n, dtype=np.bool_)
+            lookup_batch(table, x[0], x[1], value, fired)
+            if table.no_fire_error or (table.no_fire_hold and (previous or sequence)):
+                raw = np.where(fired, value, np.nan)  # the policy's own fill, as the reference's
+                value = finish_output(out, raw, fired, shape, previous, sequence)
+            result[out.name] = value.reshape(shape)
+        return result
+
     def _strengths(self, x: FloatArray) -> FloatArray:
         """Rule strengths, one row per rule: (n_rules, N)."""
         n = x.shape[1]
         if n <= CHUNK:
-            return strengths(self._tables, x)
+            return strengths(self._rules, x)
         out = np.empty((self.n_rules, n))
         for start in range(0, n, CHUNK):
             rows = slice(start, start + CHUNK)
-            out[:, rows] = strengths(self._tables, x[:, rows])
+            out[:, rows] = strengths(self._rules, x[:, rows])
         return out
 
     def _env(self, x: FloatArray) -> dict[str, FloatArray]:
@@ -428,62 +463,43 @@ class Controller:
         previous: Mapping[str, ArrayLike] | None,
         sequence: bool,
     ) -> tuple[dict[str, FloatArray], FloatArray, dict[str, BoolArray]]:
+        """The reference path: outputs, rule strengths (R, N) and per output where it fired."""
         s = self._strengths(x)
         env = self._env(x)
-        n = x.shape[1]
         result: dict[str, FloatArray] = {}
         fired: dict[str, BoolArray] = {}
         for out in self._outs:
-            work = None
-            # a Mamdani output holds rows × resolution temporaries: keep them near 1 MiB
-            step = CHUNK if out.kind != "mamdani" else max(8, MAMDANI_CHUNK // max(out.x.size, 1))
-            if out.kind == "mamdani":  # scratch reused by every chunk
-                size = (min(n, step), out.x.size)
-                work = (np.empty(size), np.empty(size), np.empty(size))
-            if n <= step:
-                value, alive = defuzzify(out, x, s, env, work)
-            else:
-                value = np.empty(n)
-                alive = np.empty(n, dtype=bool)
-                for start in range(0, n, step):
-                    rows = slice(start, start + step)
-                    chunk_env = {k: v[rows] for k, v in env.items()}
-                    value[rows], alive[rows] = defuzzify(
-                        out, x[:, rows], s[:, rows], chunk_env, work
-                    )
+            value, alive = _defuzzify_chunked(out, x, s, env)
             final = finish_output(out, value, alive, shape, previous, sequence)
             env[out.name] = final
             result[out.name], fired[out.name] = final.reshape(shape), alive
         return result, s, fired
 
-    def _bilinear(self, x: FloatArray) -> tuple[dict[str, FloatArray], dict[str, BoolArray]]:
-        assert self._bilinear_inputs is not None  # guarded by the caller
-        r, c = self._bilinear_inputs
-        if self._kernel is not None:  # piecewise-linear terms: cell look-up, no memberships
-            value, alive = self._kernel.evaluate(x[r], x[c])
-            names = self._kernel.outputs
-            return (
-                {name: value[o] for o, name in enumerate(names)},
-                {name: alive[o] for o, name in enumerate(names)},
-            )
-        in_vars = self._tables.in_vars
-        mu_r = memberships(in_vars[r], x[r])
-        mu_c = memberships(in_vars[c], x[c])
-        raw: dict[str, FloatArray] = {}
-        fired: dict[str, BoolArray] = {}
-        for out in self._outs:
-            assert out.bilinear is not None
-            w, f = out.bilinear
-            num = bilinear_form(mu_r, f, mu_c)
-            den = bilinear_form(mu_r, w, mu_c)
-            alive = den > 0.0
-            if out.defuzzifier == "weighted_sum":
-                raw[out.name] = np.where(alive, num, np.nan)
-            else:
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    raw[out.name] = np.where(alive, num / den, np.nan)
-            fired[out.name] = alive
-        return raw, fired
+
+def _defuzzify_chunked(
+    out: CompiledOutput, x: FloatArray, s: FloatArray, env: dict[str, FloatArray]
+) -> tuple[FloatArray, BoolArray]:
+    """:func:`~fuzzyrled.inference.defuzzify` over chunks of rows.
+
+    A Mamdani output's temporaries hold rows × resolution numbers: kept near 1 MiB, in scratch
+    reused by every chunk.
+    """
+    n = x.shape[1]
+    work = None
+    step = CHUNK
+    if out.kind == "mamdani":
+        step = max(8, MAMDANI_CHUNK // max(out.x.size, 1))
+        size = (min(n, step), out.x.size)
+        work = (np.empty(size), np.empty(size), np.empty(size))
+    if n <= step:
+        return defuzzify(out, x, s, env, work)
+    value = np.empty(n)
+    alive = np.empty(n, dtype=bool)
+    for start in range(0, n, step):
+        rows = slice(start, start + step)
+        chunk_env = {k: v[rows] for k, v in env.items()}
+        value[rows], alive[rows] = defuzzify(out, x[:, rows], s[:, rows], chunk_env, work)
+    return value, alive
 
 
 def _check_column(name: str, var: InputVariable, col: FloatArray, allow_nan: bool) -> None:
@@ -507,9 +523,6 @@ def _check_column(name: str, var: InputVariable, col: FloatArray, allow_nan: boo
             )
 
 
-# -------------------------------------------------------------------- compilation
-
-
 def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mirrors the design
     """Compile a ruleset into a :class:`Controller`.
 
@@ -529,207 +542,22 @@ def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mir
     >>> ctl.inputs, ctl.outputs, ctl.n_rules
     (('d', 'e'), ('F',), 30)
     """
-    inputs = tuple(ruleset.inputs)
-    outputs = tuple(ruleset.outputs)
     in_vars = tuple(ruleset.inputs.values())
-    rules = [s.rule for s in ruleset.parsed_rules]
-    props: dict[tuple[int, int, int, tuple[str, ...]], int] = {}
-
-    def prop(p: Proposition) -> int:
-        source, names = (0, inputs) if p.variable in ruleset.inputs else (1, outputs)
-        i = names.index(p.variable)
-        var = ruleset.variable(p.variable)
-        t = -1 if "any" in p.hedges else var.term_names.index(p.term)
-        hedges = tuple(h for h in p.hedges if h != "any")
-        return props.setdefault((source, i, t, hedges), len(props))
-
-    def program(e: Expr) -> Program:
-        if isinstance(e, Proposition):
-            return ("p", prop(e))
-        if isinstance(e, Not):
-            return ("not", program(e.operand))
-        if isinstance(e, And):
-            return ("and", tuple(program(o) for o in e.operands))
-        assert isinstance(e, Or)
-        return ("or", tuple(program(o) for o in e.operands))
-
-    flat: dict[int, list[tuple[int, list[int]]]] = {}
-    others: list[tuple[int, Program]] = []
-    chained: list[tuple[int, Program, tuple[int, ...]]] = []
-    for r, rule in enumerate(rules):
-        prog = program(rule.antecedent)
-        reads = tuple(sorted({k for k in _leaves(prog) if _source(props, k) == 1}))
-        leaves = [prog] if prog[0] == "p" else list(prog[1]) if prog[0] == "and" else []
-        if reads:
-            chained.append((r, prog, reads))
-        elif leaves and all(leaf[0] == "p" for leaf in leaves):
-            flat.setdefault(len(leaves), []).append((r, [leaf[1] for leaf in leaves]))
-        else:
-            others.append((r, prog))
-    groups = tuple(
-        (
-            np.array([r for r, _ in members], dtype=np.intp),
-            np.array([i for _, i in members], dtype=np.intp),
-        )
-        for members in flat.values()
-    )
-    pair = _bilinear_pair(ruleset, rules)
-    outs = tuple(_compile_output(ruleset, name, rules, inputs, pair) for name in outputs)
-    ops = ruleset.operators
-    tables = Tables(
-        in_vars=in_vars,
-        props=tuple(props),
-        groups=groups,
-        others=tuple(others),
-        chained=tuple(chained),
-        weights=np.array([rule.weight for rule in rules], dtype=float),
-        and_=ops.and_,
-        or_=ops.or_,
-        activation=ops.activation,
-        outs=outs,
-    )
+    clamped = [v.out_of_range == "clamp" for v in in_vars]
+    bounds = None
+    if any(clamped):  # -inf / inf: the column is left as it is
+        lo = [v.range[0] if c else -math.inf for v, c in zip(in_vars, clamped, strict=True)]
+        hi = [v.range[1] if c else math.inf for v, c in zip(in_vars, clamped, strict=True)]
+        bounds = (np.array(lo, dtype=float)[:, None], np.array(hi, dtype=float)[:, None])
+    why_not = table_ineligibility(ruleset)
     return Controller(
         ruleset=ruleset,
-        inputs=inputs,
-        outputs=outputs,
-        rule_texts=tuple(rule.text for rule in rules),
-        _tables=tables,
-        _bilinear_inputs=pair,
-        _kernel=FactorisedRuleset.from_ruleset(ruleset) if pair is not None else None,
+        inputs=tuple(ruleset.inputs),
+        outputs=tuple(ruleset.outputs),
+        rule_texts=tuple(s.rule.text for s in ruleset.parsed_rules),
+        _rules=compile_rules(ruleset),
+        _tables=output_tables(ruleset) if why_not is None else None,
+        _not_factorised=why_not,
+        _clamp=bounds,
+        _strict=tuple(i for i, v in enumerate(in_vars) if v.out_of_range == "error"),
     )
-
-
-def _source(props: dict[tuple[int, int, int, tuple[str, ...]], int], k: int) -> int:
-    return next(key[0] for key, index in props.items() if index == k)
-
-
-def _leaves(prog: Program) -> list[int]:
-    if prog[0] == "p":
-        return [int(prog[1])]
-    if prog[0] == "not":
-        return _leaves(prog[1])
-    return [k for p in prog[1] for k in _leaves(p)]
-
-
-def _bilinear_pair(ruleset: Ruleset, rules: Sequence[Any]) -> tuple[int, int] | None:
-    """The two inputs of the factorised path, or None when it does not apply."""
-    if (
-        len(ruleset.inputs) != 2
-        or not rules
-        or ruleset.operators.and_ != "product"
-        or ruleset.operators.activation.type != "general"
-    ):
-        return None
-    for name, var in ruleset.outputs.items():
-        if not ruleset.output_defuzzifier(name).is_weighted or ruleset.output_aggregation(name):
-            return None
-        if not all(isinstance(t, Constant) for t in var.terms.values()):
-            return None
-    names = tuple(ruleset.inputs)
-    for rule in rules:
-        terms = simple_conjunction(rule)
-        if terms is None or set(terms) != set(names):
-            return None
-        if any(a.hedges for a in rule.consequents):
-            return None
-    return (0, 1)
-
-
-def _kind(ruleset: Ruleset, name: str) -> OutputKind:
-    var = ruleset.outputs[name]
-    if not ruleset.output_defuzzifier(name).is_weighted:
-        return "mamdani"
-    levels_ = all(isinstance(t, (Constant, Linear, Function)) for t in var.terms.values())
-    return "sugeno" if levels_ else "tsukamoto"
-
-
-def _compile_output(
-    ruleset: Ruleset,
-    name: str,
-    rules: Sequence[Any],
-    inputs: tuple[str, ...],
-    pair: tuple[int, int] | None,
-) -> CompiledOutput:
-    var = ruleset.outputs[name]
-    term_names = var.term_names
-    rule_idx, term_idx, weights, hedges = [], [], [], []
-    for r, rule in enumerate(rules):
-        for a in rule.consequents:
-            if a.variable == name:
-                rule_idx.append(r)
-                term_idx.append(term_names.index(a.term))
-                weights.append(a.weight)
-                hedges.append(tuple(a.hedges))
-    n_terms, n_in = len(term_names), len(inputs)
-    z_const = np.full(n_terms, np.nan)
-    z_coef = np.zeros((n_terms, n_in))
-    z_intercept = np.zeros(n_terms)
-    functions: list[tuple[int, Function]] = []
-    for t, term in enumerate(var.terms.values()):
-        if isinstance(term, Constant):
-            z_const[t] = z_intercept[t] = term.value
-        elif isinstance(term, Linear):
-            z_intercept[t] = term.constant
-            for input_name, coef in term.coefficients.items():
-                z_coef[t, inputs.index(input_name)] = coef
-        elif isinstance(term, Function):
-            functions.append((t, term))
-    kind = _kind(ruleset, name)
-    defuzzifier = ruleset.output_defuzzifier(name)
-    if kind == "mamdani":
-        x = universe(var.range[0], var.range[1], defuzzifier.resolution)
-        term_mu = np.stack([term.membership(x) for term in var.terms.values()])
-        functions = []
-    else:
-        x = np.empty(0)
-        term_mu = np.empty((n_terms, 0))
-    monotonic = tuple(t for t in var.terms.values() if isinstance(t, MembershipTerm))
-    rule_a = np.array(rule_idx, dtype=np.intp)
-    term_a = np.array(term_idx, dtype=np.intp)
-    weight_a = np.array(weights, dtype=float)
-    bilinear = None
-    if pair is not None:
-        bilinear = _bilinear_tables(ruleset, rules, rule_a, term_a, weight_a, z_const)
-    return CompiledOutput(
-        name=name,
-        variable=var,
-        kind=kind,
-        defuzzifier=defuzzifier.type,
-        aggregation=ruleset.output_aggregation(name),
-        implication=ruleset.operators.implication,
-        rule=rule_a,
-        term=term_a,
-        weight=weight_a,
-        hedges=tuple(hedges),
-        z_const=z_const,
-        z_coef=z_coef,
-        z_intercept=z_intercept,
-        functions=tuple(functions),
-        terms=monotonic if kind == "tsukamoto" else (),
-        x=x,
-        term_mu=term_mu,
-        bilinear=bilinear,
-    )
-
-
-def _bilinear_tables(
-    ruleset: Ruleset,
-    rules: Sequence[Any],
-    rule_a: IntArray,
-    term_a: IntArray,
-    weight_a: FloatArray,
-    z_const: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    row_name, col_name = tuple(ruleset.inputs)
-    row_terms = ruleset.inputs[row_name].term_names
-    col_terms = ruleset.inputs[col_name].term_names
-    w = np.zeros((len(row_terms), len(col_terms)))
-    f = np.zeros_like(w)
-    for r, t, wa in zip(rule_a, term_a, weight_a, strict=True):
-        terms = simple_conjunction(rules[r])
-        assert terms is not None
-        i, j = row_terms.index(terms[row_name]), col_terms.index(terms[col_name])
-        weight = rules[r].weight * wa
-        w[i, j] += weight
-        f[i, j] += weight * z_const[t]
-    return w, f

@@ -1,8 +1,10 @@
-"""The numeric kernels of a compiled controller: strengths, activation, defuzzification.
+"""The reference inference path: rule strengths, activation, defuzzification, no-fire policy.
 
-:mod:`fuzzyrled.engine` compiles a ruleset into the plain arrays of :class:`CompiledOutput` and
-the proposition / program tables used here; every function takes a batch of N rows and works on
-whole arrays (loops run over rules, terms and assignments, never over rows).
+Any terms, operators, hedges, activation methods and defuzzifiers, Takagi–Sugeno (zero- and
+first-order), Tsukamoto and Mamdani: what every :class:`~fuzzyrled.engine.Controller` uses for
+its explanations, and for its calls when the ruleset does not qualify for the table path
+(:mod:`fuzzyrled.table`). The functions read the arrays of :mod:`fuzzyrled.compiler` and take a
+batch of N rows as whole arrays (loops run over rules, terms and assignments, never over rows).
 
 **Layout.** Everything is kept one row per input, proposition, rule, assignment or level, with
 the batch along the last axis: inputs ``x`` (n_inputs, N), propositions (P, N), rule strengths
@@ -12,10 +14,6 @@ rows, and a sum over rules or assignments is a left-to-right loop of row additio
 numpy reduction along the short axis, whose order (pairwise or not) could change with N. So a
 row gives the same bits alone as inside any batch. The public shapes of
 :class:`~fuzzyrled.engine.Evaluation` and :class:`~fuzzyrled.engine.Aggregate` stay (N, ...).
-
-Per call the work is a few numpy operations per term, rule group and assignment: what can be
-decided once (which terms are read, which assignments are hedged, the term groups of an
-aggregated weighted output, whether weights are all 1) is decided when compiling.
 
 Semantics are fuzzylite 8's where fuzzylite defines them:
 
@@ -35,23 +33,29 @@ from __future__ import annotations
 import math
 import operator
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from fuzzyrled._types import BoolArray, FloatArray, IntArray
+from fuzzyrled.compiler import CompiledOutput, CompiledRules, Program
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
 from fuzzyrled.errors import NoRuleFiredError
-from fuzzyrled.model import Activation, InputVariable, OutputVariable
+from fuzzyrled.model import Activation, OutputVariable
 from fuzzyrled.norms import HEDGES, SNORMS, TNORMS, reduce_snorm, reduce_tnorm
-from fuzzyrled.piecewise import PiecewiseLinearTable
-from fuzzyrled.terms import Function, MembershipTerm
 
-# An antecedent program: ("p", k) | ("not", prog) | ("and", progs) | ("or", progs)
-Program = tuple[Any, ...]
-OutputKind = Literal["sugeno", "tsukamoto", "mamdani"]
+__all__ = [
+    "activate",
+    "aggregate",
+    "consequent_degrees",
+    "defuzzify",
+    "finish_output",
+    "group_by_term",
+    "levels",
+    "strengths",
+    "weighted",
+]
 
 _COMPARE: dict[str, Callable[[Any, Any], Any]] = {
     "<": operator.lt,
@@ -63,138 +67,13 @@ _COMPARE: dict[str, Callable[[Any, Any], Any]] = {
 }
 
 
-@dataclass(frozen=True, eq=False)
-class CompiledOutput:
-    """One output's compiled consequents and defuzzification settings."""
-
-    name: str
-    variable: OutputVariable
-    kind: OutputKind
-    defuzzifier: str
-    aggregation: str | None  # None: textbook weighted average over assignments (weighted only)
-    implication: str
-    rule: IntArray  # (A,) rule index of each assignment
-    term: IntArray  # (A,) term index of each assignment
-    weight: FloatArray  # (A,) per-assignment weight
-    hedges: tuple[tuple[str, ...], ...]  # (A,) consequent hedges, applied to the degree
-    z_const: FloatArray  # (T,) constant term values (NaN for other terms)
-    z_coef: FloatArray  # (T, n_in) linear coefficients (0 for others)
-    z_intercept: FloatArray  # (T,) linear intercepts, constants' values
-    functions: tuple[tuple[int, Function], ...]  # Sugeno formula terms by term index
-    terms: tuple[MembershipTerm, ...]  # Tsukamoto: the monotonic terms, in order (else empty)
-    x: FloatArray  # (res,) Mamdani universe (empty for weighted outputs)
-    term_mu: FloatArray  # (T, res) Mamdani term memberships on x
-    bilinear: tuple[FloatArray, FloatArray] | None  # (W, F), shapes (T_rows, T_cols)
-    # derived in __post_init__
-    unit_weight: bool = field(init=False)  # every assignment weight is 1
-    hedged: tuple[int, ...] = field(init=False)  # assignments with hedges
-    group_terms: IntArray = field(init=False)  # (G,) distinct assignment terms, sorted
-    group_cols: tuple[IntArray, ...] = field(init=False)  # assignments of each of those terms
-    distinct_terms: bool = field(init=False)  # no two assignments share a term: nothing to group
-    linear_inputs: tuple[int, ...] = field(init=False)  # inputs some linear term reads
-    constant_levels: bool = field(init=False)  # Sugeno output whose terms are all constants
-    unit_mu: bool = field(init=False)  # Mamdani term memberships all in [0, 1] (not NaN)
-
-    def __post_init__(self) -> None:
-        derived: dict[str, Any] = {
-            "unit_weight": bool(np.all(self.weight == 1.0)),
-            "hedged": tuple(a for a, h in enumerate(self.hedges) if h),
-            "linear_inputs": tuple(int(i) for i in np.flatnonzero(np.any(self.z_coef != 0, 0))),
-            "constant_levels": self.kind == "sugeno"
-            and not self.functions
-            and bool(np.all(np.isfinite(self.z_const[self.term]))),
-            "unit_mu": bool(np.all((self.term_mu >= 0.0) & (self.term_mu <= 1.0))),
-        }
-        terms = np.unique(self.term)
-        derived["group_terms"] = terms
-        derived["group_cols"] = tuple(np.flatnonzero(self.term == t) for t in terms)
-        derived["distinct_terms"] = len(terms) == len(self.term)
-        for name, value in derived.items():
-            object.__setattr__(self, name, value)
-
-    @property
-    def read_aggregation(self) -> str:
-        """The s-norm an antecedent reading this output aggregates degrees with."""
-        if self.aggregation is not None:
-            return self.aggregation
-        return "max" if self.kind == "mamdani" else "unbounded_sum"
-
-
-@dataclass(frozen=True)
-class Tables:
-    """What the strength kernel needs, extracted from a controller."""
-
-    in_vars: tuple[InputVariable, ...]
-    props: tuple[tuple[int, int, int, tuple[str, ...]], ...]  # (source, var, term, hedges)
-    groups: tuple[tuple[IntArray, IntArray], ...]
-    others: tuple[tuple[int, Program], ...]
-    chained: tuple[tuple[int, Program, tuple[int, ...]], ...]
-    weights: FloatArray
-    and_: str
-    or_: str
-    activation: Activation
-    outs: tuple[CompiledOutput, ...]
-    # derived in __post_init__
-    plans: tuple[InputPlan, ...] = field(init=False)
-    unit_weights: bool = field(init=False)  # every rule weight is 1
-    single_group: bool = field(init=False)  # one flat group holds every rule, in order
-
-    def __post_init__(self) -> None:
-        by_input: list[list[tuple[int, int, tuple[str, ...]]]] = [[] for _ in self.in_vars]
-        for k, (source, i, t, hedges) in enumerate(self.props):
-            if source == 0:
-                by_input[i].append((k, t, hedges))
-        plans = tuple(_plan(var, props) for var, props in zip(self.in_vars, by_input, strict=True))
-        n_rules = len(self.weights)
-        single = (
-            len(self.groups) == 1
-            and not self.others
-            and not self.chained
-            and np.array_equal(self.groups[0][0], np.arange(n_rules))
-        )
-        object.__setattr__(self, "plans", plans)
-        object.__setattr__(self, "unit_weights", bool(np.all(self.weights == 1.0)))
-        object.__setattr__(self, "single_group", single)
-
-
-@dataclass(frozen=True, eq=False)
-class InputPlan:
-    """How the strength kernel evaluates the propositions on one input variable.
-
-    ``props`` lists ``(proposition, term, hedges)`` (term ``-1``: the ``any`` hedge). ``table``
-    is the variable's :class:`~fuzzyrled.piecewise.PiecewiseLinearTable` when every term of it is
-    piecewise linear and at least two are read: one cell look-up then gives all memberships
-    (equal to the terms' formulas to a few ulps); otherwise each term read is evaluated once.
-    """
-
-    terms: tuple[MembershipTerm | Any, ...]
-    props: tuple[tuple[int, int, tuple[str, ...]], ...]
-    table: PiecewiseLinearTable | None
-
-
-def _plan(
-    var: InputVariable, props: list[tuple[int, int, tuple[str, ...]]]
-) -> InputPlan:
-    terms = tuple(var.terms.values())
-    read = {t for _, t, _ in props if t >= 0}
-    table = PiecewiseLinearTable.from_terms(terms) if len(read) >= 2 else None
-    return InputPlan(terms=terms, props=tuple(props), table=table)
-
-
-def memberships(var: InputVariable | OutputVariable, column: FloatArray) -> FloatArray:
-    """Membership of every term of ``var``: shape (N, n_terms)."""
-    if not var.terms:
-        return np.empty((len(column), 0))
-    return np.stack([term.membership(column) for term in var.terms.values()], axis=-1)
-
-
 def _hedged(column: FloatArray, hedges: tuple[str, ...]) -> FloatArray:
     for hedge in reversed(hedges):
         column = HEDGES[hedge](column)
     return column
 
 
-def strengths(tab: Tables, x: FloatArray) -> FloatArray:
+def strengths(tab: CompiledRules, x: FloatArray) -> FloatArray:
     """Activation degree of every rule (strength times rule weight), shape (R, N).
 
     ``x`` holds the inputs, shape (n_inputs, N).
@@ -552,8 +431,8 @@ def finish_output(
 ) -> FloatArray:
     """Apply the no-fire policy (where no rule fired, or the value is NaN) and the clip.
 
-    ``value`` is NaN wherever ``fired`` is False (as :func:`defuzzify` and the factorised
-    kernels return it), so the rows to fill are the NaN ones.
+    ``value`` is NaN wherever ``fired`` is False (as :func:`defuzzify` returns it), so the rows
+    to fill are the NaN ones.
     """
     var = out.variable
     if var.no_fire == "error" and not fired.all():
@@ -592,19 +471,3 @@ def _fill(
         value = np.where(dead, before, value)
     filled: FloatArray = np.where(np.isnan(value), var.default, value)
     return filled
-
-
-def bilinear_form(left: FloatArray, table: FloatArray, right: FloatArray) -> FloatArray:
-    """Row-wise ``left[n] @ table @ right[n]``, shapes (N, I), (I, J), (N, J) -> (N,).
-
-    Elementwise products summed in a fixed order (not BLAS, whose blocking depends on N), so a
-    row gives the same bits alone as inside any batch.
-    """
-    acc = left[:, :1] * table[0]
-    for i in range(1, table.shape[0]):
-        acc += left[:, i : i + 1] * table[i]
-    acc *= right
-    out = acc[:, 0].copy()
-    for j in range(1, table.shape[1]):
-        out += acc[:, j]
-    return out

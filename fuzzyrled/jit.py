@@ -33,7 +33,7 @@ from typing import Any, TypeVar
 
 from numba import njit
 
-__all__ = ["guard_cache", "kernel", "parallel_kernel"]
+__all__ = ["guard_cache", "inline_kernel", "kernel", "parallel_kernel"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -41,6 +41,20 @@ F = TypeVar("F", bound=Callable[..., Any])
 def kernel(fn: F) -> F:
     """Compile ``fn`` with numba (``nopython``, no GIL held, cached on disk)."""
     compiled: F = njit(cache=True, nogil=True)(fn)  # type: ignore[assignment]
+    return compiled
+
+
+def inline_kernel(fn: F) -> F:
+    """Compile ``fn`` as :func:`kernel` does, and inline it into every kernel that calls it.
+
+    For the small functions a kernel calls once per point of a batch: a call that is not
+    inlined passes each array argument with an atomic reference-count increment and decrement
+    (a few nanoseconds each), which is most of the cost of a table look-up
+    (``benchmarks/bench_engine.py``: 3 to 4 times the inlined loop). Read the fields of a
+    record argument into local names at the top of the function, before any loop, so that
+    numba can drop those counts. Called from Python it runs as any kernel.
+    """
+    compiled: F = njit(cache=True, nogil=True, inline="always")(fn)  # type: ignore[assignment]
     return compiled
 
 

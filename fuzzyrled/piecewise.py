@@ -1,16 +1,16 @@
 """Piecewise-linear membership tables: every membership of one variable from two gathers.
 
-Pure functions and a frozen table over plain arrays; :mod:`fuzzyrled.inference` builds one per
-variable whose terms are all piecewise linear, :mod:`fuzzyrled.kernels` one per input of the
-factorised form.
+A frozen table over plain arrays; :mod:`fuzzyrled.compiler` builds one per input variable whose
+terms are all piecewise linear, for the reference path (:mod:`fuzzyrled.inference`) and the table
+path (:mod:`fuzzyrled.table`, whose cells these are).
 
 Triangles, trapezoids and point lists are linear between their breakpoints. A
 :class:`PiecewiseLinearTable` merges the breakpoints ``b_0 < … < b_{P-1}`` of all terms of one
 variable into ``P + 1`` cells (``(-inf, b_0)``, ``[b_0, b_1)``, …, ``[b_{P-1}, inf)``) and stores,
 per cell ``k`` and term ``t``, the membership at the cell's left end (``left``) and its limit at
-the right end (``right``). A batch of inputs is located by counting the breakpoints at or below
-each value (one comparison per breakpoint, or one ``searchsorted``: :func:`locate`), and every
-membership is the convex combination ``μ_t(x) = (1 − s) left[k, t] + s right[k, t]`` with
+the right end (``right``). A point's cell is the number of breakpoints at or below it
+(``searchsorted(..., side="right")``), and every membership is the convex combination
+``μ_t(x) = (1 − s) left[k, t] + s right[k, t]`` with
 ``s = (x − b_{k−1}) / (b_k − b_{k−1})``: no cancellation, so each membership keeps its relative
 accuracy. A vertical side (a breakpoint and its ``nextafter``) gives a one-point cell, handled
 exactly.
@@ -32,24 +32,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import BoolArray, FloatArray, IntArray
+from fuzzyrled._types import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from fuzzyrled.terms_base import TermBase
 
-__all__ = ["PiecewiseLinearTable", "locate"]
-
-_COMPARE_MAX = 24
-"""Up to this many breakpoints a cell is found by one comparison per breakpoint (cheaper than a
-binary search per point); beyond it, by :func:`numpy.searchsorted`."""
-
-_SMALL = 2048
-"""Below this many points, :func:`numpy.searchsorted` (one call) beats the comparisons (2 calls
-per breakpoint; measured crossover near 2,000 points for the paper's 8 breakpoints): the choice
-changes the cost, never the cell."""
-
-Int8Array = npt.NDArray[np.int8]
-
+__all__ = ["PiecewiseLinearTable"]
 
 def _value_right(xs: FloatArray, ys: FloatArray, p: FloatArray) -> FloatArray:
     """Right-continuous value at ``p`` of the piecewise-linear function through ``(xs, ys)``.
@@ -101,6 +89,8 @@ class PiecewiseLinearTable:
         ``1 / width`` of each cell, 0 for the two unbounded cells and for one-point cells.
     left, right : ndarray, shape (P + 1, T)
         Membership of each term at the left end of each cell and its limit at the right end.
+    left_by_term, right_by_term : ndarray, shape (T, P + 1)
+        The same, one row per term.
 
     Examples
     --------
@@ -118,12 +108,8 @@ class PiecewiseLinearTable:
     inv_width: FloatArray
     left: FloatArray
     right: FloatArray
-    _left_t: FloatArray = field(init=False, repr=False)  # (T, P + 1): rows per term
-    _right_t: FloatArray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_left_t", _readonly(self.left.T))
-        object.__setattr__(self, "_right_t", _readonly(self.right.T))
+    left_by_term: FloatArray = field(repr=False)
+    right_by_term: FloatArray = field(repr=False)
 
     @property
     def n_cells(self) -> int:
@@ -212,6 +198,8 @@ class PiecewiseLinearTable:
             inv_width=_readonly(inv),
             left=_readonly(left),
             right=_readonly(right),
+            left_by_term=_readonly(left.T),
+            right_by_term=_readonly(right.T),
         )
 
     def locate(self, x: FloatArray) -> tuple[IntArray, FloatArray]:
@@ -238,7 +226,7 @@ class PiecewiseLinearTable:
         >>> cell.tolist(), (s + 0.0).tolist()
         ([0, 1, 2, 3], [0.0, 0.5, 0.0, 0.0])
         """
-        cell = locate(self.breakpoints, x)
+        cell: IntArray = self.breakpoints.searchsorted(x, side="right")
         s = x - self.origin.take(cell)  # take: the same gather, faster than fancy indexing
         s *= self.inv_width.take(cell)
         return cell, s
@@ -256,8 +244,8 @@ class PiecewiseLinearTable:
         [[0.25, 1.0]]
         """
         cell, s = self.locate(np.asarray(x, dtype=float).reshape(-1))
-        mu: FloatArray = self._left_t.take(cell, axis=1) * (1.0 - s)
-        mu += self._right_t.take(cell, axis=1) * s
+        mu: FloatArray = self.left_by_term.take(cell, axis=1) * (1.0 - s)
+        mu += self.right_by_term.take(cell, axis=1) * s
         return mu
 
     def memberships(self, x: FloatArray) -> FloatArray:
@@ -285,42 +273,3 @@ class PiecewiseLinearTable:
         mu: FloatArray = self.left.take(cell, axis=0) * (1.0 - s2)
         mu += self.right.take(cell, axis=0) * s2
         return mu
-
-
-def locate(breakpoints: FloatArray, x: FloatArray) -> IntArray:
-    """Number of ``breakpoints`` at or below each ``x`` (``searchsorted(..., side="right")``).
-
-    Parameters
-    ----------
-    breakpoints : ndarray, shape (P,)
-        Sorted, distinct.
-    x : ndarray, shape (N,)
-        Values; a NaN gets some cell in ``[0, P]`` (its position in the cell is NaN anyway).
-
-    Returns
-    -------
-    ndarray of int, shape (N,)
-        In ``[0, P]``.
-
-    Examples
-    --------
-    >>> locate(np.array([0.0, 1.0, 2.0]), np.array([-1.0, 0.0, 1.5, 2.0])).tolist()
-    [0, 1, 2, 3]
-    """
-    n, p = x.shape[0], breakpoints.shape[0]
-    if n < _SMALL or p > _COMPARE_MAX:
-        cell: IntArray = breakpoints.searchsorted(x, side="right")
-        return cell
-    acc = np.empty(n, dtype=np.int8)
-    flag = np.empty(n, dtype=np.bool_)
-    _count(breakpoints, x, acc, flag)
-    return acc.astype(np.intp)
-
-
-def _count(breakpoints: FloatArray, x: FloatArray, acc: Int8Array, flag: BoolArray) -> None:
-    """``acc = #(breakpoints <= x)`` by one comparison per breakpoint (``P < 128``)."""
-    np.greater_equal(x, breakpoints[0], out=acc.view(np.bool_))
-    counts = flag.view(np.int8)
-    for p in breakpoints[1:]:
-        np.greater_equal(x, p, out=flag)
-        np.add(acc, counts, out=acc)

@@ -1,6 +1,6 @@
 """Every fast path gives the numbers of the general one (exactness, not speed).
 
-- the factorised kernel against the engine's general (rule-strength) path, on the paper's table;
+- the table path against the engine's reference (rule-strength) path, on the paper's table;
 - the planner's direct kernel call against the planner calling the compiled controller;
 - piecewise-linear membership tables against the terms of pyfuzzylite's example engines;
 - the lean robust controller (no tracking) against its general branch (tracking with Λ = 0);
@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 import warnings
@@ -24,7 +25,7 @@ from hypothesis import strategies as st
 
 import fuzzyrled
 from fuzzyrled import InputError
-from fuzzyrled.kernels import FactorisedRuleset, PiecewiseLinearTable
+from fuzzyrled.piecewise import PiecewiseLinearTable
 from plant.arm import TwoLinkArm, solve2
 from plant.motor import Motors
 from plant.planner import FuzzyPlanner
@@ -33,41 +34,51 @@ from plant.sensing import Disc, Segment, Sonar, sense
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
 CTL = fuzzyrled.compile(PAPER)
-KERNEL = FactorisedRuleset.from_ruleset(PAPER)
+REFERENCE = dataclasses.replace(CTL, _tables=None)  # the same controller on the reference path
 
 
 def _paper_points(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Random points over (and beyond) both ranges, plus every pair of breakpoints."""
-    assert KERNEL is not None
+    table = CTL.table("F")
     rng = np.random.default_rng(seed)
-    bd, be = KERNEL.table.rows.breakpoints, KERNEL.table.cols.breakpoints
-    grid_d, grid_e = (g.ravel() for g in np.meshgrid(bd, be))
+    grid_d, grid_e = (g.ravel() for g in np.meshgrid(table.row_breakpoints, table.col_breakpoints))
     d = np.concatenate([rng.uniform(-3.0, 3.0, n), grid_d, np.nextafter(grid_d, 9.0)])
     e = np.concatenate([rng.uniform(-3.3, 3.3, n), grid_e, np.nextafter(grid_e, -9.0)])
     return d, e
 
 
-# ------------------------------------------------------------------ engine kernel
+# ------------------------------------------------------------------ the table path
 
 
-def test_paper_kernel_equals_the_general_path_to_1e_12() -> None:
-    assert KERNEL is not None and KERNEL.inputs == ("d", "e") and KERNEL.policy_lean
+def test_paper_table_path_equals_the_reference_path_to_1e_12() -> None:
+    assert CTL.factorised and not REFERENCE.factorised
     d, e = _paper_points(100_000)
-    general = CTL.evaluate({"d": d, "e": e}).outputs["F"]
-    fast = KERNEL(d, e)[0]
-    np.testing.assert_allclose(fast, general, rtol=0, atol=1e-12)
+    reference = REFERENCE({"d": d, "e": e})["F"]
+    np.testing.assert_allclose(CTL({"d": d, "e": e})["F"], reference, rtol=0, atol=1e-12)
 
 
-def test_paper_kernel_equals_the_controller_call() -> None:
-    assert KERNEL is not None
-    d, e = _paper_points(20_000, seed=1)
-    np.testing.assert_allclose(KERNEL(d, e)[0], CTL({"d": d, "e": e})["F"], rtol=0, atol=1e-12)
-
-
-def test_paper_kernel_keeps_the_table_antisymmetry() -> None:
-    assert KERNEL is not None
+def test_paper_table_path_keeps_the_table_antisymmetry() -> None:
     d, e = _paper_points(5_000, seed=2)
-    np.testing.assert_allclose(KERNEL(-d, -e)[0], -KERNEL(d, e)[0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        CTL({"d": -d, "e": -e})["F"], -CTL({"d": d, "e": e})["F"], rtol=0, atol=1e-15
+    )
+
+
+@pytest.mark.parametrize("no_fire", ["default", "nan", "hold"])
+def test_policies_on_the_table_path_equal_the_reference_path(no_fire: str) -> None:
+    data = _two_inputs().to_data()
+    data["outputs"]["z"]["no_fire"] = no_fire
+    data["inputs"]["y"]["out_of_range"] = "ignore"
+    ctl = fuzzyrled.compile(fuzzyrled.Ruleset.model_validate(data))
+    reference = dataclasses.replace(ctl, _tables=None)
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-1, 2, 400), rng.uniform(-1, 2, 400)
+    x[::7] = np.nan
+    previous = {"z": rng.uniform(-1, 1, 400)}
+    for kwargs in ({}, {"previous": previous}, {"sequence": True}):
+        got = ctl({"x": x, "y": y}, allow_nan=True, **kwargs)["z"]  # type: ignore[arg-type]
+        want = reference({"x": x, "y": y}, allow_nan=True, **kwargs)["z"]  # type: ignore[arg-type]
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-15, err_msg=str(kwargs))
 
 
 def _fll_examples() -> list[Path]:
@@ -354,7 +365,7 @@ def test_piecewise_linear_memberships_in_the_strengths_equal_the_terms() -> None
                            "if x is not b then y is k"]},
     })
     ctl = fuzzyrled.compile(rs)
-    assert ctl._tables.plans[0].table is not None  # type: ignore[attr-defined]
+    assert ctl._rules.plans[0].table is not None  # type: ignore[attr-defined]
     x = np.concatenate([np.random.default_rng(0).uniform(-0.5, 1.5, 2000),
                         [0.2, 0.4, 0.5, np.nextafter(0.5, 1), 0.6, np.nextafter(0.6, 0), 0.9]])
     s = ctl.firing_strengths({"x": x})
