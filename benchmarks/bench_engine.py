@@ -8,13 +8,20 @@ Measured in one run, repetitions interleaved (case A, B, C, A, B, C, ...), media
 spread (min and max) of the repetitions:
 
 - batch inference of the paper's ruleset (30 rules, product t-norm, weighted average): points/s
-  of our factorised kernel (:class:`fuzzyrled.factorised.FactorisedRuleset`), of the compiled
-  controller's call and of its general path, of a plain numpy outer-product reference written
-  here, of pyfuzzylite 8.0.6 vectorised, of simpful (point by point: it has no batch call) and
-  of scikit-fuzzy's control API (point by point; Mamdani only, so the nearest it offers: output
-  terms as narrow triangles at the levels, product conjunction, centroid);
-- single-point calls of each (µs), and the kernel on two points (the planner's call: both
-  joints at once), with the ratio of pyfuzzylite's scalar call to ours;
+  of our table kernel (:func:`fuzzyrled.table.lookup_batch` into preallocated arrays), of the
+  compiled controller's call (which runs it) and of its reference path, of the same table
+  corners evaluated by numpy over the whole batch (searchsorted, gathers, the bilinear formula:
+  what the numpy paths deleted in issue 12 did, here to show the numba loop beats it), of a
+  plain numpy outer-product reference written here, of pyfuzzylite 8.0.6 vectorised, of simpful
+  (point by point: it has no batch call) and of scikit-fuzzy's control API (point by point;
+  Mamdani only, so the nearest it offers: output terms as narrow triangles at the levels,
+  product conjunction, centroid);
+- single-point calls of each (µs): the controller, :func:`fuzzyrled.table.lookup` from Python,
+  with the ratio of pyfuzzylite's scalar call to ours; and the controller's call at batch sizes
+  1 to 10⁶ (one path for every size);
+- the one-time costs of the table path, each in a fresh process: the first call with numba's
+  on-disk cache empty (compiling the kernels) and with it warm (loading them), besides the
+  import of numba itself;
 - the general path on conformance-like engines: the Mamdani tipper (built-in ruleset) against
   pyfuzzylite on the same engine, and with ``--conformance`` every example engine of
   pyfuzzylite against pyfuzzylite vectorised (random points over the input ranges);
@@ -49,9 +56,9 @@ from typing import Any
 import numpy as np
 
 import fuzzyrled
-from fuzzyrled.factorised import FactorisedRuleset
 from fuzzyrled.model import Ruleset
 from fuzzyrled.rules import simple_conjunction
+from fuzzyrled.table import Table, lookup, lookup_batch
 
 HERE = Path(__file__).resolve().parent
 Case = Callable[[], object]
@@ -223,13 +230,39 @@ def _repeat(fn: Callable[[], object], k: int) -> Case:
     return run
 
 
+def numpy_corners(table: Table) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The table's corners evaluated by numpy over a whole batch (no policies: in-range points).
+
+    Cells by ``searchsorted``, one gather per corner, the bilinear formula on arrays: the work
+    the numpy paths deleted in issue 12 did, for the comparison with the numba loop.
+    """
+    num = table.num.reshape(-1, 4)
+    den = table.den.reshape(-1, 4)
+    n_cols = table.col_origin.shape[0]
+
+    def evaluate(xr: np.ndarray, xc: np.ndarray) -> np.ndarray:
+        i = table.row_breakpoints.searchsorted(xr, side="right")
+        j = table.col_breakpoints.searchsorted(xc, side="right")
+        s = (xr - table.row_origin[i]) * table.row_inv_width[i]
+        t = (xc - table.col_origin[j]) * table.col_inv_width[j]
+        k = i * n_cols + j
+        s1, t1 = 1.0 - s, 1.0 - t
+        c, w = num[k], den[k]
+        top = (c[:, 0] * t1 + c[:, 1] * t) * s1 + (c[:, 2] * t1 + c[:, 3] * t) * s
+        bottom = (w[:, 0] * t1 + w[:, 1] * t) * s1 + (w[:, 2] * t1 + w[:, 3] * t) * s
+        out: np.ndarray = top / bottom
+        return out
+
+    return evaluate
+
+
 def batch_section(reps: int, n: int, n_slow: int, n_point: int) -> dict[str, Any]:
     ruleset = fuzzyrled.load_builtin("rled_avoidance")
     ctl = fuzzyrled.compile(ruleset)
-    kernel = FactorisedRuleset.from_ruleset(ruleset)
-    assert kernel is not None
+    table = ctl.table("F")
     rng = np.random.default_rng(0)
     d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1416, 3.1416, n)
+    value, fired = np.empty(n), np.empty(n, dtype=bool)
     sizes: dict[str, int] = {}
     cases: dict[str, Case] = {}
     outputs: dict[str, Callable[[], np.ndarray]] = {}
@@ -237,10 +270,16 @@ def batch_section(reps: int, n: int, n_slow: int, n_point: int) -> dict[str, Any
     def add(name: str, size: int, run: Callable[[], np.ndarray]) -> None:
         sizes[name], cases[name], outputs[name] = size, run, run
 
-    add("ours: factorised kernel", n, lambda: kernel(d, e)[0])
+    def kernel() -> np.ndarray:
+        lookup_batch(table, d, e, value, fired)
+        return value
+
+    add("ours: table kernel", n, kernel)
     add("ours: controller call", n, lambda: ctl({"d": d, "e": e})["F"])
-    add("ours: general path", n_slow, lambda: ctl.evaluate({"d": d[:n_slow], "e": e[:n_slow]})
+    add("ours: reference path", n_slow, lambda: ctl.evaluate({"d": d[:n_slow], "e": e[:n_slow]})
         .outputs["F"])
+    corners = numpy_corners(table)
+    add("numpy on the table corners", n, lambda: corners(d, e))
     reference = numpy_reference(ruleset)
     add("numpy outer-product reference", n, lambda: reference(d, e))
     missing: dict[str, str] = {}
@@ -262,7 +301,7 @@ def batch_section(reps: int, n: int, n_slow: int, n_point: int) -> dict[str, Any
             [skfuzzy_point(sim, d[i], e[i]) for i in range(n_point)]))
     except ImportError as exc:
         missing["scikit-fuzzy"] = str(exc)
-    ours = kernel(d, e)[0]
+    ours = kernel().copy()
     differences = {name: np.abs(run() - ours[: sizes[name]]) for name, run in outputs.items()}
     times = interleaved(cases, reps)
     batch = {
@@ -274,20 +313,19 @@ def batch_section(reps: int, n: int, n_slow: int, n_point: int) -> dict[str, Any
         }
         for name, ts in times.items()
     }
-    single = single_section(reps, ruleset, ctl, kernel, reference, missing)
-    return {"batch_points_per_s": batch, "single_call_us": single, "missing": missing}
+    single = single_section(reps, ruleset, ctl, table, reference, missing)
+    return {"batch_points_per_s": batch, "single_call_us": single,
+            "controller_by_batch_size": sizes_section(reps, ctl, d, e), "missing": missing}
 
 
 def single_section(
-    reps: int, ruleset: Ruleset, ctl: Any, kernel: FactorisedRuleset,
+    reps: int, ruleset: Ruleset, ctl: Any, table: Table,
     reference: Callable[[np.ndarray, np.ndarray], np.ndarray], missing: dict[str, str],
 ) -> dict[str, Any]:
     d1, e1 = np.array([0.3]), np.array([-0.2])
-    d2, e2 = np.array([0.3, -1.2]), np.array([-0.2, 0.5])
     k = {"fast": 2000, "slow": 30}
     cases: dict[str, tuple[int, Case]] = {
-        "ours: factorised kernel": (k["fast"], lambda: kernel(d1, e1)),
-        "ours: factorised kernel, 2 points": (k["fast"], lambda: kernel(d2, e2)),
+        "ours: table kernel": (k["fast"], lambda: lookup(table, 0.3, -0.2)),
         "ours: controller call": (k["fast"], lambda: ctl({"d": 0.3, "e": -0.2})),
         "numpy outer-product reference": (k["fast"] // 4, lambda: reference(d1, e1)),
     }
@@ -309,6 +347,60 @@ def single_section(
         cases["scikit-fuzzy ctrl (per point)"] = (k["slow"], lambda: skfuzzy_point(sim, 0.3, -0.2))
     times = interleaved({n: _repeat(fn, kk) for n, (kk, fn) in cases.items()}, reps)
     return {n: summary(ts, 1e6 / cases[n][0]) for n, ts in times.items()}
+
+
+def sizes_section(reps: int, ctl: Any, d: np.ndarray, e: np.ndarray) -> dict[str, Any]:
+    """The controller's call on batches of 1 to 10⁶ points: µs per call and points/s."""
+    out: dict[str, Any] = {}
+    for size in (1, 10, 100, 1_000, 10_000, 100_000, 1_000_000):
+        if size > d.shape[0]:
+            break
+        inputs = {"d": d[:size], "e": e[:size]}
+        inner = max(1, 20_000 // size)
+        times = interleaved({"call": _repeat(lambda inputs=inputs: ctl(inputs), inner)}, reps)
+        per_call = statistics.median(times["call"]) / inner
+        out[str(size)] = {"us_per_call": 1e6 * per_call, "points_per_s": size / per_call}
+    return out
+
+
+_FIRST_CALL_SCRIPT = """
+import json, sys, time
+start = time.perf_counter()
+import numba
+imported = time.perf_counter()
+import fuzzyrled
+ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
+compiled = time.perf_counter()
+ctl({"d": 0.3, "e": -0.2})
+first = time.perf_counter()
+ctl({"d": 0.3, "e": -0.2})
+second = time.perf_counter()
+print(json.dumps({"import_numba_s": imported - start, "compile_s": compiled - imported,
+                  "first_call_s": first - compiled, "second_call_s": second - first}))
+"""
+
+
+def first_call_section() -> dict[str, Any]:
+    """One-time costs of the table path in fresh processes: numba's cache empty, then warm.
+
+    ``compile_s`` is :func:`fuzzyrled.compile` (builds the tables, imports the kernels' module),
+    ``first_call_s`` the first evaluation (with the cache empty: numba compiling the kernels;
+    warm: loading them from disk).
+    """
+    cache = tempfile.mkdtemp(prefix="fuzzyrled-numba-")
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    out: dict[str, Any] = {}
+    try:
+        for label in ("cache empty", "cache warm"):
+            proc = subprocess.run([sys.executable, "-c", _FIRST_CALL_SCRIPT], capture_output=True,
+                                  text=True, check=False, env=env, cwd=HERE.parent)
+            if proc.returncode != 0:
+                out[label] = {"error": proc.stderr.strip().splitlines()[-1:]}
+                continue
+            out[label] = json.loads(proc.stdout.strip().splitlines()[-1])
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    return out
 
 
 # ------------------------------------------------------------------ the general path
@@ -415,18 +507,19 @@ _MEMORY_SCRIPT = """
 import resource, sys, tracemalloc
 import numpy as np
 import fuzzyrled
-from fuzzyrled.factorised import FactorisedRuleset
+from fuzzyrled.table import lookup_batch
 n = int(sys.argv[1]); which = sys.argv[2]
-rs = fuzzyrled.load_builtin("rled_avoidance")
+ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
+ctl({"d": 0.0, "e": 0.0})  # kernels loaded
 rng = np.random.default_rng(0)
 d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1, 3.1, n)
-call = FactorisedRuleset.from_ruleset(rs) if which == "kernel" else fuzzyrled.compile(rs)
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 tracemalloc.start()
 if which == "kernel":
-    out = call(d, e)
+    value, fired = np.empty(n), np.empty(n, dtype=bool)
+    lookup_batch(ctl.table("F"), d, e, value, fired)
 else:
-    out = call({"d": d, "e": e})
+    out = ctl({"d": d, "e": e})
 peak = tracemalloc.get_traced_memory()[1]
 tracemalloc.stop()
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -513,6 +606,17 @@ def print_report(report: dict[str, Any]) -> None:
     for name, row in single.items():
         ratio = f"{fl_single / row['median']:>18.0f}x" if fl_single else ""
         print(f"{name:<36} {row['median']:>12.1f} {ratio}")
+    fl_batch = batch.get("pyfuzzylite 8 vectorised", {}).get("median")
+    if fl_batch:
+        for name in ("ours: table kernel", "ours: controller call"):
+            ratio = batch[name]["median"] / fl_batch
+            print(f"batch: {name} / pyfuzzylite vectorised: {ratio:.0f}x")
+        kernel_rate = batch["ours: table kernel"]["median"]
+        ratio = kernel_rate / batch["numpy on the table corners"]["median"]
+        print(f"batch: table kernel / numpy on the table corners: {ratio:.1f}x")
+    print(f"\n{'controller call by batch size':<36} {'us/call':>12} {'points/s':>12}")
+    for size, row in report["paper"]["controller_by_batch_size"].items():
+        print(f"{size:>36} {row['us_per_call']:>12.1f} {row['points_per_s']:>12.3g}")
     general = report["general"]
     if general:
         print(f"\n{'general path (ours vs pyfuzzylite)':<44} {'ours pts/s':>12} "
@@ -542,6 +646,14 @@ def print_report(report: dict[str, Any]) -> None:
                   f"{row['maxrss_after_bytes'] / 2**20:.0f} MiB (inputs "
                   f"{mem['inputs_bytes'] / 2**20:.0f} MiB)", end="")
     print()
+    for label, row in report["first_call"].items():
+        if "first_call_s" in row:
+            print(f"table path, fresh process, numba {label}: import numba "
+                  f"{row['import_numba_s']:.2f} s, compile {row['compile_s']:.2f} s, "
+                  f"first call {row['first_call_s']:.3f} s, "
+                  f"second {1e6 * row['second_call_s']:.0f} us")
+        else:
+            print(f"table path, numba {label}: {row}")
     for name, row in report["startup_s"].items():
         print(f"start-up {name:<34} {row['median']:.3f} s (min {row['min']:.3f}, max "
               f"{row['max']:.3f})")
@@ -564,6 +676,7 @@ def main() -> None:
         "general": general_section(reps, 2_000 if args.quick else 10_000, args.conformance),
         "general_all": general_all_section(5 if args.quick else 15) if args.general_all else {},
         "memory": memory_section(1_000_000 if args.quick else 10_000_000),
+        "first_call": first_call_section(),
         "startup_s": startup_section(3 if args.quick else 9),
     }
     print_report(report)

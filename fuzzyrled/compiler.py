@@ -145,24 +145,9 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
     -------
     CompiledRules
     """
-    inputs, outputs = tuple(ruleset.inputs), tuple(ruleset.outputs)
     rules = [s.rule for s in ruleset.parsed_rules]
     props: dict[PropKey, int] = {}
-
-    def program(e: Expr) -> Program:
-        if isinstance(e, Proposition):
-            source, names = (0, inputs) if e.variable in ruleset.inputs else (1, outputs)
-            var = ruleset.variable(e.variable)
-            t = -1 if "any" in e.hedges else var.term_names.index(e.term)
-            key = (source, names.index(e.variable), t, tuple(h for h in e.hedges if h != "any"))
-            return ("p", props.setdefault(key, len(props)))
-        if isinstance(e, Not):
-            return ("not", program(e.operand))
-        kind = "and" if isinstance(e, And) else "or"
-        assert isinstance(e, (And, Or))
-        return (kind, tuple(program(o) for o in e.operands))
-
-    programs = [program(rule.antecedent) for rule in rules]
+    programs = [_program(ruleset, rule.antecedent, props) for rule in rules]
     keys = tuple(props)
     flat, others, chained = _sort_programs(programs, keys)
     groups = tuple(
@@ -183,7 +168,9 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
         and_=ops.and_,
         or_=ops.or_,
         activation=ops.activation,
-        outs=tuple(_compile_output(ruleset, name, rules, inputs) for name in outputs),
+        outs=tuple(
+            _compile_output(ruleset, name, rules, tuple(ruleset.inputs)) for name in ruleset.outputs
+        ),
         plans=_plans(in_vars, keys),
         unit_weights=bool(np.all(weights == 1.0)),
         single_group=len(groups) == 1
@@ -191,6 +178,22 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
         and not chained
         and np.array_equal(groups[0][0], np.arange(len(rules))),
     )
+
+
+def _program(ruleset: Ruleset, e: Expr, props: dict[PropKey, int]) -> Program:
+    """The program of an antecedent; new propositions are numbered into ``props``."""
+    if isinstance(e, Proposition):
+        inputs, outputs = tuple(ruleset.inputs), tuple(ruleset.outputs)
+        source, names = (0, inputs) if e.variable in ruleset.inputs else (1, outputs)
+        var = ruleset.variable(e.variable)
+        t = -1 if "any" in e.hedges else var.term_names.index(e.term)
+        key = (source, names.index(e.variable), t, tuple(h for h in e.hedges if h != "any"))
+        return ("p", props.setdefault(key, len(props)))
+    if isinstance(e, Not):
+        return ("not", _program(ruleset, e.operand, props))
+    assert isinstance(e, (And, Or))
+    kind = "and" if isinstance(e, And) else "or"
+    return (kind, tuple(_program(ruleset, o, props) for o in e.operands))
 
 
 def _sort_programs(
@@ -264,11 +267,13 @@ def _assignments(
     )
 
 
-def _compile_output(
-    ruleset: Ruleset, name: str, rules: Sequence[Rule], inputs: tuple[str, ...]
-) -> CompiledOutput:
-    var = ruleset.outputs[name]
-    rule_a, term_a, weight_a, hedges = _assignments(rules, name, var.term_names)
+def _levels(
+    var: OutputVariable, inputs: tuple[str, ...]
+) -> tuple[FloatArray, FloatArray, FloatArray, list[tuple[int, Function]]]:
+    """Per output term its constant (NaN if none), linear coefficients and intercept.
+
+    Also the formula terms, by term index.
+    """
     n_terms = len(var.terms)
     z_const = np.full(n_terms, np.nan)
     z_coef = np.zeros((n_terms, len(inputs)))
@@ -283,6 +288,16 @@ def _compile_output(
                 z_coef[t, inputs.index(input_name)] = coef
         elif isinstance(term, Function):
             functions.append((t, term))
+    return z_const, z_coef, z_intercept, functions
+
+
+def _compile_output(
+    ruleset: Ruleset, name: str, rules: Sequence[Rule], inputs: tuple[str, ...]
+) -> CompiledOutput:
+    var = ruleset.outputs[name]
+    rule_a, term_a, weight_a, hedges = _assignments(rules, name, var.term_names)
+    z_const, z_coef, z_intercept, functions = _levels(var, inputs)
+    n_terms = len(var.terms)
     kind = _kind(ruleset, name)
     x, term_mu = np.empty(0), np.empty((n_terms, 0))
     if kind == "mamdani":
