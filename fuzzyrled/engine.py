@@ -27,7 +27,7 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -156,6 +156,7 @@ class Controller:
     rule_texts: tuple[str, ...]
     _rules: CompiledRules
     _tables: tuple[Table, ...] | None  # one per output on the table path, else None
+    _lookup_batch: Callable[..., None] | None  # fuzzyrled.table.lookup_batch on the table path
     _not_factorised: str | None  # why there are no tables
     _clamp: tuple[FloatArray, FloatArray] | None  # (n_in, 1) bounds, -inf / inf: not clamped
     _strict: tuple[int, ...]  # inputs whose out_of_range policy is error
@@ -265,7 +266,7 @@ class Controller:
             x, shape = self._prepare(inputs, allow_nan)
             return self._general(x, shape, previous, sequence)[0]
         x, shape = self._prepare(inputs, allow_nan, clamp=False)  # the kernel clamps
-        return self._lookup(self._tables, x, shape, previous, sequence)
+        return self._lookup(x, shape, previous, sequence)
 
     def evaluate(
         self,
@@ -421,15 +422,14 @@ class Controller:
 
     def _lookup(
         self,
-        tables: tuple[Table, ...],
         x: FloatArray,
         shape: tuple[int, ...],
         previous: Mapping[str, ArrayLike] | None,
         sequence: bool,
     ) -> dict[str, FloatArray]:
         """The table path: the kernel per output, then ``hold`` / ``error`` where none fired."""
-        from fuzzyrled.table import lookup_batch
-
+        lookup_batch, tables = self._lookup_batch, self._tables
+        assert lookup_batch is not None and tables is not None  # the table path
         n = x.shape[1]
         result: dict[str, FloatArray] = {}
         for out, table in zip(self._outs, tables, strict=True):
@@ -550,13 +550,19 @@ def compile(ruleset: Ruleset) -> Controller:  # noqa: A001 - the public name mir
         hi = [v.range[1] if c else math.inf for v, c in zip(in_vars, clamped, strict=True)]
         bounds = (np.array(lo, dtype=float)[:, None], np.array(hi, dtype=float)[:, None])
     why_not = table_ineligibility(ruleset)
+    tables, kernel = None, None
+    if why_not is None:  # numba is imported here, and only here
+        from fuzzyrled.table import lookup_batch
+
+        tables, kernel = output_tables(ruleset), lookup_batch
     return Controller(
         ruleset=ruleset,
         inputs=tuple(ruleset.inputs),
         outputs=tuple(ruleset.outputs),
         rule_texts=tuple(s.rule.text for s in ruleset.parsed_rules),
         _rules=compile_rules(ruleset),
-        _tables=output_tables(ruleset) if why_not is None else None,
+        _tables=tables,
+        _lookup_batch=kernel,
         _not_factorised=why_not,
         _clamp=bounds,
         _strict=tuple(i for i, v in enumerate(in_vars) if v.out_of_range == "error"),

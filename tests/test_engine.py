@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,7 +9,6 @@ from hypothesis import strategies as st
 
 import fuzzyrled
 from fuzzyrled import InputError, NoRuleFiredError
-from fuzzyrled.engine import Controller
 from fuzzyrled.model import Ruleset
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
@@ -27,11 +24,6 @@ LEVELS = {
     "RB": -0.75,
     "RVB": -1.0,
 }
-
-
-def general(ctl: Controller) -> Controller:
-    """The same controller forced onto the reference (rule-strength) path."""
-    return dataclasses.replace(ctl, _tables=None)
 
 
 def minimal(**overrides: object) -> Ruleset:
@@ -277,7 +269,7 @@ def test_weighted_sum_of_the_paper_table_equals_general_path() -> None:
     assert ctl.factorised
     rng = np.random.default_rng(3)
     pts = {"d": rng.uniform(-2.8, 2.8, 300), "e": rng.uniform(-3, 3, 300)}
-    np.testing.assert_allclose(ctl(pts)["F"], general(ctl)(pts)["F"], atol=1e-12)
+    np.testing.assert_allclose(ctl(pts)["F"], ctl.evaluate(pts).outputs["F"], atol=1e-12)
     # with full-coverage (sum-to-one) partitions the weighted sum equals the weighted average
     np.testing.assert_allclose(ctl(pts)["F"], CTL(pts)["F"], atol=1e-12)
 

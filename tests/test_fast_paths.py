@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import importlib.util
 import math
 import warnings
@@ -34,7 +33,6 @@ from plant.sensing import Disc, Segment, Sonar, sense
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
 CTL = fuzzyrled.compile(PAPER)
-REFERENCE = dataclasses.replace(CTL, _tables=None)  # the same controller on the reference path
 
 
 def _paper_points(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -51,9 +49,9 @@ def _paper_points(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_paper_table_path_equals_the_reference_path_to_1e_12() -> None:
-    assert CTL.factorised and not REFERENCE.factorised
+    assert CTL.factorised  # the call takes the table path, evaluate the reference path
     d, e = _paper_points(100_000)
-    reference = REFERENCE({"d": d, "e": e})["F"]
+    reference = CTL.evaluate({"d": d, "e": e}).outputs["F"]
     np.testing.assert_allclose(CTL({"d": d, "e": e})["F"], reference, rtol=0, atol=1e-12)
 
 
@@ -70,14 +68,14 @@ def test_policies_on_the_table_path_equal_the_reference_path(no_fire: str) -> No
     data["outputs"]["z"]["no_fire"] = no_fire
     data["inputs"]["y"]["out_of_range"] = "ignore"
     ctl = fuzzyrled.compile(fuzzyrled.Ruleset.model_validate(data))
-    reference = dataclasses.replace(ctl, _tables=None)
     rng = np.random.default_rng(0)
     x, y = rng.uniform(-1, 2, 400), rng.uniform(-1, 2, 400)
     x[::7] = np.nan
     previous = {"z": rng.uniform(-1, 1, 400)}
     for kwargs in ({}, {"previous": previous}, {"sequence": True}):
         got = ctl({"x": x, "y": y}, allow_nan=True, **kwargs)["z"]  # type: ignore[arg-type]
-        want = reference({"x": x, "y": y}, allow_nan=True, **kwargs)["z"]  # type: ignore[arg-type]
+        want = ctl.evaluate({"x": x, "y": y}, allow_nan=True, **kwargs)  # type: ignore[arg-type]
+        want = want.outputs["z"]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-15, err_msg=str(kwargs))
 
 
