@@ -236,21 +236,25 @@ def numpy_corners(table: Table) -> Callable[[np.ndarray, np.ndarray], np.ndarray
     Cells by ``searchsorted``, one gather per corner, the bilinear formula on arrays: the work
     the numpy paths deleted in issue 12 did, for the comparison with the numba loop.
     """
-    num = table.num.reshape(-1, 4)
-    den = table.den.reshape(-1, 4)
+    num = np.ascontiguousarray(table.num.reshape(-1, 4).T)  # (4, K): one row per corner
+    den = np.ascontiguousarray(table.den.reshape(-1, 4).T)
     n_cols = table.col_origin.shape[0]
+
+    def bilinear(c: np.ndarray, k: np.ndarray, s: np.ndarray, s1: np.ndarray, t: np.ndarray,
+                 t1: np.ndarray) -> np.ndarray:
+        out: np.ndarray = (c[0].take(k) * t1 + c[1].take(k) * t) * s1
+        out += (c[2].take(k) * t1 + c[3].take(k) * t) * s
+        return out
 
     def evaluate(xr: np.ndarray, xc: np.ndarray) -> np.ndarray:
         i = table.row_breakpoints.searchsorted(xr, side="right")
         j = table.col_breakpoints.searchsorted(xc, side="right")
-        s = (xr - table.row_origin[i]) * table.row_inv_width[i]
-        t = (xc - table.col_origin[j]) * table.col_inv_width[j]
+        s = (xr - table.row_origin.take(i)) * table.row_inv_width.take(i)
+        t = (xc - table.col_origin.take(j)) * table.col_inv_width.take(j)
         k = i * n_cols + j
         s1, t1 = 1.0 - s, 1.0 - t
-        c, w = num[k], den[k]
-        top = (c[:, 0] * t1 + c[:, 1] * t) * s1 + (c[:, 2] * t1 + c[:, 3] * t) * s
-        bottom = (w[:, 0] * t1 + w[:, 1] * t) * s1 + (w[:, 2] * t1 + w[:, 3] * t) * s
-        out: np.ndarray = top / bottom
+        out = bilinear(num, k, s, s1, t, t1)
+        out /= bilinear(den, k, s, s1, t, t1)
         return out
 
     return evaluate
