@@ -26,6 +26,13 @@ flops. The denominator corners are non-negative, so it is accurate to a few ulps
 where its four corners are equal (a partition of unity, as in the paper) it is that number
 exactly. IEEE-754 arithmetic as written (no fused multiply-add, no reordering).
 
+**From other kernels.** :meth:`fuzzyrled.engine.Controller.table` gives the record, oriented
+by input name (``row=``), and a kernel anywhere calls ``value, fired = lookup(table, x_row,
+x_col)``: :func:`lookup` is inlined into its caller, so a kernel in another file must list this
+file among the sources of its :func:`fuzzyrled.jit.guard_cache` (numba's cache sees only the
+caller's file). The record holds numbers only: a string field would cost tens of microseconds
+per kernel call (numba unboxes it), so the names stay with the controller.
+
 Importing this module imports numba (see :mod:`fuzzyrled.jit`): only building or evaluating a
 table controller does.
 
