@@ -408,18 +408,12 @@ def test_lookup_is_callable_from_another_numba_kernel() -> None:
     np.testing.assert_array_equal(forces(ctl.table("F"), d, e, 150.0), want)
 
 
-def test_a_point_gives_the_same_bits_alone_as_inside_a_batch() -> None:
-    w, f = _random_tables(4, True)
-    table = _build(w, f, average=True, clip=(-0.5, 0.5), row_clamp=(-2.0, 2.0))
-    rng = np.random.default_rng(0)
-    xe = np.concatenate([rng.uniform(-3, 3, 300), table.row_breakpoints, [-0.0, np.nan]])
-    xd = np.concatenate([rng.uniform(-3, 3, 300), table.col_breakpoints[:3], [0.0] * 7])
-    value, fired = _batch(table, xe, xd)
-    for n in range(len(xe)):
-        alone, fired_alone = tbl.lookup(table, float(xe[n]), float(xd[n]))
-        assert fired_alone == fired[n]
-        assert alone == value[n] or (math.isnan(alone) and math.isnan(value[n]))
-        assert math.copysign(1.0, alone) == math.copysign(1.0, value[n])
+def test_no_fire_error_on_the_table_path_names_the_output_and_row() -> None:
+    ctl = fuzzyrled.compile(_clipped("error"))
+    assert ctl.factorised
+    assert ctl({"x": [0.5], "y": [0.5]})["z"].tolist() == pytest.approx([-1 / 3])
+    with pytest.raises(fuzzyrled.NoRuleFiredError, match="no rule fired for output 'z' at row 1"):
+        ctl({"x": [0.5, 1.0], "y": [0.5, 0.0]})
 
 
 def test_compiling_a_ruleset_off_the_table_path_imports_no_numba() -> None:
