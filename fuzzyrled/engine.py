@@ -131,7 +131,9 @@ class Aggregate:
 class Controller:
     """A compiled ruleset. Call it with a mapping of input names to scalars or arrays.
 
-    Build it with :func:`compile`.
+    Build it with :func:`compile`. A call takes the table path when :attr:`factorised` (its
+    tables: :meth:`table`), the reference path otherwise; :meth:`evaluate`,
+    :meth:`firing_strengths` and :meth:`aggregate` always take the reference path.
 
     Attributes
     ----------
