@@ -339,6 +339,25 @@ def test_clamp_default_and_clip_by_hand() -> None:
     assert tbl.lookup(table, math.nan, 0.5) == (0.25, False)
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    st.one_of(st.floats(-3.0, 4.0), st.sampled_from([-0.0, 0.0, 1.0, -1e-300, math.nan])),
+    st.one_of(st.floats(-3.0, 4.0), st.sampled_from([-0.0, 0.0, 1.0, 5e-324, math.nan])),
+)
+def test_policies_clamp_the_inputs_fill_where_nothing_fires_and_clip(x: float, y: float) -> None:
+    clipped = fuzzyrled.compile(_clipped()).table("z")
+    raw = fuzzyrled.compile(_minimal()).table("z")  # the same rules: no clamp, NaN, no clip
+    value, fired = tbl.lookup(clipped, x, y)
+    inside = (float(np.clip(x, 0.0, 1.0)), float(np.clip(y, 0.0, 1.0)))
+    raw_value, raw_fired = tbl.lookup(raw, *inside)
+    assert fired == raw_fired
+    if not fired:
+        assert value == 0.25  # the default
+    else:
+        assert value == float(np.clip(raw_value, -0.5, 0.75))
+    assert -0.5 <= value <= 0.75
+
+
 @pytest.mark.parametrize(
     ("no_fire", "fill", "hold", "error"),
     [("default", 0.25, False, False), ("hold", 0.25, True, False),
