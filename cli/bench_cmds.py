@@ -2,9 +2,9 @@
 
 Only our own numbers (the side-by-side comparison with pyfuzzylite, simpful and scikit-fuzzy is
 ``benchmarks/bench_engine.py``): batch points per second and single-call times of the compiled
-controller and its factorised kernel, the cost of one closed-loop right-hand-side call, and how
-fast the paper's case simulates against real time (``benchmarks/bench_simulate.py`` adds the
-batch against separate runs).
+controller and its table kernel (:mod:`fuzzyrled.table`), the cost of one closed-loop
+right-hand-side call, and how fast the paper's case simulates against real time
+(``benchmarks/bench_simulate.py`` adds the other configurations, batches and sweeps).
 """
 
 import time
@@ -70,17 +70,20 @@ def measure(*, quick: bool) -> dict[str, Any]:
 
 def _engine_numbers(rng: Any, *, reps: int, n: int) -> dict[str, float]:
     """Points per second and single-call times of the paper's ruleset, on ``n`` random points."""
+    import numpy as np
+
     import fuzzyrled
-    from fuzzyrled.factorised import FactorisedRuleset
+    from fuzzyrled.table import lookup, lookup_batch
 
     ruleset = fuzzyrled.load_builtin("rled_avoidance")
     ctl = fuzzyrled.compile(ruleset)
-    kernel = FactorisedRuleset.from_ruleset(ruleset)
-    assert kernel is not None  # the built-in table qualifies
+    table = ctl.table("F")  # the built-in ruleset has one: its kernel, without the call's checks
     d, e = rng.uniform(-2.8, 2.8, n), rng.uniform(-3.1416, 3.1416, n)
+    value, fired = np.empty(n), np.empty(n, dtype=bool)
     small = n // 10
     return {
-        "kernel_points_per_s": n / _median_time(lambda: kernel(d, e), inner=1, reps=reps),
+        "kernel_points_per_s": n
+        / _median_time(lambda: lookup_batch(table, d, e, value, fired), inner=1, reps=reps),
         "controller_points_per_s": n
         / _median_time(lambda: ctl({"d": d, "e": e}), inner=1, reps=reps),
         "general_path_points_per_s": small
@@ -88,7 +91,7 @@ def _engine_numbers(rng: Any, *, reps: int, n: int) -> dict[str, float]:
             lambda: ctl.evaluate({"d": d[:small], "e": e[:small]}), inner=1, reps=reps
         ),
         "kernel_single_call_us": 1e6
-        * _median_time(lambda: kernel(d[:1], e[:1]), inner=200, reps=reps),
+        * _median_time(lambda: lookup(table, 0.3, -0.2), inner=200, reps=reps),
         "controller_single_call_us": 1e6
         * _median_time(lambda: ctl({"d": 0.3, "e": -0.2}), inner=50, reps=reps),
     }
@@ -164,7 +167,7 @@ def bench(
         return
     eng, loop = report["engine"], report["closed_loop"]
     typer.echo("paper ruleset (30 rules, product, weighted average)")
-    typer.echo(f"  factorised kernel   {eng['kernel_points_per_s']:12.4g} points/s"
+    typer.echo(f"  table kernel        {eng['kernel_points_per_s']:12.4g} points/s"
                f"   {eng['kernel_single_call_us']:8.1f} us per single call")
     typer.echo(f"  controller call     {eng['controller_points_per_s']:12.4g} points/s"
                f"   {eng['controller_single_call_us']:8.1f} us per single call")

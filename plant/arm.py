@@ -34,10 +34,9 @@ the paper (Wei, Mbede, Huang) fixes only ``l1 + l2 = 2.3`` m.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Generic, NamedTuple, TypeVar
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -46,9 +45,8 @@ from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, Issue, RulesetError
 from plant.params import ArmRecord, arm_record
 
-__all__ = ["ShapeCache", "TwoLinkArm", "as_joint_array", "joint_rows", "solve2", "spread"]
+__all__ = ["TwoLinkArm", "as_joint_array", "joint_rows"]
 
-_T = TypeVar("_T")
 
 
 def as_joint_array(x: npt.ArrayLike, name: str, *, allow_scalar: bool = False) -> FloatArray:
@@ -120,76 +118,6 @@ def joint_rows(*arrays: FloatArray) -> tuple[tuple[int, ...], list[FloatArray]]:
     ]
     return shape[:-1], rows
 
-
-def solve2(m: FloatArray, b: FloatArray) -> FloatArray:
-    """Solve ``m x = b`` for batches of 2×2 systems in closed form (Cramer's rule).
-
-    Parameters
-    ----------
-    m : ndarray, shape (..., 2, 2)
-        Non-singular matrices.
-    b : ndarray, shape (..., 2)
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-
-    Examples
-    --------
-    >>> solve2(np.array([[2.0, 1.0], [1.0, 3.0]]), np.array([3.0, 4.0]))
-    array([1., 1.])
-    """
-    a11, a12 = m[..., 0, 0], m[..., 0, 1]
-    a21, a22 = m[..., 1, 0], m[..., 1, 1]
-    b1, b2 = b[..., 0], b[..., 1]
-    det = a11 * a22 - a12 * a21
-    return np.stack(((a22 * b1 - a12 * b2) / det, (a11 * b2 - a21 * b1) / det), axis=-1)
-
-
-class ShapeCache(Generic[_T]):
-    """Per-joint constants laid out for each batch shape met, built once per shape.
-
-    On arrays of a few numbers numpy's cost is per operation, and an operation whose operands
-    all have one shape takes its fast path: a parameter of shape (2,) against states of shape
-    (N, 2) takes the slow, broadcasting one (about twice the time at N = 1, three times at
-    N = 256). So a parameter object keeps its per-joint constants spread to the shapes it is
-    called with: ``cache(shape)`` returns ``make(shape)``, computed on the first call with that
-    shape. The results must not depend on the cache (they are read-only copies of the
-    constants); at most ``size`` shapes are kept.
-
-    Examples
-    --------
-    >>> cache = ShapeCache(lambda shape: spread(np.array([1.0, 2.0]), shape))
-    >>> cache((3, 2)).shape, cache((3, 2)) is cache((3, 2))
-    ((3, 2), True)
-    """
-
-    def __init__(self, make: Callable[[tuple[int, ...]], _T], *, size: int = 16) -> None:
-        self._make = make
-        self._size = size
-        self._cache: dict[tuple[int, ...], _T] = {}
-
-    def __call__(self, shape: tuple[int, ...]) -> _T:
-        """``make(shape)``, from the cache when it was built before."""
-        out = self._cache.get(shape)
-        if out is None:
-            if len(self._cache) >= self._size:
-                self._cache.clear()
-            out = self._cache[shape] = self._make(shape)
-        return out
-
-
-def spread(x: FloatArray, shape: tuple[int, ...]) -> FloatArray:
-    """A read-only contiguous copy of ``x`` broadcast to ``shape``.
-
-    Examples
-    --------
-    >>> spread(np.array([1.0, 2.0]), (2, 2)).tolist()
-    [[1.0, 2.0], [1.0, 2.0]]
-    """
-    out: FloatArray = np.array(np.broadcast_to(x, shape), dtype=np.float64)
-    out.flags.writeable = False
-    return out
 
 class _Coefficients(NamedTuple):
     """Lumped constants of the equations of motion (see the module docstring)."""

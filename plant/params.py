@@ -27,6 +27,7 @@ from fuzzyrled._types import FloatArray
 from plant.obstacles import Box, Disc, Segment
 
 if TYPE_CHECKING:
+    from fuzzyrled.table import Table
     from plant.arm import TwoLinkArm
     from plant.baselines import PotentialField
     from plant.loop import ClosedLoop, Disturbance
@@ -129,25 +130,9 @@ class SensorRecord(NamedTuple):
 
 
 class JointTable(NamedTuple):
-    """One joint's fuzzy table: the factorised weighted average with its policies, times ``F_max``.
+    """One joint's fuzzy planner: its ruleset's table (``d`` the row input) and ``F_max``."""
 
-    ``rows``/``cols`` are the breakpoints of the row and column inputs; ``cells (n_cells, 12)``
-    per cell pair: its corner ``(a0, b0)``, ``1/width`` of each side, the numerator corners and
-    the denominator corners (or the constant denominator in entry 8). Clamps and clip are
-    ``(lo, hi)``, NaN for none; ``fill`` is the no-fire value (NaN: NaN).
-    """
-
-    d_is_row: bool
-    rows: FloatArray
-    cols: FloatArray
-    n_cols: int
-    cells: FloatArray
-    row_clamp: Pair
-    col_clamp: Pair
-    fill: float
-    clip: Pair
-    den_bilinear: bool
-    average: bool
+    table: Table  # fuzzyrled.table.Table of the planner's output
     f_max: float  # [N m]
 
 
@@ -287,45 +272,28 @@ def obstacle_array(obstacles: Sequence[Obstacle]) -> np.ndarray:
     return out
 
 
-def _nan_pair(bounds: tuple[float, float] | None) -> Pair:
-    return (math.nan, math.nan) if bounds is None else (float(bounds[0]), float(bounds[1]))
-
-
 def joint_tables(planner: FuzzyPlanner) -> tuple[JointTable, JointTable] | None:
-    """Each joint's table, or None when a joint's controller has no factorised table."""
-    tables = []
-    for joint in range(2):
-        lean = planner.table(joint)
-        if lean is None:
-            return None
-        kernel, o = lean.kernel, lean.output
-        few = kernel.table.few
-        clamp_r, clamp_c = kernel.clamp
-        tables.append(
-            JointTable(
-                d_is_row=bool(lean.d_is_row),
-                rows=np.ascontiguousarray(few.rows, dtype=np.float64),
-                cols=np.ascontiguousarray(few.cols, dtype=np.float64),
-                n_cols=int(few.n_cols),
-                cells=np.ascontiguousarray(kernel.table.packed[o].T, dtype=np.float64),
-                row_clamp=_nan_pair(clamp_r),
-                col_clamp=_nan_pair(clamp_c),
-                fill=float(kernel.fill[o]),
-                clip=_nan_pair(kernel.clip[o]),
-                den_bilinear=bool(few.den_bilinear[o]),
-                average=bool(few.average[o]),
-                f_max=float(planner.f_max[joint]),
-            )
-        )
-    return tables[0], tables[1]
+    """Each joint's table and ``F_max``, or None when a joint's controller has no table."""
+    tables = [planner.table(joint) for joint in (0, 1)]
+    if tables[0] is None or tables[1] is None:
+        return None
+    return (
+        JointTable(tables[0], float(planner.f_max[0])),
+        JointTable(tables[1], float(planner.f_max[1])),
+    )
 
 
-_EMPTY_TABLE = JointTable(
-    d_is_row=True, rows=np.zeros(0), cols=np.zeros(0), n_cols=1, cells=np.full((1, 12), np.nan),
-    row_clamp=(math.nan, math.nan), col_clamp=(math.nan, math.nan), fill=math.nan,
-    clip=(math.nan, math.nan), den_bilinear=False, average=True, f_max=0.0,
-)  # fmt: skip
-"""A table for rows whose planner is evaluated outside the kernels (it gives NaN)."""
+def _empty_table() -> JointTable:
+    """A table for rows whose planner is evaluated outside the kernels: it gives NaN."""
+    from fuzzyrled.table import Table
+
+    zero = np.zeros(1)
+    corners = np.zeros((1, 1, 2, 2))
+    empty = Table(
+        np.zeros(0), zero, zero, np.zeros(0), zero, zero, corners, corners, True,
+        -math.inf, math.inf, -math.inf, math.inf, math.nan, False, False, -math.inf, math.inf,
+    )  # fmt: skip
+    return JointTable(empty, 0.0)
 
 
 def apf_record(field: PotentialField | None) -> ApfRecord:
@@ -357,6 +325,6 @@ def row(loop: ClosedLoop) -> Row:
             sweep=bool(loop.sweep),
         ),  # fmt: skip
         obstacles=obstacle_array(loop.obstacles),
-        planner=tables if tables is not None else (_EMPTY_TABLE, _EMPTY_TABLE),
+        planner=tables if tables is not None else (_empty_table(), _empty_table()),
         apf=apf_record(loop.potential),
     )

@@ -7,14 +7,10 @@ output in ``[−1, 1]``, scaled by the joint's ``F_max`` [N m]::
 
     F_art,i = F_max,i · ctl_i({d: d_i, e: e_i})[F]
 
-A positive force turns the joint counter-clockwise ("left"). When both joints share one
-controller, a batch of ``N`` states is evaluated in one call on ``2 N`` points.
-
-When a controller is a compiled :class:`fuzzyrled.engine.Controller` whose ruleset has the
-factorised form (:class:`fuzzyrled.factorised.FactorisedRuleset`: the paper's table qualifies) and
-policies that need no per-call checks, the planner calls that kernel directly, with the same
-numbers as the controller's call but without its argument checks (the planner's inputs are
-arrays it built itself); non-finite inputs still go through the controller, which refuses them.
+A positive force turns the joint counter-clockwise ("left"). The simulator's kernels read each
+joint's table through :meth:`FuzzyPlanner.table` (:meth:`fuzzyrled.engine.Controller.table`, the
+paper's ruleset qualifies); a planner whose controllers have none (another ruleset, a stand-in)
+is evaluated through :meth:`FuzzyPlanner.__call__` between kernel calls.
 """
 
 from __future__ import annotations
@@ -32,35 +28,11 @@ import numpy.typing as npt
 from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, expected_one_of
 
-from .arm import ShapeCache, spread
-
 if TYPE_CHECKING:
-    from fuzzyrled.factorised import FactorisedRuleset
     from fuzzyrled.model import Ruleset
+    from fuzzyrled.table import Table
 
 __all__ = ["FuzzyPlanner", "PointController"]
-
-
-@dataclass(frozen=True)
-class _Lean:
-    """A controller's factorised kernel and where the planner's names sit in it."""
-
-    kernel: FactorisedRuleset
-    d_is_row: bool
-    output: int
-
-
-def _lean(ctl: PointController, d_input: str, e_input: str, output: str) -> _Lean | None:
-    """The kernel the planner may call instead of ``ctl`` (see the module docstring), or None."""
-    from fuzzyrled.engine import Controller
-    from fuzzyrled.factorised import FactorisedRuleset
-
-    if not isinstance(ctl, Controller):
-        return None
-    kernel = FactorisedRuleset.from_ruleset(ctl.ruleset)
-    if kernel is None or not kernel.policy_lean or set(kernel.inputs) != {d_input, e_input}:
-        return None
-    return _Lean(kernel, kernel.inputs[0] == d_input, kernel.outputs.index(output))
 
 
 class PointController(Protocol):
@@ -141,20 +113,30 @@ class FuzzyPlanner:
             raise InputError(
                 f"planner: f_max: expected two finite numbers >= 0 [N m], got {self.f_max!r}"
             )
-        object.__setattr__(self, "f_max", scale)
+        object.__setattr__(self, "f_max", scale)  # normalised input of a frozen dataclass
         object.__setattr__(self, "controllers", tuple(self.controllers))
         for ctl in self.controllers[: 1 if self.shared else 2]:
             _check_names(ctl, (self.d_input, self.e_input), self.output)
-        f_max = np.asarray(scale)
-        object.__setattr__(self, "_scale", ShapeCache(lambda shape: spread(f_max, shape)))
-        lean = [_lean(c, self.d_input, self.e_input, self.output) for c in self.controllers]
-        object.__setattr__(self, "_lean", tuple(lean))
-        object.__setattr__(self, "_lean_shared", lean[0] if self.shared else None)
 
-    def table(self, joint: int) -> _Lean | None:
-        """Joint ``joint``'s factorised table (what :mod:`plant.params` packs), or None."""
-        lean: _Lean | None = self._lean[joint]  # type: ignore[attr-defined]
-        return lean
+    def table(self, joint: int) -> Table | None:
+        """Joint ``joint``'s table (``d`` the row input) for the kernels, or None.
+
+        None when its controller is not a compiled :class:`fuzzyrled.engine.Controller` with a
+        table, or its output's no-fire policy is ``hold`` or ``error`` (which need the caller).
+
+        Examples
+        --------
+        >>> planner = FuzzyPlanner.from_ruleset("rled_avoidance", f_max=(150.0, 60.0))
+        >>> planner.table(0).row_breakpoints.tolist()[:3]
+        [-1.8, -1.0, -0.4]
+        """
+        from fuzzyrled.engine import Controller
+
+        ctl = self.controllers[joint]
+        if not isinstance(ctl, Controller) or not ctl.factorised:
+            return None
+        table = ctl.table(self.output, row=self.d_input)
+        return None if table.no_fire_hold or table.no_fire_error else table
 
     @property
     def shared(self) -> bool:
@@ -205,34 +187,17 @@ class FuzzyPlanner:
                     f"planner: shapes of d {dist.shape} and e {err.shape} do not broadcast"
                 ) from None
         shape = dist.shape
-        lean: _Lean | None = self._lean_shared  # type: ignore[attr-defined]
-        flat_d, flat_e = dist.reshape(-1), err.reshape(-1)
-        size = flat_d.shape[0]
-        finite = np.count_nonzero(np.isfinite(flat_d)) + np.count_nonzero(np.isfinite(flat_e))
-        if lean is not None and finite == 2 * size:
-            # the kernel is evaluated point by point: one call on all 2 N points in the batch's
-            # own (point, joint) order, no copies
-            row, col = (flat_d, flat_e) if lean.d_is_row else (flat_e, flat_d)
-            raw = lean.kernel(row, col)[lean.output].reshape(shape)
-        elif self.shared:  # joint 1's points, then joint 2's (a controller may hold values)
-            pairs_d, pairs_e = dist.reshape(-1, 2), err.reshape(-1, 2)
+        pairs_d, pairs_e = dist.reshape(-1, 2), err.reshape(-1, 2)
+        if self.shared:  # joint 1's points, then joint 2's (a controller may hold values)
             n = pairs_d.shape[0]
             values = self._evaluate(0, pairs_d.T.reshape(-1), pairs_e.T.reshape(-1))
-            raw = values.reshape(2, n).T.reshape(shape)
+            raw = values.reshape(2, n).T
         else:
-            pairs_d, pairs_e = dist.reshape(-1, 2), err.reshape(-1, 2)
-            raw = np.stack(
-                [self._evaluate(j, pairs_d[:, j], pairs_e[:, j]) for j in (0, 1)], axis=-1
-            ).reshape(shape)
-        force: FloatArray = raw * self._scale(shape)  # type: ignore[attr-defined]
+            raw = np.stack([self._evaluate(j, pairs_d[:, j], pairs_e[:, j]) for j in (0, 1)], -1)
+        force: FloatArray = (raw * np.asarray(self.f_max)).reshape(shape)
         return force
 
     def _evaluate(self, joint: int, d: FloatArray, e: FloatArray) -> FloatArray:
-        lean: _Lean | None = self._lean[joint]  # type: ignore[attr-defined]
-        if lean is not None and np.isfinite(d).all() and np.isfinite(e).all():
-            row, col = (d, e) if lean.d_is_row else (e, d)
-            fast: FloatArray = lean.kernel(row, col)[lean.output]
-            return fast
         outputs = self.controllers[joint]({self.d_input: d, self.e_input: e})
         values: FloatArray = np.asarray(outputs[self.output], dtype=np.float64).reshape(-1)
         if values.shape[0] != d.shape[0]:

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from fuzzyrled.errors import InputError, RulesetError
-from plant.arm import TwoLinkArm, solve2
+from plant.arm import TwoLinkArm
 
 ARMS = {
     "point_masses": TwoLinkArm(),
@@ -294,13 +294,6 @@ def test_batch_axes_broadcast_and_a_single_state_keeps_its_shape() -> None:
     np.testing.assert_allclose(many, np.broadcast_to(one, (5, 2)))
 
 
-def test_solve2_inverts_random_matrices() -> None:
-    rng = np.random.default_rng(12)
-    m = rng.normal(size=(100, 2, 2)) + 3 * np.eye(2)
-    b = rng.normal(size=(100, 2))
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", m, solve2(m, b)), b, atol=1e-12)
-
-
 def _arm_rhs(arm: TwoLinkArm):  # type: ignore[no-untyped-def]
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         qdd = arm.forward_dynamics(x[:2], x[2:], [0.0, 0.0])
@@ -450,20 +443,3 @@ def test_gravity_and_friction_of_any_batch_shape_match_single_states() -> None:
         np.testing.assert_array_equal(friction.friction(q[index]), friction.friction(q)[index])
 
 
-def test_shape_cache_builds_once_per_shape_and_stays_bounded() -> None:
-    from plant.arm import ShapeCache, spread
-
-    built: list[tuple[int, ...]] = []
-
-    def make(shape: tuple[int, ...]) -> np.ndarray:
-        built.append(shape)
-        return spread(np.array([1.0, 2.0]), shape)
-
-    cache = ShapeCache(make, size=2)
-    first = cache((3, 2))
-    assert cache((3, 2)) is first and built == [(3, 2)]
-    assert not first.flags.writeable and first.tolist() == [[1.0, 2.0]] * 3
-    cache((1, 2))
-    cache((4, 2))  # a third shape: the cache starts over rather than grow
-    cache((3, 2))
-    assert built == [(3, 2), (1, 2), (4, 2), (3, 2)]

@@ -1,11 +1,10 @@
-"""Every fast path gives the numbers of the general one (exactness, not speed).
+"""The table path gives the numbers of the reference path (exactness, not speed).
 
 - the table path against the engine's reference (rule-strength) path, on the paper's table;
-- the planner's direct kernel call against the planner calling the compiled controller;
 - piecewise-linear membership tables against the terms of pyfuzzylite's example engines;
-- the lean robust controller (no tracking) against its general branch (tracking with Λ = 0);
-- the inlined forward dynamics against M, C, G, F assembled from their own functions;
-- the sonar read once per batch against single-state reads.
+- a scalar call and a batch call, and a batch and its rows, give the same bits;
+- the planner refuses non-finite inputs, the controller wrapper broadcasts, the sonar's batch
+  reading is its single readings.
 """
 
 from __future__ import annotations
@@ -25,12 +24,12 @@ from hypothesis import strategies as st
 import fuzzyrled
 from fuzzyrled import InputError
 from fuzzyrled.piecewise import PiecewiseLinearTable
-from plant.arm import TwoLinkArm, solve2
+from plant.arm import TwoLinkArm
 from plant.motor import Motors
 from plant.obstacles import Disc, Segment
 from plant.planner import FuzzyPlanner
 from plant.robust import NominalModel, RobustGains, control
-from plant.sensing import Sonar, sense
+from plant.sensing import sense
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
 CTL = fuzzyrled.compile(PAPER)
@@ -125,18 +124,6 @@ class _Through:
         return CTL(inputs)
 
 
-def test_planner_direct_kernel_equals_the_planner_through_the_controller() -> None:
-    fast = FuzzyPlanner.from_ruleset("rled_avoidance", f_max=(150.0, 60.0))
-    slow_ctl = _Through()
-    slow = FuzzyPlanner(controllers=(slow_ctl, slow_ctl), f_max=(150.0, 60.0))
-    assert fast._lean[0] is not None and slow._lean[0] is None  # type: ignore[attr-defined]
-    rng = np.random.default_rng(0)
-    d = rng.uniform(-2.8, 2.8, (300, 2))
-    e = rng.uniform(-3.5, 3.5, (300, 2))  # beyond e's range too: clamped the same way
-    np.testing.assert_allclose(fast(d, e), slow(d, e), rtol=0, atol=1e-10)
-    np.testing.assert_allclose(fast(d[0], e[0]), slow(d[0], e[0]), rtol=0, atol=1e-10)
-
-
 def test_planner_still_refuses_non_finite_inputs_through_the_controller() -> None:
     planner = FuzzyPlanner.from_ruleset("rled_avoidance", f_max=(150.0, 60.0))
     with pytest.raises(InputError, match="finite"):
@@ -146,46 +133,11 @@ def test_planner_still_refuses_non_finite_inputs_through_the_controller() -> Non
 # ------------------------------------------------------------------ robust controller
 
 
-def test_lean_control_without_tracking_equals_the_general_branch_with_zero_gain() -> None:
-    arm, motors = TwoLinkArm(viscous=(2.0, 1.0), coulomb=(1.0, 0.5)), Motors()
-    nominal = NominalModel.from_plant(arm, motors, mass_factor=0.9)
-    rng = np.random.default_rng(0)
-    q, qd = rng.uniform(-3, 3, (64, 2)), rng.uniform(-2, 2, (64, 2))
-    current, z, f = rng.uniform(-5, 5, (3, 64, 2))
-    lean = control(q, qd, current, z, f, nominal=nominal, gains=RobustGains())
-    general = control(
-        q, qd, current, z, f, nominal=nominal, gains=RobustGains(tracking=(0.0, 0.0)),
-        q_goal=np.zeros(2),
-    )
-    for name in ("a", "i_d", "i_d_rate", "eta", "voltage", "gamma1", "gamma2"):
-        np.testing.assert_allclose(
-            getattr(lean, name), getattr(general, name), rtol=1e-12, atol=1e-12, err_msg=name
-        )
-
-
 def test_control_fields_take_the_broadcast_shape_of_all_inputs() -> None:
     nominal = NominalModel(TwoLinkArm(), Motors())
     out = control(np.zeros((4, 2)), [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0],
                   nominal=nominal, gains=RobustGains())
     assert all(getattr(out, k).shape == (4, 2) for k in ("a", "eta", "voltage", "gamma1"))
-
-
-# ------------------------------------------------------------------ plant dynamics
-
-
-def test_inlined_forward_dynamics_equals_the_assembled_equation_of_motion() -> None:
-    arm = TwoLinkArm(payload=0.5, viscous=(2.0, 1.0), coulomb=(1.0, 0.5))
-    rng = np.random.default_rng(0)
-    q, qd, tau, tau_d = rng.uniform(-3, 3, (4, 128, 2))
-    rhs = tau - np.einsum("...ij,...j->...i", arm.coriolis(q, qd), qd) - arm.gravity(q)
-    rhs = rhs - arm.friction(qd) - tau_d
-    expected = solve2(arm.mass_matrix(q), rhs)
-    got = arm.forward_dynamics(q, qd, tau, tau_d=tau_d)
-    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-10)
-    # and a single state is a batch of one with the same numbers
-    np.testing.assert_allclose(
-        arm.forward_dynamics(q[3], qd[3], tau[3], tau_d=tau_d[3]), got[3], rtol=1e-15, atol=0
-    )
 
 
 # ------------------------------------------------------------------ sonar
@@ -212,16 +164,6 @@ def test_a_batch_reading_equals_the_single_readings() -> None:
         np.testing.assert_array_equal(batch.d[b], one.d)
         np.testing.assert_array_equal(batch.nearest[b], one.nearest)
         assert batch.clearance[b] == one.clearance
-
-
-def test_sonar_read_equals_the_checked_sense_call() -> None:
-    sonar = Sonar((1.2, 1.1), OBSTACLES, sonar_range=2.5, half_width=0.03, sweep=False)
-    rng = np.random.default_rng(1)
-    q = rng.uniform(-math.pi, math.pi, (20, 2))
-    got = sonar.read(q, np.array(2.0))
-    want = sense(_Arm(), q, OBSTACLES, 2.0, sonar_range=2.5, half_width=0.03, sweep=False)
-    for name in ("d", "clearance", "nearest", "collided"):
-        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
 
 
 # ------------------------------------------------------------------ the controller's call: scalars

@@ -11,7 +11,8 @@ computed by these functions over a :class:`plant.params.Row`:
 - :mod:`.loop`: the closed-loop rate of one row, and what is recorded at a sample;
 - :mod:`.radau`: RADAU5 (step, dense output);
 - :mod:`.advance`: many steps per call, sampling the outputs (continuous mode);
-- :mod:`.digital`: the sampled controller with ETDRK4 plant substeps (digital mode).
+- :mod:`.digital`: the sampled controller with ETDRK4 plant substeps (digital mode);
+- :mod:`.batch`: loops over rows of the scalar kernels, for :mod:`plant.analysis` and results.
 
 Importing this package checks numba's on-disk cache against the kernels' sources (numba's own
 check sees only each kernel's file, not the files whose kernels it calls).
@@ -27,7 +28,7 @@ from fuzzyrled import jit
 __all__ = ["compile_note"]
 
 _HERE = Path(__file__).parent
-_SOURCES = [*_HERE.glob("*.py"), Path(jit.__file__)]
+_SOURCES = [*_HERE.glob("*.py"), Path(jit.__file__), Path(jit.__file__).with_name("table.py")]
 jit.guard_cache(_SOURCES, _HERE / "__pycache__")
 
 

@@ -1,8 +1,9 @@
 """The planner's force ``F_art`` per joint: the fuzzy table, or the potential-field baseline.
 
-The fuzzy planner is one compiled two-input table per joint (a :class:`plant.params.JointTable`:
-the ruleset's factorised weighted average with its input clamps, no-fire value and output clip,
-times ``F_max``), read at the joint's signed distance ``d`` and position error ``e = q − q_d``.
+The fuzzy planner is one two-input table per joint (a :class:`plant.params.JointTable`: the
+ruleset's :class:`fuzzyrled.table.Table` and ``F_max``), read by the table path's own kernel
+(:func:`fuzzyrled.table.lookup`) at the joint's signed distance ``d`` and position error
+``e = q − q_d``.
 The ``apf`` baseline replaces it by ``−∇U`` of an analytic potential (:func:`potential_force`).
 """
 
@@ -11,26 +12,15 @@ from __future__ import annotations
 import math
 
 from fuzzyrled.jit import kernel
+from fuzzyrled.table import lookup
 from plant.kernels.control import APF, ATTRACTION_ONLY
 from plant.kernels.geometry import clearance, link_obstacle, links
 from plant.kernels.sonar import sense
 
 
 @kernel
-def _count(breakpoints, x):
-    """How many breakpoints are ``<= x`` (``bisect_right``)."""
-    k = 0
-    for v in breakpoints:
-        if v <= x:
-            k += 1
-        else:
-            break
-    return k
-
-
-@kernel
 def _clamp(x, lo, hi):
-    """``x`` clamped to ``[lo, hi]`` (NaN bounds: none; NaN stays NaN)."""
+    """``x`` clamped to ``[lo, hi]`` (NaN stays NaN)."""
     if x < lo:
         return lo
     if x > hi:
@@ -39,27 +29,13 @@ def _clamp(x, lo, hi):
 
 
 @kernel
-def table_force(table, d, e):
-    """One joint's ``F_art`` [N m] at distance ``d`` [m] and error ``e`` [rad]."""
-    a, b = (d, e) if table.d_is_row else (e, d)
-    a = _clamp(a, table.row_clamp[0], table.row_clamp[1])
-    b = _clamp(b, table.col_clamp[0], table.col_clamp[1])
-    g = table.cells[_count(table.rows, a) * table.n_cols + _count(table.cols, b)]
-    s = (a - g[0]) * g[2]
-    t = (b - g[1]) * g[3]
-    s1 = 1.0 - s
-    t1 = 1.0 - t
-    num = (g[4] * t1 + g[5] * t) * s1 + (g[6] * t1 + g[7] * t) * s
-    if table.den_bilinear:
-        den = (g[8] * t1 + g[9] * t) * s1 + (g[10] * t1 + g[11] * t) * s
-    else:
-        den = g[8]
-    if den > 0.0:
-        value = num / den if table.average else num
-    else:
-        value = table.fill
-    value = _clamp(value, table.clip[0], table.clip[1])
-    return value * table.f_max
+def table_force(joint, d, e):
+    """One joint's ``F_art`` [N m] at distance ``d`` [m] and error ``e`` [rad].
+
+    The ruleset's own table (:func:`fuzzyrled.table.lookup`, with its clamps, no-fire value and
+    clip) times the joint's ``F_max``.
+    """
+    return lookup(joint.table, d, e)[0] * joint.f_max
 
 
 @kernel
