@@ -30,12 +30,12 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray, IntArray
 from fuzzyrled.defuzzify import universe
 from fuzzyrled.model import Activation, InputVariable, OutputVariable, Ruleset
 from fuzzyrled.piecewise import PiecewiseLinearTable
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, Rule, simple_conjunction
 from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm
+from fuzzyrled.types import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from fuzzyrled.table import Table

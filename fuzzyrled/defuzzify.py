@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-    from fuzzyrled._types import BoolArray, FloatArray
+    from fuzzyrled.types import BoolArray, FloatArray
 
     IntegralDefuzzifier = Callable[[FloatArray, FloatArray], FloatArray]
     WeightedDefuzzifier = Callable[[FloatArray, FloatArray], FloatArray]

@@ -34,7 +34,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fuzzyrled._types import BoolArray, FloatArray, IntArray
 from fuzzyrled.compiler import (
     CompiledOutput,
     CompiledRules,
@@ -52,6 +51,7 @@ from fuzzyrled.inference import (
     strengths,
 )
 from fuzzyrled.model import InputVariable, Ruleset
+from fuzzyrled.types import BoolArray, FloatArray, IntArray
 
 if TYPE_CHECKING:
     from fuzzyrled.table import Table

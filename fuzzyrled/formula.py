@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Final
 from fuzzyrled.errors import RuleSyntaxError, expected_one_of
 
 if TYPE_CHECKING:
-    from fuzzyrled._types import FloatArray
+    from fuzzyrled.types import FloatArray
 
     Unary = Callable[[FloatArray], FloatArray]
     Binary = Callable[[FloatArray, FloatArray], FloatArray]

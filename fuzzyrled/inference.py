@@ -38,12 +38,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fuzzyrled._types import BoolArray, FloatArray, IntArray
 from fuzzyrled.compiler import CompiledOutput, CompiledRules, Program
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
 from fuzzyrled.errors import NoRuleFiredError
 from fuzzyrled.model import Activation, OutputVariable
 from fuzzyrled.norms import HEDGES, SNORMS, TNORMS, reduce_snorm, reduce_tnorm
+from fuzzyrled.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "activate",

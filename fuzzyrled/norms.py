@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Final, Literal
 from fuzzyrled.errors import expected_one_of
 
 if TYPE_CHECKING:
-    from fuzzyrled._types import FloatArray
+    from fuzzyrled.types import FloatArray
 
     Norm = Callable[[FloatArray, FloatArray], FloatArray]
     Hedge = Callable[[FloatArray], FloatArray]

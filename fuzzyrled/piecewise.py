@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray, IntArray
+from fuzzyrled.types import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from fuzzyrled.terms_base import TermBase

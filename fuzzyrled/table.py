@@ -55,9 +55,9 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import BoolArray, FloatArray
 from fuzzyrled.jit import inline_kernel, kernel
 from fuzzyrled.piecewise import PiecewiseLinearTable
+from fuzzyrled.types import BoolArray, FloatArray
 
 __all__ = ["Table", "build", "lookup", "lookup_batch", "transposed"]
 

@@ -65,7 +65,7 @@ from fuzzyrled.terms_extra import (
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from fuzzyrled._types import FloatArray
+    from fuzzyrled.types import FloatArray
 
 __all__ = [
     "SUPPORT_TOLERANCE",

@@ -26,7 +26,7 @@ from pydantic_core import core_schema
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from fuzzyrled._types import FloatArray
+    from fuzzyrled.types import FloatArray
 
 __all__ = [
     "SUPPORT_TOLERANCE",

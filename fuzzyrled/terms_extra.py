@@ -30,8 +30,8 @@ from fuzzyrled.errors import InputError
 from fuzzyrled.terms_base import SUPPORT_TOLERANCE, ExtendedReal, MembershipTerm, Real
 
 if TYPE_CHECKING:
-    from fuzzyrled._types import FloatArray
     from fuzzyrled.formula import Formula
+    from fuzzyrled.types import FloatArray
 
 __all__ = [
     "Arc",

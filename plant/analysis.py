@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
+from fuzzyrled.types import FloatArray
 from plant.obstacles import Box, Disc, Segment, finite_number
 from plant.params import SensorRecord, obstacle_array
 

@@ -41,8 +41,8 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, Issue, RulesetError
+from fuzzyrled.types import FloatArray
 from plant.params import ArmRecord, arm_record
 
 __all__ = ["TwoLinkArm", "as_joint_array", "joint_rows"]

@@ -38,8 +38,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
+from fuzzyrled.types import FloatArray
 from plant.params import ApfRecord, apf_record
 
 if TYPE_CHECKING:

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
+from fuzzyrled.types import FloatArray
 from plant.loop import ClosedLoop, SimulationConfigError
 
 if TYPE_CHECKING:

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fuzzyrled._types import BoolArray, FloatArray, IntArray
+from fuzzyrled.types import BoolArray, FloatArray, IntArray
 from plant.obstacles import Box, Disc, Obstacle, Segment
 
 if TYPE_CHECKING:

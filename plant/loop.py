@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import FuzzyError
+from fuzzyrled.types import FloatArray
 
 if TYPE_CHECKING:
     from plant.arm import TwoLinkArm

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fuzzyrled._types import BoolArray, FloatArray
+from fuzzyrled.types import BoolArray, FloatArray
 from plant.loop import STATE_LIMITS, STATE_NAMES, STATE_UNITS, TIME_TOL
 
 if TYPE_CHECKING:

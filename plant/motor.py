@@ -22,8 +22,8 @@ from functools import cached_property
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import Issue
+from fuzzyrled.types import FloatArray
 from plant.arm import _pair_issues, _scalar_issues, as_joint_array, check_parameters, joint_rows
 from plant.params import MotorRecord, motor_record
 

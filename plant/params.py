@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
+from fuzzyrled.types import FloatArray
 from plant.obstacles import Box, Disc, Segment
 
 if TYPE_CHECKING:

@@ -25,8 +25,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, expected_one_of
+from fuzzyrled.types import FloatArray
 
 if TYPE_CHECKING:
     from fuzzyrled.model import Ruleset

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fuzzyrled._types import BoolArray, FloatArray
+from fuzzyrled.types import BoolArray, FloatArray
 from plant.loop import TIME_TOL
 
 if TYPE_CHECKING:

@@ -38,8 +38,8 @@ from functools import cached_property
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError, Issue
+from fuzzyrled.types import FloatArray
 from plant.arm import (
     TwoLinkArm,
     _pair_issues,

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
+from fuzzyrled.types import FloatArray
 from plant.loop import STATE_LIMITS, TIME_TOL, SimulationConfigError
 from plant.monitor import Monitor, divergence_reason, healthy
 

@@ -33,8 +33,8 @@ from functools import cached_property
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import BoolArray, FloatArray, IntArray
 from fuzzyrled.errors import InputError
+from fuzzyrled.types import BoolArray, FloatArray, IntArray
 from plant.analysis import (
     ArmLike,
     as_angles,

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled._types import FloatArray
+from fuzzyrled.types import FloatArray
 from plant.digital import check_digital
 from plant.loop import ClosedLoop, SimulationConfigError, initial_state
 from plant.monitor import healthy

@@ -26,7 +26,7 @@ from cli.main import COMMANDS, GC_THRESHOLD, app
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"
 
-HEAVY = ("matplotlib", "scipy", "plant")
+HEAVY = ("matplotlib", "scipy", "numba", "plant")
 WATCHED = (*HEAVY, "numpy", "pydantic", "yaml", "fuzzyrled")
 
 _PROBE = """

@@ -27,10 +27,10 @@ from pathlib import Path as FilePath
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.engine import Controller
 from fuzzyrled.errors import InputError, Issue, RulesetError, expected_one_of
 from fuzzyrled.io.foreign import number_text
+from fuzzyrled.types import FloatArray
 
 __all__ = ["Dataset", "compare", "dump", "dumps", "evaluate", "load", "loads"]
 

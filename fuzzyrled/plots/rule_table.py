@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import InputError
 from fuzzyrled.plots.style import axis_label, level_norm, new_figure
+from fuzzyrled.types import FloatArray
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fuzzyrled._types import FloatArray, IntArray
 from fuzzyrled.errors import InputError
 from fuzzyrled.plots.style import FIRE, MARK, RESOLUTION, axis_label, new_figure
+from fuzzyrled.types import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

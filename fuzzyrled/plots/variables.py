@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.plots.style import (
     RANGE_SHADE,
     RESOLUTION,
@@ -26,6 +25,7 @@ from fuzzyrled.plots.style import (
     require_name,
     term_colors,
 )
+from fuzzyrled.types import FloatArray
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -33,8 +33,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import expected_one_of
+from fuzzyrled.types import FloatArray
 from plant.sweep.errors import SweepError
 from plant.sweep.vary import Vary, apply
 

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
+from fuzzyrled.types import FloatArray
 from plant.sweep.run import STATUSES, SweepResult
 
 if TYPE_CHECKING:

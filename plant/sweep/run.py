@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from fuzzyrled._types import FloatArray
+from fuzzyrled.types import FloatArray
 from plant.sweep.plan import SweepPlan
 
 if TYPE_CHECKING:

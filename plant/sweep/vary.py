@@ -45,8 +45,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from fuzzyrled._types import FloatArray
 from fuzzyrled.errors import expected_one_of
+from fuzzyrled.types import FloatArray
 from plant.sweep.errors import SweepError
 
 if TYPE_CHECKING:
