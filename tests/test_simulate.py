@@ -171,7 +171,7 @@ def _sampled_loop_by_scipy(scenario: Scenario, duration: float) -> np.ndarray:
 
         def rhs(t: float, y: np.ndarray, u1: float = u1, u2: float = u2) -> np.ndarray:
             dy = np.empty(6)
-            k_loop.plant_rate(row, t, y, u1, u2, dy)
+            k_loop.plant_rate(row.arm, row.motor, row.disturbance, t, y, u1, u2, dy)
             return dy
 
         sol = solve_ivp(rhs, (k * ts, (k + 1) * ts), x[:6], method="Radau", rtol=1e-10,

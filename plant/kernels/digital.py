@@ -34,15 +34,15 @@ whether a planner sample waits for it, and plant-rate calls so far."""
 
 
 @kernel
-def _nonlinear(row, t, y, u1, u2, lam, out):
+def _nonlinear(arm, motor, dist, t, y, u1, u2, lam, out):
     """``N(t, y) = f(t, y) − λ y``: the plant rate less its stiff linear part."""
-    plant_rate(row, t, y, u1, u2, out)
+    plant_rate(arm, motor, dist, t, y, u1, u2, out)
     for k in range(6):
         out[k] -= lam[k] * y[k]
 
 
 @kernel
-def etdrk4_step(row, t, h, y, u1, u2, coeffs, scratch, out):
+def etdrk4_step(arm, motor, dist, t, h, y, u1, u2, coeffs, scratch, out):
     """One ETDRK4 substep of the plant ``y (6,)`` over ``h`` with the voltage ``u`` held.
 
     ``scratch (7, 6)`` holds the stages and their nonlinear parts.
@@ -50,16 +50,16 @@ def etdrk4_step(row, t, h, y, u1, u2, coeffs, scratch, out):
     e, e2, q, f1, f2, f3, lam = coeffs
     nv, na, nb, nc = scratch[0], scratch[1], scratch[2], scratch[3]
     a, b, c = scratch[4], scratch[5], scratch[6]
-    _nonlinear(row, t, y, u1, u2, lam, nv)
+    _nonlinear(arm, motor, dist, t, y, u1, u2, lam, nv)
     for k in range(6):
         a[k] = e2[k] * y[k] + q[k] * nv[k]
-    _nonlinear(row, t + h / 2, a, u1, u2, lam, na)
+    _nonlinear(arm, motor, dist, t + h / 2, a, u1, u2, lam, na)
     for k in range(6):
         b[k] = e2[k] * y[k] + q[k] * na[k]
-    _nonlinear(row, t + h / 2, b, u1, u2, lam, nb)
+    _nonlinear(arm, motor, dist, t + h / 2, b, u1, u2, lam, nb)
     for k in range(6):
         c[k] = e2[k] * a[k] + q[k] * (2 * nb[k] - nv[k])
-    _nonlinear(row, t + h, c, u1, u2, lam, nc)
+    _nonlinear(arm, motor, dist, t + h, c, u1, u2, lam, nc)
     for k in range(6):
         out[k] = e[k] * y[k] + f1[k] * nv[k] + 2 * f2[k] * (na[k] + nb[k]) + f3[k] * nc[k]
 
@@ -97,6 +97,7 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
     (event, next_output)
     """
     s = st[0]
+    arm, motor, dist, ctl = row.arm, row.motor, row.disturbance, row.controller
     m = first
     y = np.empty(6)
     y_new = np.empty(6)
@@ -124,12 +125,12 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
                 s.next_out += s.out_period
         if s.k == s.n_samples:
             return END, m
-        u1, u2, id1, id2, _, _, _, _, _, _, _, _ = control(row.controller, x, held[0], held[1])
+        u1, u2, id1, id2, _, _, _, _, _, _, _, _ = control(ctl, x, held[0], held[1])
         h = s.ts / s.substeps
         for k in range(6):
             y[k] = x[k]
         for j in range(s.substeps):
-            etdrk4_step(row, t + j * h, h, y, u1, u2, coeffs, scratch, y_new)
+            etdrk4_step(arm, motor, dist, t + j * h, h, y, u1, u2, coeffs, scratch, y_new)
             y[:] = y_new
         s.calls += 4 * s.substeps
         healthy = True

@@ -37,22 +37,24 @@ def disturbance(dist, t):
 
 
 @kernel
-def plant_rate(row, t, y, u1, u2, out):
-    """Derivative of the plant ``y = [q, q̇, I]`` (``y[:6]``) under voltage ``u``, into ``out``."""
-    tau_d1, tau_d2, u_d1, u_d2 = disturbance(row.disturbance, t)
-    tau1, tau2 = motor_k.torque(row.motor, y[4], y[5])
-    acc1, acc2 = arm_k.forward_dynamics(
-        row.arm, y[0], y[1], y[2], y[3], tau1 - tau_d1, tau2 - tau_d2
-    )
-    di1, di2 = motor_k.current_rate(row.motor, y[4], y[5], y[2], y[3], u1, u2, u_d1, u_d2)
+def plant_rate(arm, motor, dist, t, y, u1, u2, out):
+    """Derivative of the plant ``y = [q, q̇, I]`` (``y[:6]``) under voltage ``u``, into ``out``.
+
+    The records of a :class:`plant.params.Row`: ``arm``, ``motor``, ``dist`` (its
+    disturbances). They hold numbers only, so a call passes no arrays to count references of.
+    """
+    tau_d1, tau_d2, u_d1, u_d2 = disturbance(dist, t)
+    tau1, tau2 = motor_k.torque(motor, y[4], y[5])
+    acc1, acc2 = arm_k.forward_dynamics(arm, y[0], y[1], y[2], y[3], tau1 - tau_d1, tau2 - tau_d2)
+    di1, di2 = motor_k.current_rate(motor, y[4], y[5], y[2], y[3], u1, u2, u_d1, u_d2)
     out[0], out[1], out[2], out[3], out[4], out[5] = y[2], y[3], acc1, acc2, di1, di2
 
 
 @kernel
-def rate(row, t, x, f1, f2, out):
+def rate(arm, motor, dist, ctl, t, x, f1, f2, out):
     """Continuous closed-loop derivative ``out (8,)`` at ``x (8,)``, ``t`` with force ``f``."""
-    u1, u2, _, _, idr1, idr2, _, _, _, _, _, _ = control(row.controller, x, f1, f2)
-    plant_rate(row, t, x, u1, u2, out)
+    u1, u2, _, _, idr1, idr2, _, _, _, _, _, _ = control(ctl, x, f1, f2)
+    plant_rate(arm, motor, dist, t, x, u1, u2, out)
     out[6], out[7] = idr1, idr2
 
 
@@ -63,6 +65,7 @@ def rates(row, held, times, states, out):
     The planner's force is ``held (2,)`` when it holds numbers (a sampled planner), else it is
     evaluated at each state. A state with a non-finite entry gets NaN.
     """
+    arm, motor, dist, ctl = row.arm, row.motor, row.disturbance, row.controller
     for r in range(states.shape[0]):
         x = states[r]
         finite = True
@@ -76,7 +79,7 @@ def rates(row, held, times, states, out):
             f1, f2 = held[0], held[1]
         else:
             f1, f2 = forces(row, x[0], x[1], times[r])[:2]
-        rate(row, times[r], x, f1, f2, out[r])
+        rate(arm, motor, dist, ctl, times[r], x, f1, f2, out[r])
 
 
 @kernel

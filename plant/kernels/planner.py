@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 from fuzzyrled.table import lookup
 from plant.kernels.control import APF, ATTRACTION_ONLY
 from plant.kernels.geometry import clearance, link_obstacle, links
@@ -28,7 +28,7 @@ def _clamp(x, lo, hi):
     return x
 
 
-@kernel
+@inline_kernel
 def table_force(joint, d, e):
     """One joint's ``F_art`` [N m] at distance ``d`` [m] and error ``e`` [rad].
 
