@@ -5,9 +5,9 @@ tolerance and ``‖q̇‖`` below ``goal.speed_tolerance`` for ``goal.settle_tim
 ``stop_at_goal: false`` the run goes on and ends ``"goal"`` if it is still settled at the end),
 ``"collision"`` (a clearance ``≤ 0``, with ``stop_on_collision``), ``"diverged"`` (a non-finite
 or absurd state, or a failed solver step; :attr:`plant.results.SimResult.message` says which),
-else ``"timeout"``. :class:`Monitor` takes the samples a block at a time (as the kernels hand
-them over) and decides with array operations, no Python loop per sample. The checks run at the
-recording rate (``output_rate``), so a contact shorter than one output period can be missed.
+else ``"timeout"``. The kernels decide (:mod:`plant.kernels.watch`: the goal at the output
+samples, a contact at every output sample and every integrator step); :class:`Monitor` keeps
+the samples they hand over and words the outcome.
 """
 
 from __future__ import annotations
@@ -27,36 +27,34 @@ __all__ = ["Monitor", "divergence_reason", "healthy"]
 
 
 class Monitor:
-    """The recorded samples of one run and the decision when it stops.
+    """The recorded samples of one run, its status and the message that says why it stopped.
+
+    The kernels decide (:mod:`plant.kernels.watch`); the monitor keeps what they hand over, a
+    block of samples at a time, and words the outcome.
 
     Parameters
     ----------
     scenario : Scenario
-        For the goal (angles, tolerances, settle time) and the stop settings.
+        For the goal's settle time.
     """
 
     def __init__(self, scenario: Scenario) -> None:
-        self.goal = scenario.goal
-        self.q_goal = np.asarray(scenario.goal.q, dtype=float)
-        self.sim = scenario.simulation
+        self.settle_time = scenario.goal.settle_time
         self.blocks: list[tuple[FloatArray, ...]] = []
         self.status = "running"
         self.message = ""
-        self.goal_since = math.nan
-        self.last_time: float | None = None
 
     @property
     def running(self) -> bool:
         """Whether the run goes on."""
         return self.status == "running"
 
-    def diverge(self, t: float, reason: str) -> None:
-        """Stop the run as diverged at time ``t`` [s] for ``reason``."""
-        if self.running:
-            self.status = "diverged"
-            self.message = f"diverged at t = {t:.4f} s: {reason}"
+    @property
+    def last_time(self) -> float | None:
+        """Time of the last recorded sample [s] (None before the first)."""
+        return float(self.blocks[-1][0][-1]) if self.blocks else None
 
-    def observe(
+    def record(
         self,
         times: FloatArray,
         states: FloatArray,
@@ -64,62 +62,41 @@ class Monitor:
         d: FloatArray,
         clearance: FloatArray,
     ) -> None:
-        """Record a block of output samples up to the first at which the run stops; decide it.
+        """Keep a block of output samples.
 
-        The block: ``states (K, 8)`` at ``times (K,)``, the forces in effect ``(K, 2)``, the
-        planner's distances ``(K, 2)`` and the clearances ``(K,)``. A non-finite or absurd
-        state stops the run before its sample (diverged); a clearance ``≤ 0`` (with
-        ``stop_on_collision``) or a settled goal (with ``stop_at_goal``) after it.
+        ``states (K, 8)`` at ``times (K,)``, the forces in effect ``(K, 2)``, the planner's
+        distances ``(K, 2)`` and the clearances ``(K,)``.
         """
-        if not self.running or len(times) == 0:
-            return
-        k = len(times)
-        bad = ~healthy(states)
-        with np.errstate(invalid="ignore"):
-            in_goal = self._in_goal(states) & ~bad
-        index = np.arange(k)
-        start = np.maximum.accumulate(np.where(in_goal, -1, index)) + 1
-        first = self.goal_since if not math.isnan(self.goal_since) else times[0]
-        since = np.where(start == 0, first, times[np.minimum(start, k - 1)])
-        since = np.where(in_goal, since, np.nan)
-        settled = in_goal & (times - since >= self.goal.settle_time - TIME_TOL)
-        collided = (clearance <= 0.0) & self.sim.stop_on_collision & ~bad
-        stops = collided | (settled & self.sim.stop_at_goal)
-        events = np.flatnonzero(bad | stops)
-        m = int(events[0]) if events.size else k
-        keep = m + 1 if events.size and not bad[m] else m
-        if keep:
-            self.blocks.append((times[:keep], states[:keep], forces[:keep], d[:keep],
-                                clearance[:keep]))  # fmt: skip
-            self.last_time = float(times[keep - 1])
-            self.goal_since = float(since[keep - 1])
-        if not events.size:
-            return
-        t = float(times[m])
-        if bad[m]:
-            self.diverge(t, divergence_reason(states[m]))
-        elif collided[m]:
-            self.status = "collision"
-            self.message = f"collision at t = {t:.4f} s (clearance {clearance[m]:.4g} m)"
-        else:
-            self.status = "goal"
-            self.message = f"goal reached at t = {self.goal_since:.4f} s, settled at t = {t:.4f} s"
+        if len(times):
+            self.blocks.append(tuple(np.array(a) for a in (times, states, forces, d, clearance)))
 
-    def _in_goal(self, x: FloatArray) -> BoolArray:
-        """Rows of states ``x (K, 8)`` within the goal's angle and speed tolerances."""
-        err = np.abs(x[:, 0:2] - self.q_goal)
-        in_goal: BoolArray = np.all(err < self.goal.tolerance, axis=-1) & (
-            np.hypot(x[:, 2], x[:, 3]) < self.goal.speed_tolerance
-        )
-        return in_goal
+    def diverge(self, t: float, reason: str) -> None:
+        """Stop the run as diverged at time ``t`` [s] for ``reason``."""
+        if self.running:
+            self.status = "diverged"
+            self.message = f"diverged at t = {t:.4f} s: {reason}"
 
-    def finish(self) -> None:
-        """End of the run: a run still going times out (or sits at the goal)."""
+    def collide(self, t: float, clearance: float) -> None:
+        """Stop the run at a contact at ``t`` [s] (its clearance [m], ``≤ 0``)."""
+        self.status = "collision"
+        self.message = f"collision at t = {t:.4f} s (clearance {clearance:.4g} m)"
+
+    def settle(self, since: float, t: float) -> None:
+        """Stop the run at the goal, reached at ``since`` and settled at ``t`` [s]."""
+        self.status = "goal"
+        self.message = f"goal reached at t = {since:.4f} s, settled at t = {t:.4f} s"
+
+    def finish(self, goal_since: float) -> None:
+        """End of the run: one still going times out, or ends at the goal.
+
+        At the goal when it has been in the goal region since ``goal_since`` (NaN: it is not)
+        for the settle time.
+        """
         if not self.running:
             return
         t = self.last_time if self.last_time is not None else 0.0
-        settled = not math.isnan(self.goal_since) and (
-            t - self.goal_since >= self.goal.settle_time - TIME_TOL
+        settled = not math.isnan(goal_since) and (
+            t - goal_since >= self.settle_time - TIME_TOL
         )
         self.status = "goal" if settled else "timeout"
         self.message = (

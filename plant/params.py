@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     from plant.obstacles import Obstacle
     from plant.planner import FuzzyPlanner
     from plant.robust import NominalModel, RobustGains
+    from plant.scenario import Scenario
 
 __all__ = [
     "OBSTACLE",
@@ -42,10 +43,12 @@ __all__ = [
     "ArmRecord",
     "ControllerRecord",
     "DisturbanceRecord",
+    "GoalRecord",
     "JointTable",
     "MotorRecord",
     "RadauWork",
     "Row",
+    "Samples",
     "SensorRecord",
     "obstacle_array",
     "row",
@@ -158,6 +161,41 @@ class Row(NamedTuple):
     obstacles: np.ndarray  # (n,) of OBSTACLE
     planner: tuple[JointTable, JointTable]
     apf: ApfRecord
+
+
+class GoalRecord(NamedTuple):
+    """The goal and when a run stops (the scenario's ``goal`` and ``simulation`` sections)."""
+
+    q: Pair  # q_d [rad]
+    tolerance: float  # [rad]
+    speed_tolerance: float  # [rad/s]
+    settle_time: float  # [s]
+    stop_at_goal: bool
+    stop_on_collision: bool
+
+
+class Samples(NamedTuple):
+    """A run's recorded outputs, filled by the kernels: one row per output time."""
+
+    state: FloatArray  # (M, 8)
+    force: FloatArray  # (M, 2) F_art in effect [N m]
+    d: FloatArray  # (M, 2) the planner's signed distances [m]
+    clearance: FloatArray  # (M,) the least clearance [m]
+
+    @classmethod
+    def empty(cls, m: int) -> Samples:
+        """Room for ``m`` outputs."""
+        return cls(np.empty((m, 8)), np.empty((m, 2)), np.empty((m, 2)), np.empty(m))
+
+
+def goal_record(scenario: Scenario) -> GoalRecord:
+    """The kernels' record of a scenario's goal and stop settings."""
+    g, sim = scenario.goal, scenario.simulation
+    return GoalRecord(
+        q=_pair(g.q), tolerance=float(g.tolerance), speed_tolerance=float(g.speed_tolerance),
+        settle_time=float(g.settle_time), stop_at_goal=bool(sim.stop_at_goal),
+        stop_on_collision=bool(sim.stop_on_collision),
+    )  # fmt: skip
 
 
 class RadauWork(NamedTuple):

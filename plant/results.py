@@ -245,6 +245,7 @@ def assemble(
     monitor: Monitor,
     rhs_calls: int,
     wall: float,
+    extrema: tuple[float, float, float] | None = None,
 ) -> SimResult:
     """Derived series and metrics of one member, from its recorded states (by the kernels)."""
     from plant.analysis import obstacle_positions
@@ -279,7 +280,9 @@ def assemble(
         scenario_name=scenario.name,
         metrics=_placeholder_metrics(),
     )
-    metrics = compute_metrics(result, scenario, loop.obstacles, rhs_calls=rhs_calls, wall_time=wall)
+    metrics = compute_metrics(
+        result, scenario, loop.obstacles, rhs_calls=rhs_calls, wall_time=wall, extrema=extrema
+    )
     return _with_metrics(result, metrics)
 
 
@@ -310,8 +313,14 @@ def compute_metrics(
     *,
     rhs_calls: int = 0,
     wall_time: float = 0.0,
+    extrema: tuple[float, float, float] | None = None,
 ) -> Metrics:
-    """Summary numbers of a run (see :class:`Metrics`)."""
+    """Summary numbers of a run (see :class:`Metrics`).
+
+    ``extrema``: the least clearance [m] and the peak ``|u_e|`` [V] and ``|I|`` [A] the
+    integration saw at every step (:mod:`plant.kernels.watch`); the safety metrics are then the
+    worst of those and the recorded samples, whatever the output rate.
+    """
     goal = scenario.goal
     if len(result.time) == 0:
         return Metrics(
@@ -339,15 +348,20 @@ def compute_metrics(
         if near.any():
             slowdown = float(np.median(speed[near]))
     finite_c = result.clearance[np.isfinite(result.clearance)]
+    least = float(finite_c.min()) if finite_c.size else math.inf
+    peak_u, peak_i = float(np.abs(result.voltage).max()), float(np.abs(result.current).max())
+    if extrema is not None:
+        least = min(least, extrema[0])
+        peak_u, peak_i = max(peak_u, extrema[1]), max(peak_i, extrema[2])
     return Metrics(
         reached_goal=result.status == "goal",
         final_error_deg=(math.degrees(result.e[-1, 0]), math.degrees(result.e[-1, 1])),
         time_to_goal_s=time_to_goal(result.time, in_goal, goal.settle_time),
-        min_clearance_m=float(finite_c.min()) if finite_c.size else math.inf,
-        collided=bool(np.any(result.clearance <= 0.0)),
+        min_clearance_m=least,
+        collided=least <= 0.0,
         slowdown=slowdown,
-        peak_voltage_V=float(np.abs(result.voltage).max()),
-        peak_current_A=float(np.abs(result.current).max()),
+        peak_voltage_V=peak_u,
+        peak_current_A=peak_i,
         simulated_time_s=float(result.time[-1]),
         wall_time_s=wall_time,
         rhs_calls=rhs_calls,

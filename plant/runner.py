@@ -19,8 +19,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fuzzyrled.types import FloatArray
+from plant.kernels.watch import new_watch
 from plant.loop import STATE_LIMITS, TIME_TOL, SimulationConfigError
-from plant.monitor import Monitor, divergence_reason, healthy
+from plant.monitor import Monitor, divergence_reason
+from plant.params import Samples
 
 if TYPE_CHECKING:
     from plant.loop import ClosedLoop
@@ -85,6 +87,8 @@ class RowRun:
         self.t_end = float(t_end)
         self.x = np.array(x0, dtype=np.float64).reshape(8)
         self.monitor = Monitor(scenario)
+        self.goal = params.goal_record(scenario)
+        self.watch = new_watch()
         self.python_planner = needs_python_planner(loop)
         self.held = np.full(2, np.nan)
         self.calls = 0
@@ -117,49 +121,69 @@ class RowRun:
         """The planner's force at ``(t, x)`` through the ruleset's reference path."""
         return self.force_of(self.loop, self.row, t, x)
 
+    @property
+    def extrema(self) -> tuple[float, float, float]:
+        """Least clearance [m], peak ``|u_e|`` [V] and peak ``|I|`` [A] over every step."""
+        w = self.watch[0]
+        return float(w["min_clearance"]), float(w["peak_voltage"]), float(w["peak_current"])
+
     # ------------------------------------------------------------------ recording
 
-    def observe(self, times: FloatArray, states: FloatArray, held: FloatArray | None) -> None:
-        """Hand output samples ``states (K, 8)`` at ``times (K,)`` to the monitor.
+    def hand_over(self, times: FloatArray, out: Samples, start: int, stop: int) -> None:
+        """Give the monitor the outputs ``start:stop`` the kernels recorded in ``out``."""
+        if stop <= start:
+            return
+        sl = slice(start, stop)
+        part = times[sl]
+        self.monitor.record(part, out.state[sl], out.force[sl], out.d[sl], out.clearance[sl])
+        if self.progress is not None:
+            for t in part.tolist():
+                self.progress(t)
 
-        They are sensed in one kernel call; the forces in effect are ``held (K, 2)`` for a
-        sampled planner, else the planner's at each sample.
-        """
+    def stopped(self, y: FloatArray) -> None:
+        """The watch stopped the run: word why; a contact between outputs adds its state."""
+        from plant.kernels.watch import COLLISION
+
+        w = self.watch[0]
+        t = float(w["event_time"])
+        if w["event"] != COLLISION:
+            self.monitor.settle(float(w["goal_since"]), t)
+            return
+        last = self.monitor.last_time
+        if last is None or t > last + TIME_TOL:  # between two outputs: its state is the last
+            extra = Samples.empty(1)
+            self.sense(np.array([t]), y.reshape(1, 8).copy(), extra)
+            self.hand_over(np.array([t]), extra, 0, 1)
+        self.monitor.collide(t, float(w["event_clearance"]))
+
+    def sense(self, times: FloatArray, states: FloatArray, out: Samples) -> None:
+        """Fill ``out`` with the states and their readings and forces (held, or the planner's)."""
         from plant.kernels import loop as k_loop
 
         k = len(times)
-        times = np.ascontiguousarray(times)
-        safe = np.ascontiguousarray(np.where(healthy(states)[..., None], states, 0.0))
-        d, force = np.empty((k, 2)), np.empty((k, 2))
-        nearest, clearance = np.empty((k, 2), dtype=np.intp), np.empty(k)
-        k_loop.observe(self.row, np.full(2, np.nan), times, safe, d, nearest, clearance, force)
-        if held is not None:
-            force = np.array(held)
-        before = len(self.monitor.blocks)
-        self.monitor.observe(times, np.array(states), force, d, clearance)
-        if self.progress is not None:
-            for block in self.monitor.blocks[before:]:
-                for t in block[0].tolist():
-                    self.progress(t)
+        out.state[:] = states
+        nearest = np.empty((k, 2), dtype=np.intp)
+        k_loop.observe(self.row, self.held, times, states, out.d, nearest, out.clearance,
+                       out.force)  # fmt: skip
 
     # ------------------------------------------------------------------- the runs
 
     def run(self) -> Monitor:
-        """Run to the end or until the monitor stops the member; return the monitor."""
+        """Run to the end or until the kernels stop it; return the monitor."""
         if self.scenario.controller.rate is not None:
             self._run_digital()
         else:
             self._run_continuous()
-        self.monitor.finish()
+        self.monitor.finish(float(self.watch[0]["goal_since"]))
         return self.monitor
 
     def _run_continuous(self) -> None:
         from plant.kernels import radau
-        from plant.kernels.advance import FAILURE, PLAN, PLANNER, UNHEALTHY, advance
+        from plant.kernels.advance import FAILURE, PLAN, PLANNER, STOP, UNHEALTHY, advance
         from plant.params import RadauWork
 
         outputs = sample_times(self.sim.output_rate, self.t_end)
-        samples, sample_forces = np.empty((len(outputs), 8)), np.empty((len(outputs), 2))
+        out = Samples.empty(len(outputs))
         rate = self.scenario.planner.rate
         plan = np.zeros(1, dtype=PLANNER)
         plan[0]["in_kernel"] = not self.python_planner
@@ -174,26 +198,24 @@ class RowRun:
         st[0]["h"] = min(1e-5, float(st[0]["t_bound"]))
         nxt = 0
         while True:
-            event, stop, _, _ = advance(
-                self.row, held, st, y, work, outputs, samples, sample_forces, self.limits, plan,
-                self.t_end, nxt, BLOCK, TIME_TOL,
+            event, stop = advance(
+                self.row, held, st, y, work, outputs, out, self.limits, plan, self.goal,
+                self.watch, self.t_end, nxt, BLOCK, TIME_TOL,
             )  # fmt: skip
-            if stop > nxt:
-                self.observe(
-                    outputs[nxt:stop], samples[nxt:stop],
-                    sample_forces[nxt:stop] if rate is not None else None,
-                )  # fmt: skip
-                nxt = stop
+            self.hand_over(outputs, out, nxt, stop)
+            nxt = stop
             t = float(st[0]["t"])
             if event == PLAN:
                 held[:] = self._force(t, y)
                 continue
-            if event == FAILURE:
+            if event == STOP:
+                self.stopped(y)
+            elif event == FAILURE:
                 step = float(st[0]["step"])
                 self.monitor.diverge(t, f"RADAU5 failed: step size {step:.3g} s below round-off")
             elif event == UNHEALTHY:
                 self.monitor.diverge(t, divergence_reason(y, tuple(self.limits)))
-            if event != 0 or not self.monitor.running:  # anything but a full block
+            if event != 0:  # anything but a full block
                 break
         self.calls = int(st[0]["calls"])
         self.solver_counts = {k: int(st[0][k]) for k in ("steps", "rejected", "jacobians",
@@ -209,7 +231,7 @@ class RowRun:
 
     def _run_digital(self) -> None:
         from plant.digital import etd_coefficients
-        from plant.kernels.digital import DIGITAL, PLAN, UNHEALTHY, advance_digital
+        from plant.kernels.digital import DIGITAL, PLAN, STOP, UNHEALTHY, advance_digital
 
         rate = float(self.scenario.controller.rate)  # type: ignore[arg-type]
         ts = 1.0 / rate
@@ -224,23 +246,25 @@ class RowRun:
         s["in_kernel"] = not self.python_planner
         coeffs = etd_coefficients(self.row, ts / self.substeps)
         m = n_samples + 2 + int(self.t_end * self.sim.output_rate)
-        times, samples, sample_forces = np.empty(m), np.empty((m, 8)), np.empty((m, 2))
-        x, held, bad = self.x, np.zeros(2), np.empty(8)
+        times, out = np.empty(m), Samples.empty(m)
+        x, held, bad = self.x, self.held, np.empty(8)
+        held[:] = 0.0
         nxt = 0
         while True:
             event, stop = advance_digital(
-                self.row, held, st, x, coeffs, times, samples, sample_forces, self.limits, nxt,
-                BLOCK, TIME_TOL, bad,
+                self.row, held, st, x, coeffs, times, out, self.limits, self.goal, self.watch,
+                nxt, BLOCK, TIME_TOL, bad,
             )  # fmt: skip
-            if stop > nxt:
-                self.observe(times[nxt:stop], samples[nxt:stop], sample_forces[nxt:stop])
-                nxt = stop
+            self.hand_over(times, out, nxt, stop)
+            nxt = stop
             if event == PLAN:
                 held[:] = self.planner_force(float(st[0]["k"]) * ts, x)
                 continue
-            if event == UNHEALTHY:
+            if event == STOP:
+                self.stopped(x)
+            elif event == UNHEALTHY:
                 t_bad = (float(st[0]["k"]) + 1) * ts
                 self.monitor.diverge(t_bad, divergence_reason(bad, tuple(self.limits)))
-            if event != 0 or not self.monitor.running:
+            if event != 0:
                 break
         self.calls = int(st[0]["calls"])

@@ -255,6 +255,6 @@ def _run(
             list(pool.map(RowRun.run, runs))
     wall = _time.perf_counter() - started
     return [
-        assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall)
+        assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall, run.extrema)
         for b, run in enumerate(runs)
     ]

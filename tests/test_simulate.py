@@ -509,3 +509,49 @@ def test_radau5_error_falls_with_the_tolerance() -> None:
 
     coarse, fine = error(1e-4), error(1e-7)
     assert fine < coarse / 30.0, (coarse, fine)
+
+
+# ------------------------------------------------- safety from the integration, not the samples
+
+
+def test_a_fast_disc_crossing_a_link_between_samples_is_a_collision() -> None:
+    # 10 m/s across link 1, recorded at 1 Hz: the samples at t = 0 and 1 s both miss it
+    disc = {"shape": "disc", "center": (3.0, -0.5), "radius": 0.15, "velocity": (-10.0, 0.0)}
+    result = simulate(
+        near_goal(obstacles=[disc], simulation={"duration": 2.0, "output_rate": 1.0}), duration=2.0
+    )
+    assert result.status == "collision", result.message
+    assert result.metrics.collided and result.metrics.min_clearance_m <= 0.0
+    assert result.message.startswith("collision at t = 0.2")
+    assert result.time[-1] == pytest.approx(float(result.message.split()[4]), abs=1e-4)
+
+
+def test_a_disc_that_passes_between_two_integrator_steps_is_caught_by_the_swept_test() -> None:
+    # 1000 m/s, appearing late: the solver's steps are long, the disc crosses the arm inside one
+    disc = {
+        "shape": "disc", "center": (3.0, -0.5), "radius": 0.15, "velocity": (-1000.0, 0.0),
+        "appear_at": 6.0,
+    }  # fmt: skip
+    scenario = near_goal(
+        controller={"eps1": 2.0, "kind": "attraction_only"},  # the planner ignores it
+        obstacles=[disc],
+        simulation={"duration": 12.0, "stop_at_goal": False},
+    )
+    result = simulate(scenario)
+    assert result.status == "collision", result.message
+    contact = float(result.message.split()[4])
+    assert 6.0 < contact < 6.004  # the disc is over the arm for about 0.3 ms around 6.0027 s
+
+
+def test_the_safety_metrics_do_not_depend_on_the_output_rate() -> None:
+    paper = load_scenario("paper_case1")
+
+    def at(rate: float) -> Metrics:
+        sim = paper.simulation.model_copy(update={"output_rate": rate})
+        return simulate(paper.model_copy(update={"simulation": sim})).metrics
+
+    dense, sparse = at(100.0), at(0.5)
+    assert sparse.min_clearance_m == pytest.approx(dense.min_clearance_m, abs=1e-4)
+    assert sparse.peak_voltage_V == pytest.approx(dense.peak_voltage_V, rel=1e-9)
+    assert sparse.peak_current_A == pytest.approx(dense.peak_current_A, rel=1e-9)
+    assert not sparse.collided and not dense.collided

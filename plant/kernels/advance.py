@@ -16,9 +16,10 @@ import numpy as np
 from fuzzyrled.jit import kernel
 from plant.kernels.planner import forces
 from plant.kernels.radau import FAILED, FINISHED, RUNNING, collocation, step
+from plant.kernels.watch import check_step, sample
 
-BLOCK, END, FAILURE, UNHEALTHY, PLAN = 0, 1, 2, 3, 4
-"""Why :func:`advance` returned."""
+BLOCK, END, FAILURE, UNHEALTHY, PLAN, STOP = 0, 1, 2, 3, 4, 5
+"""Why :func:`advance` returned (``STOP``: the watch stopped the run, its ``event`` says why)."""
 
 PLANNER = np.dtype([
     ("period", "f8"), ("next", "f8"), ("index", "i8"), ("in_kernel", "b1"), ("pending", "b1"),
@@ -52,9 +53,9 @@ def _start_interval(row, held, s, y, work, plan, t_end, tol):
 
 
 @kernel
-def advance(row, held, st, y, work, outputs, samples, sample_forces, limits, plan, t_end,
-            first, block, tol):  # fmt: skip
-    """Step ``y (8,)`` until ``block`` new output samples, the end, or trouble.
+def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_end, first, block,
+            tol):  # fmt: skip
+    """Step ``y (8,)`` until ``block`` new output samples, the end, or the run stops.
 
     Parameters
     ----------
@@ -67,11 +68,14 @@ def advance(row, held, st, y, work, outputs, samples, sample_forces, limits, pla
         The state, advanced in place.
     work : plant.params.RadauWork
     outputs : ndarray, shape (M,)
-        Output times [s]; ``samples (M, 8)`` and ``sample_forces (M, 2)`` receive the states
-        and the held forces at them.
+        Output times [s].
+    out : plant.params.Samples
+        Receives, per output, the state, the force in effect, the distances and the clearance.
     limits : ndarray, shape (8,)
         A state beyond ``±limits`` (or not finite) is unhealthy.
     plan : ndarray of PLANNER, shape (1,)
+    goal : plant.params.GoalRecord
+    watch : ndarray of plant.kernels.watch.WATCH, shape (1,)
     t_end : float
         End of the run [s].
     first : int
@@ -83,43 +87,46 @@ def advance(row, held, st, y, work, outputs, samples, sample_forces, limits, pla
 
     Returns
     -------
-    (event, next_output, step, step_before)
+    (event, next_output)
         Why it returned (:data:`BLOCK`, :data:`END`, :data:`FAILURE`, :data:`UNHEALTHY`,
-        :data:`PLAN`), one past the last output sampled, and the last two accepted step sizes
-        of this call (-1: none).
+        :data:`PLAN`, :data:`STOP`) and one past the last output sampled.
     """
-    s, p = st[0], plan[0]
+    s, p, w = st[0], plan[0], watch[0]
     n = y.shape[0]
     nxt = first
-    last_step, before = -1.0, -1.0
     while True:
         if p.period > 0.0 and (p.pending or s.t >= p.next - tol) and s.t < t_end - tol:
             if not _start_interval(row, held, s, y, work, p, t_end, tol):
-                return PLAN, nxt, last_step, before
+                return PLAN, nxt
         # the samples at the interval's start (a planner sample: after its force is known)
         while nxt < outputs.shape[0] and abs(outputs[nxt] - s.t) <= tol:
-            samples[nxt] = y
-            sample_forces[nxt, 0], sample_forces[nxt, 1] = held[0], held[1]
+            out.state[nxt] = y
             nxt += 1
+            if sample(row, goal, w, held, outputs[nxt - 1], y, nxt - 1, out.d, out.clearance,
+                      out.force, tol):  # fmt: skip
+                return STOP, nxt
         if s.status == FINISHED:
-            return END, nxt, last_step, before
+            return END, nxt
         if nxt - first >= block:
-            return BLOCK, nxt, last_step, before
+            return BLOCK, nxt
         step(row, held, s, y, work)
         if s.status == FAILED:
-            return FAILURE, nxt, last_step, before
-        before, last_step = last_step, s.step
+            return FAILURE, nxt
         t = s.t
-        ends_run = s.t_bound >= t_end - tol
-        while nxt < outputs.shape[0] and outputs[nxt] < t - tol:
-            collocation(work, (outputs[nxt] - s.t_old) / s.h_old, samples[nxt])
-            sample_forces[nxt, 0], sample_forces[nxt, 1] = held[0], held[1]
-            nxt += 1
         for k in range(n):
             if not abs(y[k]) <= limits[k]:
-                return UNHEALTHY, nxt, last_step, before
+                return UNHEALTHY, nxt
+        ends_run = s.t_bound >= t_end - tol
+        while nxt < outputs.shape[0] and outputs[nxt] < t - tol:
+            collocation(work, (outputs[nxt] - s.t_old) / s.h_old, out.state[nxt])
+            nxt += 1
+            if sample(row, goal, w, held, outputs[nxt - 1], out.state[nxt - 1], nxt - 1, out.d,
+                      out.clearance, out.force, tol):  # fmt: skip
+                return STOP, nxt
+        if check_step(row, goal, w, held, t, y, work, s.t_old, s.h_old):
+            return STOP, nxt
         if s.status == FINISHED and not ends_run:
             s.status = RUNNING  # the end of a planner interval, not of the run
             s.t = s.t_bound
         if not math.isfinite(s.t):
-            return FAILURE, nxt, last_step, before
+            return FAILURE, nxt

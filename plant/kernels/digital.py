@@ -11,14 +11,18 @@ discretisation ``z ← I_d + (z − I_d) e^{−T_s/τ_f}``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fuzzyrled.jit import kernel
 from plant.kernels.control import control
 from plant.kernels.loop import plant_rate
 from plant.kernels.planner import forces
+from plant.kernels.sonar import sense
+from plant.kernels.watch import at_step, sample
 
-BLOCK, END, UNHEALTHY, PLAN = 0, 1, 3, 4
+BLOCK, END, UNHEALTHY, PLAN, STOP = 0, 1, 3, 4, 5
 """Why :func:`advance_digital` returned (the codes of :mod:`plant.kernels.advance`)."""
 
 DIGITAL = np.dtype([
@@ -65,8 +69,8 @@ def etdrk4_step(arm, motor, dist, t, h, y, u1, u2, coeffs, scratch, out):
 
 
 @kernel
-def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, limits, first,
-                    block, tol, bad):  # fmt: skip
+def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, first, block, tol,
+                    bad):  # fmt: skip
     """Run controller samples on ``x (8,)`` until ``block`` outputs, the end, or trouble.
 
     Parameters
@@ -79,10 +83,15 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
         The state at sample ``st.k``, advanced in place.
     coeffs : tuple of ndarray, each shape (6,)
         ETDRK4's ``(e^{λh}, e^{λh/2}, Q, f1, f2, f3, λ)`` per plant component.
-    times, samples, sample_forces : ndarray, shapes (M,), (M, 8), (M, 2)
-        The recorded outputs: time, state and force in effect.
+    times : ndarray, shape (M,)
+        Receives the times of the recorded outputs.
+    out : plant.params.Samples
+        Receives, per output, the state, the force in effect, the distances and the clearance.
     limits : ndarray, shape (8,)
         A state beyond ``±limits`` (or not finite) is unhealthy.
+    goal : plant.params.GoalRecord
+    watch : ndarray of plant.kernels.watch.WATCH, shape (1,)
+        Checked at every controller sample (:func:`plant.kernels.watch.at_step`).
     first : int
         The next output index.
     block : int
@@ -96,7 +105,7 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
     -------
     (event, next_output)
     """
-    s = st[0]
+    s, w = st[0], watch[0]
     arm, motor, dist, ctl = row.arm, row.motor, row.disturbance, row.controller
     m = first
     y = np.empty(6)
@@ -106,9 +115,10 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
         if m - first >= block:
             return BLOCK, m
         t = s.k * s.ts
+        c = math.nan
         if t >= s.next_plan - tol or s.pending:
             if s.in_kernel:
-                f1, f2 = forces(row, x[0], x[1], t)[:2]
+                f1, f2, _, _, _, _, c = forces(row, x[0], x[1], t)
                 held[0], held[1] = f1, f2
             elif not s.pending:
                 s.pending = True
@@ -118,14 +128,19 @@ def advance_digital(row, held, st, x, coeffs, times, samples, sample_forces, lim
                 s.next_plan += s.plan_period
         if t >= s.next_out - tol or s.k == s.n_samples:
             times[m] = t
-            samples[m] = x
-            sample_forces[m, 0], sample_forces[m, 1] = held[0], held[1]
+            out.state[m] = x
             m += 1
             while s.next_out <= t + tol:
                 s.next_out += s.out_period
+            if sample(row, goal, w, held, t, x, m - 1, out.d, out.clearance, out.force, tol):
+                return STOP, m
         if s.k == s.n_samples:
             return END, m
         u1, u2, id1, id2, _, _, _, _, _, _, _, _ = control(ctl, x, held[0], held[1])
+        if c != c:
+            c = sense(row.sensor, row.obstacles, x[0], x[1], t)[4]
+        if at_step(row, goal, w, held, t, x, u1, u2, c):
+            return STOP, m
         h = s.ts / s.substeps
         for k in range(6):
             y[k] = x[k]
