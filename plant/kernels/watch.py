@@ -135,8 +135,8 @@ def _swept(row, goal, w, work, t_old, h_old, t1, c1, speed):
     bound (1.5 times the larger of the step's ends: a margin for the speed inside the step), so
     an interval ``[a, b]`` with ``c(a) + c(b) > L (b − a)`` holds no contact; others are halved
     (the state from the step's collocation polynomial) down to 1e-9 of the step, 256 times at
-    most. A contact stops the run there; the least clearance seen is kept. This is what catches an obstacle that
-    crosses a link between two steps (or two output samples).
+    most. A contact stops the run there; the least clearance seen is kept. This is what catches
+    an obstacle that crosses a link between two steps (or two output samples).
     """
     a, ca = w.last_time, w.last_clearance
     if a != a or t1 <= a or not math.isfinite(c1):
