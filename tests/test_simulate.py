@@ -555,3 +555,33 @@ def test_the_safety_metrics_do_not_depend_on_the_output_rate() -> None:
     assert sparse.peak_voltage_V == pytest.approx(dense.peak_voltage_V, rel=1e-9)
     assert sparse.peak_current_A == pytest.approx(dense.peak_current_A, rel=1e-9)
     assert not sparse.collided and not dense.collided
+
+
+def test_a_planner_without_a_table_runs_between_kernel_calls_and_gives_the_same_run() -> None:
+    import fuzzyrled
+    from plant.planner import FuzzyPlanner
+    from plant.simulate import simulate_members
+
+    ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
+
+    class StandIn:  # the same controller, but not one the kernels can read a table from
+        inputs, outputs = ctl.inputs, ctl.outputs
+
+        def __call__(self, inputs: Any) -> Any:
+            return ctl(inputs)
+
+    scenario = near_goal(
+        planner={"rate": 100.0},
+        obstacles=[{"shape": "disc", "center": (2.0, 0.5), "radius": 0.2}],
+        simulation={"stop_at_goal": False},
+    )
+    stand_in = StandIn()
+    python = FuzzyPlanner(controllers=(stand_in, stand_in), f_max=scenario.planner.f_max)
+    assert python.table(0) is None
+    [outside] = simulate_members([scenario], duration=0.3, planner=python)
+    inside = simulate(scenario, duration=0.3)
+    np.testing.assert_allclose(outside.q, inside.q, atol=1e-12)
+    np.testing.assert_allclose(outside.f_art, inside.f_art, atol=1e-9)
+    without_rate = near_goal(planner={"rate": None})
+    with pytest.raises(SimulationConfigError, match="needs planner.rate"):
+        simulate_members([without_rate], duration=0.1, planner=python)
