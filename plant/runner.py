@@ -31,6 +31,10 @@ if TYPE_CHECKING:
 
 __all__ = ["RowRun", "needs_python_planner", "sample_times"]
 
+MAX_SAMPLES = 5_000_000
+"""Most output samples one run records (about 0.5 GB of series); a longer record is refused
+before the run starts, naming the number it would need."""
+
 BLOCK = 128
 """Output samples per kernel call (at 100 Hz: 1.28 s). The run goes at most one block past the
 sample at which the monitor stops it; those samples are not recorded."""
@@ -95,6 +99,13 @@ class RowRun:
         self.solver_counts: dict[str, int] = {}
         self.substeps = substeps
         self.limits = np.array(STATE_LIMITS, dtype=np.float64)  # read here: tests may set it
+        recorded = math.floor(self.t_end * self.sim.output_rate) + 2
+        if recorded > MAX_SAMPLES:
+            raise SimulationConfigError(
+                f"simulation: {self.t_end:g} s at output_rate {self.sim.output_rate:g} Hz would "
+                f"record {recorded:,} samples; at most {MAX_SAMPLES:,} (lower the duration or "
+                "simulation.output_rate)"
+            )
         rate = scenario.planner.rate
         if self.python_planner and rate is None and scenario.controller.rate is None:
             raise SimulationConfigError(
@@ -245,7 +256,7 @@ class RowRun:
         s["out_period"] = 1.0 / self.sim.output_rate
         s["in_kernel"] = not self.python_planner
         coeffs = etd_coefficients(self.row, ts / self.substeps)
-        m = n_samples + 2 + int(self.t_end * self.sim.output_rate)
+        m = int(self.t_end * self.sim.output_rate) + 3  # the outputs and the final sample
         times, out = np.empty(m), Samples.empty(m)
         x, held, bad = self.x, self.held, np.empty(8)
         held[:] = 0.0

@@ -585,3 +585,21 @@ def test_a_planner_without_a_table_runs_between_kernel_calls_and_gives_the_same_
     without_rate = near_goal(planner={"rate": None})
     with pytest.raises(SimulationConfigError, match="needs planner.rate"):
         simulate_members([without_rate], duration=0.1, planner=python)
+
+
+def test_a_record_too_long_for_memory_is_refused_before_the_run_naming_the_count() -> None:
+    with pytest.raises(SimulationConfigError, match=r"would record 1,000,000,002 samples; at most"):
+        simulate(near_goal(), duration=1e7)
+    fast = near_goal(simulation={"output_rate": 1e9})
+    with pytest.raises(SimulationConfigError, match="lower the duration or simulation.output_rate"):
+        simulate(fast, duration=1.0)
+
+
+def test_a_fast_digital_controller_records_only_its_outputs() -> None:
+    # 100 kHz for 0.05 s: 5,000 controller samples, 6 recorded outputs at 100 Hz
+    scenario = Scenario.model_validate(
+        {"name": "x", "controller": {"kp": (0.5, 0.5), "rho1": (0.0, 0.0), "rho2": 0.0,
+                                     "rate": 100000.0}}  # fmt: skip
+    )
+    result = simulate(scenario, duration=0.05)
+    assert len(result.time) == 6 and result.status == "timeout"
