@@ -96,7 +96,6 @@ class RowRun:
         self.python_planner = needs_python_planner(loop)
         self.held = np.full(2, np.nan)
         self.calls = 0
-        self.solver_counts: dict[str, int] = {}
         self.substeps = substeps
         self.limits = np.array(STATE_LIMITS, dtype=np.float64)  # read here: tests may set it
         recorded = math.floor(self.t_end * self.sim.output_rate) + 2
@@ -229,8 +228,6 @@ class RowRun:
             if event != 0:  # anything but a full block
                 break
         self.calls = int(st[0]["calls"])
-        self.solver_counts = {k: int(st[0][k]) for k in ("steps", "rejected", "jacobians",
-                                                           "factorisations")}  # fmt: skip
 
     def _force(self, t: float, y: FloatArray) -> FloatArray:
         if self.python_planner:
