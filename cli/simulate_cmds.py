@@ -121,6 +121,10 @@ def simulate(
         if ruleset is not None:
             planner = spec.planner.model_copy(update={"ruleset": _ruleset_source(ruleset)})
             spec = spec.model_copy(update={"planner": planner})
+        from plant.bounds import robust_bound_warnings
+
+        for message in robust_bound_warnings([spec]):
+            typer.echo(f"warning: {message}", err=True)
         tell_compiling(spec)
         result = _run(spec, duration, bar=stdout_is_terminal() and not as_json)
         folder = out if out is not None else _new_run_dir(Path("runs"), spec.name)

@@ -109,6 +109,8 @@ def _plan(
         duration=duration,
     )
     plan.check()
+    for message in plan.bound_warnings():
+        typer.echo(f"warning: {message}", err=True)
     return plan
 
 

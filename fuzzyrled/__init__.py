@@ -6,7 +6,7 @@ The everyday calls:
 >>> ruleset = fuzzyrled.load_builtin("rled_avoidance")     # or fuzzyrled.load("my.yaml")
 >>> ctl = fuzzyrled.compile(ruleset)
 >>> ctl({"d": [-2.8, 0.2], "e": [-2.0, 0.1]})["F"].round(3).tolist()
-[0.5, 0.917]
+[0.5, 0.73]
 
 Names are imported on first use, so ``import fuzzyrled`` costs nothing until one is needed.
 """

@@ -359,7 +359,7 @@ def lookup_batch(
     >>> value, fired = np.empty(2), np.empty(2, dtype=bool)
     >>> lookup_batch(table, np.array([-2.5, 2.8]), np.array([-2.0, 0.5]), value, fired)
     >>> value.round(6).tolist(), fired.tolist()
-    ([0.5, -0.321429], [True, True])
+    ([0.5, -0.372449], [True, True])
     """
     for n in range(x_row.shape[0]):
         value[n], fired[n] = lookup(table, x_row[n], x_col[n])

@@ -214,7 +214,7 @@ def obstacle_positions(obstacles: Sequence[Obstacle], t: npt.ArrayLike) -> Float
     -------
     ndarray, shape (..., n_obs, 2)
         Disc and box centres, segment start points [m]:
-        ``reference + velocity * (t - appear_at)`` (also before the obstacle appears).
+        ``reference + velocity * (min(t, stop_at) - appear_at)`` (also before it appears).
 
     Examples
     --------

@@ -5,9 +5,11 @@ tolerance and ``‖q̇‖`` below ``goal.speed_tolerance`` for ``goal.settle_tim
 ``stop_at_goal: false`` the run goes on and ends ``"goal"`` if it is still settled at the end),
 ``"collision"`` (a clearance ``≤ 0``, with ``stop_on_collision``), ``"diverged"`` (a non-finite
 or absurd state, or a failed solver step; :attr:`plant.results.SimResult.message` says which),
-else ``"timeout"``. The kernels decide (:mod:`plant.kernels.watch`: the goal at the output
-samples, a contact at every output sample and every integrator step); :class:`Monitor` keeps
-the samples they hand over and words the outcome.
+``"stalled"`` (at the end, the arm has been at rest short of the goal for the last
+:data:`STALL_TIME`: a local minimum of the planner, the message says where and why), else
+``"timeout"`` (still moving at the end). The kernels decide (:mod:`plant.kernels.watch`: the
+goal at the output samples, a contact at every output sample and every integrator step);
+:class:`Monitor` keeps the samples they hand over and words the outcome.
 """
 
 from __future__ import annotations
@@ -23,7 +25,10 @@ from plant.loop import STATE_LIMITS, STATE_NAMES, STATE_UNITS, TIME_TOL
 if TYPE_CHECKING:
     from plant.scenario import Scenario
 
-__all__ = ["Monitor", "divergence_reason", "healthy"]
+__all__ = ["STALL_TIME", "Monitor", "divergence_reason", "healthy"]
+
+STALL_TIME = 2.0
+"""Rest [s] (``‖q̇‖`` below the goal's speed tolerance) short of the goal that ends ``stalled``."""
 
 
 class Monitor:
@@ -40,6 +45,8 @@ class Monitor:
 
     def __init__(self, scenario: Scenario) -> None:
         self.settle_time = scenario.goal.settle_time
+        self.speed_tolerance = scenario.goal.speed_tolerance
+        self.goal_q = np.radians(np.asarray(scenario.goal.q_deg, dtype=float))
         self.blocks: list[tuple[FloatArray, ...]] = []
         self.status = "running"
         self.message = ""
@@ -98,9 +105,37 @@ class Monitor:
         settled = not math.isnan(goal_since) and (
             t - goal_since >= self.settle_time - TIME_TOL
         )
-        self.status = "goal" if settled else "timeout"
-        self.message = (
-            f"at the goal at the end (t = {t:.4f} s)" if settled else f"time out at t = {t:.4f} s"
+        if settled:
+            self.status, self.message = "goal", f"at the goal at the end (t = {t:.4f} s)"
+            return
+        stall = self._stall(t)
+        if stall:
+            self.status, self.message = "stalled", stall
+        else:
+            self.status, self.message = "timeout", f"time out at t = {t:.4f} s"
+
+    def _stall(self, t: float) -> str:
+        """Why the arm rests short of the goal at the end, in words ("" if it does not)."""
+        if t < STALL_TIME:
+            return ""
+        times, states, forces, d, clearance = self.recorded()
+        last = times >= t - STALL_TIME
+        speed = np.hypot(states[last, 2], states[last, 3])
+        if not np.all(speed < self.speed_tolerance):
+            return ""
+        since = float(times[last][0])
+        rest = ~(np.hypot(states[:, 2], states[:, 3]) < self.speed_tolerance)
+        moving = np.flatnonzero(rest & (times < since))
+        if moving.size:
+            since = float(times[moving[-1] + 1])
+        e = np.degrees(states[-1, :2] - self.goal_q)
+        f, dist, c = forces[-1], d[-1], float(clearance[-1])
+        near = f"least clearance {c:.3g} m" if math.isfinite(c) else "no obstacle sensed"
+        return (
+            f"stalled at rest from t = {since:.2f} s, short of the goal: e = ({e[0]:.2f}, "
+            f"{e[1]:.2f}) deg, d = ({dist[0]:.3g}, {dist[1]:.3g}) m, {near}, F_art = "
+            f"({f[0]:.3g}, {f[1]:.3g}) N m (the planner's force balances the rest: a local "
+            "minimum)"
         )
 
     def recorded(self) -> tuple[FloatArray, ...]:

@@ -8,8 +8,9 @@ Three obstacle shapes, each static, moving at a constant velocity, or appearing 
 
 Time. An obstacle's reference point (disc or box centre, segment start) is given at the moment it
 appears, ``t = appear_at`` (``0`` by default, the start of a run), and moves with its constant
-velocity: ``position(t) = reference + velocity * (t - appear_at)``. Before ``appear_at`` an obstacle
-does not exist for the arm: it is neither sensed nor collidable (its clearance is ``+inf``).
+velocity until it parks at ``stop_at`` (``inf`` by default):
+``position(t) = reference + velocity * (min(t, stop_at) - appear_at)``. Before ``appear_at``
+an obstacle does not exist for the arm: it is neither sensed nor collidable (clearance ``+inf``).
 
 The kernels read them as one array of :data:`plant.params.OBSTACLE` records
 (:func:`plant.params.obstacle_array`); their distances to the links are
@@ -78,6 +79,14 @@ def _motion(obj: Disc | Segment | Box, kind: str) -> str:
     object.__setattr__(
         obj, "appear_at", finite_number(owner, "appear_at", obj.appear_at, lower=None, strict=False)
     )
+    stop = obj.stop_at
+    if not (isinstance(stop, (int, float)) and not isinstance(stop, bool) and stop == stop):
+        raise InputError(f"{owner}: stop_at: expected a time [s] or inf, got {stop!r}")
+    if stop < obj.appear_at:
+        raise InputError(
+            f"{owner}: stop_at: {stop:g} s comes before appear_at {obj.appear_at:g} s"
+        )
+    object.__setattr__(obj, "stop_at", float(stop))
     return owner
 
 
@@ -100,6 +109,8 @@ class Disc:
         Constant velocity [m/s]; ``(0, 0)`` for a static disc.
     appear_at : float
         Time the disc appears [s]; before it, the disc is neither sensed nor collidable.
+    stop_at : float
+        Time it stops moving and parks [s] (``inf``: never).
     name : str
         Label used in messages and plots.
 
@@ -118,6 +129,7 @@ class Disc:
     radius: float
     velocity: tuple[float, float] = (0.0, 0.0)
     appear_at: float = 0.0
+    stop_at: float = math.inf
     name: str = ""
 
     def __post_init__(self) -> None:
@@ -162,6 +174,7 @@ class Segment:
     thickness: float = 0.0
     velocity: tuple[float, float] = (0.0, 0.0)
     appear_at: float = 0.0
+    stop_at: float = math.inf
     name: str = ""
 
     def __post_init__(self) -> None:
@@ -211,6 +224,7 @@ class Box:
     angle: float = 0.0
     velocity: tuple[float, float] = (0.0, 0.0)
     appear_at: float = 0.0
+    stop_at: float = math.inf
     name: str = ""
 
     def __post_init__(self) -> None:

@@ -62,12 +62,13 @@ _KINDS = {"paper": 0, "attraction_only": 1, "apf": 2, "torque_only": 3}
 OBSTACLE = np.dtype([
     ("kind", np.int64), ("ref_x", "f8"), ("ref_y", "f8"), ("vel_x", "f8"), ("vel_y", "f8"),
     ("appear_at", "f8"), ("inflation", "f8"), ("extent_x", "f8"), ("extent_y", "f8"),
-    ("cos", "f8"), ("sin", "f8"),
+    ("cos", "f8"), ("sin", "f8"), ("stop_at", "f8"),
 ])  # fmt: skip
 """One obstacle for the kernels (:mod:`plant.kernels.geometry`): kind (0 disc, 1 segment, 2 box),
 reference point at ``appear_at`` (disc or box centre, segment start) [m], velocity [m/s],
 ``appear_at`` [s], inflation (disc radius, half a segment's thickness, 0 for a box) [m], extent
-(segment end − start, a box's half sides) [m], cos and sin of a box's angle."""
+(segment end − start, a box's half sides) [m], cos and sin of a box's angle, the time it parks
+(``inf``: never) [s]."""
 
 
 class ArmRecord(NamedTuple):
@@ -291,6 +292,7 @@ def obstacle_array(obstacles: Sequence[Obstacle]) -> np.ndarray:
         rec = out[i]
         rec["vel_x"], rec["vel_y"] = o.velocity
         rec["appear_at"] = o.appear_at
+        rec["stop_at"] = o.stop_at
         rec["cos"] = 1.0
         if isinstance(o, Disc):
             rec["kind"], rec["inflation"] = 0, o.radius

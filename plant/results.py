@@ -2,7 +2,7 @@
 
 A :class:`SimResult` holds the time series of one batch member at ``simulation.output_rate``
 (states, controller and planner outputs, distances, Lyapunov function, clearances), its status
-(``"goal" | "collision" | "diverged" | "timeout"``, data, not an exception; see
+(``"goal" | "collision" | "diverged" | "stalled" | "timeout"``, data, not an exception; see
 :mod:`plant.monitor`) and its :class:`Metrics`; it is written as ``.npz`` (no pickles) or CSV.
 The runs that produce them are in :mod:`plant.simulate`.
 """
@@ -60,7 +60,18 @@ class Metrics:
     rhs_calls : int
         Evaluations of the (batched) right-hand side, Jacobian columns included.
     status : str
-        ``"goal" | "collision" | "diverged" | "timeout"``.
+        ``"goal" | "collision" | "diverged" | "stalled" | "timeout"``.
+    saturated_s : float
+        Time [s] an amplifier spent at its voltage limit or a desired current at its limit (from
+        the integration's steps).
+    force_step : tuple of float
+        Largest ``|ΔF_art|`` between consecutive output samples per joint, as a fraction of
+        ``F_max`` (the intervals in which an obstacle appears left out).
+    slowdown_ratio : float or None
+        Median of the arm's speed while a moving obstacle is near (``slowdown``'s band) over
+        the free run's speed at the same progress ``1 − ‖e‖/‖e(0)‖`` (below 1: the arm slows
+        down for it); computed by :func:`plant.simulate.simulate` when there is a moving
+        obstacle, else None.
     """
 
     reached_goal: bool
@@ -75,6 +86,9 @@ class Metrics:
     wall_time_s: float
     rhs_calls: int
     status: str
+    saturated_s: float = 0.0
+    force_step: tuple[float, float] = (0.0, 0.0)
+    slowdown_ratio: float | None = None
 
     @property
     def realtime_factor(self) -> float:
@@ -106,6 +120,8 @@ class Metrics:
         """Inverse of :meth:`to_dict` (None clearance = ``inf``)."""
         values = dict(data)
         values["final_error_deg"] = tuple(float(v) for v in values["final_error_deg"])
+        if "force_step" in values:
+            values["force_step"] = tuple(float(v) for v in values["force_step"])
         if values["min_clearance_m"] is None:
             values["min_clearance_m"] = math.inf
         return cls(**values)
@@ -157,7 +173,7 @@ class SimResult:
     obstacle_clearance : ndarray, shape (T, n_obs)
         Clearance of each obstacle to the nearer link [m].
     status : str
-        ``"goal" | "collision" | "diverged" | "timeout"``.
+        ``"goal" | "collision" | "diverged" | "stalled" | "timeout"``.
     metrics : Metrics
     scenario_name : str
     message : str
@@ -245,7 +261,7 @@ def assemble(
     monitor: Monitor,
     rhs_calls: int,
     wall: float,
-    extrema: tuple[float, float, float] | None = None,
+    extrema: tuple[float, float, float, float] | None = None,
 ) -> SimResult:
     """Derived series and metrics of one member, from its recorded states (by the kernels)."""
     from plant.analysis import obstacle_positions
@@ -313,13 +329,14 @@ def compute_metrics(
     *,
     rhs_calls: int = 0,
     wall_time: float = 0.0,
-    extrema: tuple[float, float, float] | None = None,
+    extrema: tuple[float, float, float, float] | None = None,
 ) -> Metrics:
     """Summary numbers of a run (see :class:`Metrics`).
 
-    ``extrema``: the least clearance [m] and the peak ``|u_e|`` [V] and ``|I|`` [A] the
-    integration saw at every step (:mod:`plant.kernels.watch`); the safety metrics are then the
-    worst of those and the recorded samples, whatever the output rate.
+    ``extrema``: the least clearance [m], the peak ``|u_e|`` [V] and ``|I|`` [A] and the
+    saturated time [s] the integration saw at every step (:mod:`plant.kernels.watch`); the
+    safety metrics are then the worst of those and the recorded samples, whatever the output
+    rate.
     """
     goal = scenario.goal
     if len(result.time) == 0:
@@ -350,9 +367,11 @@ def compute_metrics(
     finite_c = result.clearance[np.isfinite(result.clearance)]
     least = float(finite_c.min()) if finite_c.size else math.inf
     peak_u, peak_i = float(np.abs(result.voltage).max()), float(np.abs(result.current).max())
+    saturated = 0.0
     if extrema is not None:
         least = min(least, extrema[0])
         peak_u, peak_i = max(peak_u, extrema[1]), max(peak_i, extrema[2])
+        saturated = extrema[3]
     return Metrics(
         reached_goal=result.status == "goal",
         final_error_deg=(math.degrees(result.e[-1, 0]), math.degrees(result.e[-1, 1])),
@@ -366,4 +385,65 @@ def compute_metrics(
         wall_time_s=wall_time,
         rhs_calls=rhs_calls,
         status=result.status,
+        saturated_s=saturated,
+        force_step=force_step(result, scenario),
     )
+
+
+def force_step(result: SimResult, scenario: Scenario) -> tuple[float, float]:
+    """Largest ``|ΔF_art|`` between consecutive samples per joint over ``F_max`` (see Metrics).
+
+    Intervals in which an obstacle appears are left out (its appearance is a jump by design).
+    """
+    f = result.f_art
+    if len(f) < 2:
+        return (0.0, 0.0)
+    step = np.abs(np.diff(f, axis=0))
+    t = result.time
+    for o in scenario.obstacles:
+        if o.appear_at > 0.0:
+            step[(t[:-1] < o.appear_at) & (o.appear_at <= t[1:])] = 0.0
+    scale = np.asarray(scenario.planner.f_max, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(scale > 0.0, step.max(axis=0) / scale, 0.0)
+    return float(rel[0]), float(rel[1])
+
+
+def slowdown_ratio(result: SimResult, free: SimResult, scenario: Scenario) -> float | None:
+    """How fast the arm moves near a moving obstacle against the free run at the same progress.
+
+    Progress is ``p = 1 − ‖e‖ / ‖e(0)‖`` (0 at the start, 1 at the goal). For every sample at
+    which a moving obstacle's clearance lies in ``[ζ, planner.reaction_distance]`` the arm's
+    ``‖q̇‖`` is divided by the free run's at the first time it reached the same progress (its
+    running maximum); the median of those ratios, or None when no obstacle comes that near (or
+    the free run never moves).
+
+    Examples
+    --------
+    >>> from plant.scenario import load_scenario
+    >>> from plant.simulate import simulate
+    >>> r = simulate(load_scenario("paper_case1"))
+    >>> r.metrics.slowdown_ratio < 1.0  # the arm slows down for the disc
+    True
+    """
+    moving = np.array([o.velocity != (0.0, 0.0) for o in scenario.obstacles], dtype=bool)
+    if not moving.any() or len(result.time) == 0 or len(free.time) < 2:
+        return None
+    c = result.obstacle_clearance[:, moving]
+    near = np.any((c >= scenario.planner.zeta) & (c <= scenario.planner.reaction_distance), 1)
+
+    def progress(r: SimResult) -> FloatArray:
+        norm = np.linalg.norm(r.e, axis=1)
+        p: FloatArray = 1.0 - norm / norm[0] if norm[0] > 0 else np.ones_like(norm)
+        return p
+
+    p_free = np.maximum.accumulate(progress(free))
+    speed_free = np.linalg.norm(free.qd, axis=1)
+    # the free run's speed when it first reached each progress (p_free is non-decreasing)
+    first = np.searchsorted(p_free, progress(result)[near], side="left").clip(0, len(p_free) - 1)
+    reference = speed_free[first]
+    ok = reference > scenario.goal.speed_tolerance
+    if not ok.any():
+        return None
+    ratio = np.linalg.norm(result.qd[near], axis=1)[ok] / reference[ok]
+    return float(np.median(ratio))

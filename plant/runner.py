@@ -132,10 +132,13 @@ class RowRun:
         return self.force_of(self.loop, self.row, t, x)
 
     @property
-    def extrema(self) -> tuple[float, float, float]:
-        """Least clearance [m], peak ``|u_e|`` [V] and peak ``|I|`` [A] over every step."""
+    def extrema(self) -> tuple[float, float, float, float]:
+        """Least clearance [m], peak ``|u_e|`` [V], ``|I|`` [A], saturated time [s] of all steps."""
         w = self.watch[0]
-        return float(w["min_clearance"]), float(w["peak_voltage"]), float(w["peak_current"])
+        return (
+            float(w["min_clearance"]), float(w["peak_voltage"]), float(w["peak_current"]),
+            float(w["saturated_time"]),
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ recording
 

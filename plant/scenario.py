@@ -226,6 +226,7 @@ class Scenario(_Spec):
                         radius=spec.radius,
                         velocity=spec.velocity,
                         appear_at=spec.appear_at,
+                        stop_at=math.inf if spec.stop_at is None else spec.stop_at,
                         name=spec.name,
                     )
                 )
@@ -237,6 +238,7 @@ class Scenario(_Spec):
                         thickness=spec.thickness,
                         velocity=spec.velocity,
                         appear_at=spec.appear_at,
+                        stop_at=math.inf if spec.stop_at is None else spec.stop_at,
                         name=spec.name,
                     )
                 )
@@ -248,6 +250,7 @@ class Scenario(_Spec):
                         angle=math.radians(spec.angle_deg),
                         velocity=spec.velocity,
                         appear_at=spec.appear_at,
+                        stop_at=math.inf if spec.stop_at is None else spec.stop_at,
                         name=spec.name,
                     )
                 )
@@ -278,7 +281,26 @@ class Scenario(_Spec):
         """
         from plant.planner import FuzzyPlanner
 
-        return FuzzyPlanner.from_ruleset(self.ruleset_path(), f_max=self.planner.f_max)
+        path = self.ruleset_path()
+        self.check_planner(path)
+        return FuzzyPlanner.from_ruleset(path, f_max=self.planner.f_max)
+
+    def check_planner(self, ruleset: str | os.PathLike[str]) -> None:
+        """Refuse a ``sonar_range`` or ``zeta`` that contradicts the ruleset's own.
+
+        Raises
+        ------
+        plant.loop.SimulationConfigError
+            Naming the setting, its value and the ruleset's
+            (:func:`plant.bounds.planner_contradictions`).
+        """
+        import fuzzyrled
+        from plant.bounds import planner_contradictions
+        from plant.loop import SimulationConfigError
+
+        problems = planner_contradictions(self, fuzzyrled.load(ruleset))
+        if problems:
+            raise SimulationConfigError("\n".join(problems))
 
 
 def _arm_from(a: ArmSpec) -> TwoLinkArm:

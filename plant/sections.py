@@ -63,9 +63,15 @@ class MotorSpec(_Spec):
     ke: PositivePair = Field((0.26, 0.26), description="back-EMF constant K_e [V s/rad]")
     resistance: PositivePair = Field((1.6, 1.6), description="armature resistance R [ohm]")
     inductance: PositivePair = Field((4.8e-3, 4.8e-3), description="armature inductance L [H]")
-    voltage_limit: Positive | None = Field(None, description="amplifier limit |u| [V]; null = none")
+    voltage_limit: Positive | None = Field(
+        48.0,
+        description="amplifier limit |u| [V] (ours: a 48 V supply for an AMC 12A8-class brush PWM "
+        "amplifier, 20-80 V); null = none",
+    )
     current_limit: Positive | None = Field(
-        None, description="limit on the desired current |I_d| [A]; null = none"
+        12.0,
+        description="limit on the desired current |I_d| [A] (that amplifier's 12 A peak); "
+        "null = none",
     )
 
 
@@ -136,15 +142,20 @@ class ControllerSpec(_Spec):
     apf: PotentialSpec = Field(
         PotentialSpec(), description="gains of the potential-field baseline (kind: apf)"
     )
-    kd: PositivePair = Field((20.0, 10.0), description="K_D [N m s/rad]")
+    kd: PositivePair = Field(
+        (60.0, 20.0), description="K_D [N m s/rad] (ours: damping ratio >= 0.7 at the goal)"
+    )
     kp: PositivePair = Field((20.0, 20.0), description="K_P [V/A]")
     rho1: NonNegativePair = Field(
-        (10.0, 10.0), description="ρ_1, mechanical uncertainty bound [N m]"
+        (30.0, 13.0), description="ρ_1, mechanical uncertainty bound [N m] (ours)"
     )
     rho2: NonNegative = Field(3.0, description="ρ_2, electrical uncertainty bound [V]")
-    eps1: Positive = Field(0.5, description="ε_1 of the mechanical robust term")
+    eps1: Positive = Field(2.0, description="ε_1 of the mechanical robust term")
     eps2: Positive = Field(0.5, description="ε_2 of the electrical robust term")
-    coupling: bool = Field(True, description="add K_1ᵀ a to u_e (Lyapunov cross-term)")
+    coupling: bool = Field(
+        False,
+        description="add K_1ᵀ a to u_e (a Lyapunov cross-term; ours: the paper's eq. 23 has none)",
+    )
     tracking: PositivePair | None = Field(
         None, description="Λ [1/s]: a = −q̇ + Λ(q_d − q) when set; null = a = −q̇ (the paper)"
     )
@@ -235,7 +246,19 @@ class _ObstacleBase(_Spec):
     appear_at: NonNegative = Field(
         0.0, description="time it appears [s]; before it is neither sensed nor collidable"
     )
+    stop_at: NonNegative | None = Field(
+        None, description="time it stops moving and parks [s]; null = it never stops"
+    )
     name: str = Field("", description="label for figures")
+
+    @model_validator(mode="after")
+    def _stops_after_appearing(self) -> _ObstacleBase:
+        if self.stop_at is not None and self.stop_at < self.appear_at:
+            raise ValueError(
+                f"stop_at ({self.stop_at:g} s) must not come before appear_at "
+                f"({self.appear_at:g} s)"
+            )
+        return self
 
 
 class DiscSpec(_ObstacleBase):

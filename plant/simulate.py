@@ -68,7 +68,9 @@ def simulate(
     Returns
     -------
     SimResult
-        With ``status`` one of ``"goal" | "collision" | "diverged" | "timeout"``; never NaN.
+        With ``status`` one of ``"goal" | "collision" | "diverged" | "stalled" | "timeout"``;
+        never NaN. With a moving obstacle, ``metrics.slowdown_ratio`` compares the run with the
+        same scenario without obstacles (run here too, see :func:`plant.results.slowdown_ratio`).
 
     Raises
     ------
@@ -82,7 +84,16 @@ def simulate(
     >>> result.status, result.q.shape
     ('timeout', (6, 2))
     """
-    return simulate_batch(scenario, duration=duration, progress=progress)[0]
+    result = simulate_batch(scenario, duration=duration, progress=progress)[0]
+    if not any(o.velocity != (0.0, 0.0) for o in scenario.obstacles):
+        return result
+    from dataclasses import replace
+
+    from plant.results import slowdown_ratio
+
+    free = simulate_batch(scenario.model_copy(update={"obstacles": []}), duration=duration)[0]
+    ratio = slowdown_ratio(result, free, scenario)
+    return replace(result, metrics=replace(result.metrics, slowdown_ratio=ratio))
 
 
 def simulate_batch(

@@ -14,6 +14,20 @@
 # obstacles add nothing; the breakpoints of every term; and the output levels level / 4, so F is
 # a fraction of the per-joint F_max the simulator scales it by.
 #
+# THE e TERMS, DERIVED (ours). At rest a = -qdot = 0, so K_D a = gamma_1 = 0 and the planner is the
+# only position action: the arm settles where F_art(e, d = far) = G(q) - G^(q) + tau_d. Near e = 0
+# with nothing in range the table is the spring F = -(F_max / 4) e / w (Z peaks at 0, SP at w, RVS =
+# -1/4), stiffness k = F_max / (4 w). The declared uncertainty of the built-in scenarios (payload
+# 0-1 kg against the controller's 0.5, link masses +-20 % against its -5 %, tau_d up to (1.0, 0.5)
+# N m) makes |G - G^| + |tau_d| <= (10.7, 5.9) N m at the goal; holding |e| <= 0.5 deg (half the
+# goal tolerance) asks k >= (1226, 676) N m/rad, so with F_max = (150, 60) N m (capped by the
+# amplifiers: 12 A x N K_T = (336, 168) N m) w <= (0.031, 0.022) rad: w = 0.02 rad (1.15 deg) gives
+# k = (1875, 750) N m/rad, a worst static error of (0.33, 0.45) deg. Beyond w the pull grows to
+# F_max / 2 at b = 1 rad (BN, BP cores) and stays there. The controller's damping at the goal,
+# K_D + rho_1^2 / eps_1 = (510, 104) N m s/rad, gives damping ratios (1.28, 0.89) with the heaviest
+# arm (M11 = 21.1, M22 = 4.55 kg m^2). The price: crossing the Z set at speed |e'|, a 100 Hz sample
+# of F changes by 0.125 |e'| F_max (0.1 F_max at 0.9 rad/s).
+#
 # Sign conventions: e = q - q_goal [rad] (BN: the goal lies to the left, so push left);
 # d = signed clearance [m] from the links this joint moves to the nearest sensed obstacle,
 # negative when the obstacle is on the left; d = +2.8 when nothing is in range.
@@ -39,11 +53,11 @@ inputs:
     units: rad
     range: [-3.1416, 3.1416]
     terms:
-      BN: {type: trapezoid, a: -.inf, b: -.inf, c: -1.0, d: -0.3}   # big negative (ours)
-      SN: {type: triangle, a: -1.0, b: -0.3, c: 0.0}                 # small negative (ours)
-      Z:  {type: triangle, a: -0.3, b: 0.0, c: 0.3}                  # zero (ours)
-      SP: {type: triangle, a: 0.0, b: 0.3, c: 1.0}                   # small positive (ours)
-      BP: {type: trapezoid, a: 0.3, b: 1.0, c: .inf, d: .inf}       # big positive (ours)
+      BN: {type: trapezoid, a: -.inf, b: -.inf, c: -1.0, d: -0.02}   # big negative (ours: core from b = 1 rad)
+      SN: {type: triangle, a: -1.0, b: -0.02, c: 0.0}                 # small negative (ours)
+      Z:  {type: triangle, a: -0.02, b: 0.0, c: 0.02}                  # zero (ours: w = 0.02 rad, see above)
+      SP: {type: triangle, a: 0.0, b: 0.02, c: 1.0}                   # small positive (ours)
+      BP: {type: trapezoid, a: 0.02, b: 1.0, c: .inf, d: .inf}       # big positive (ours)
 outputs:
   F:
     description: artificial force F_art as a fraction of the joint's F_max (positive = left / CCW)

@@ -349,7 +349,8 @@ def sonar_reading_discs(
     clear_min = math.inf
     d_out, nearest_out = [], []
     for j in (0, 1):
-        best: tuple[float, float, int] | None = None  # (along, side, obstacle)
+        best: tuple[float, int] | None = None  # (along, obstacle)
+        nearest_side = {True: math.inf, False: math.inf}  # left (side > 0), right
         for link in (0, 1) if j == 0 else (1,):
             a, b = links[link]
             for k, disc in enumerate(discs):
@@ -375,13 +376,20 @@ def sonar_reading_discs(
                 if sweep and clearance > 0.0:
                     along = clearance / abs(side) if side != 0.0 else math.inf
                 if best is None or along < best[0]:
-                    best = (along, side, k)
+                    best = (along, k)
+                nearest_side[side > 0.0] = min(nearest_side[side > 0.0], along)
         assert best is not None
-        along, side, k = best
-        if along <= sonar_range:
-            d_out.append(-max(along, 0.0) if side > 0.0 else max(along, 0.0))
-            nearest_out.append(k)
-        else:
+        nearest_out.append(best[1] if best[0] <= sonar_range else -1)
+        left, right = nearest_side[True], nearest_side[False]
+        near, far = min(left, right), max(left, right)
+        if near > sonar_range:
             d_out.append(sonar_range)
-            nearest_out.append(-1)
+            continue
+        # the documented balance (BALANCE = 0): towards the far reading as both sides near alike
+        if near <= 0.0:
+            d_out.append(-0.0 if left < right else 0.0)
+            continue
+        x = near / far if far < math.inf else 0.0
+        magnitude = near + (sonar_range - near) * x * x * (3.0 - 2.0 * x)
+        d_out.append(-magnitude if left < right else magnitude)
     return d_out, nearest_out, clear_min

@@ -76,7 +76,7 @@ def test_eval_one_point() -> None:
 
 def test_eval_explain_json_lists_fired_rules() -> None:
     result = RUNNER.invoke(
-        app, ["eval", "rled_avoidance", "--at", "d=-0.7,e=-0.15", "--explain", "--json"]
+        app, ["eval", "rled_avoidance", "--at", "d=-0.7,e=-0.01", "--explain", "--json"]
     )
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)

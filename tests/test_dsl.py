@@ -27,11 +27,11 @@ def paper_via_dsl() -> fuzzyrled.Ruleset:
     d["R"] = dsl.triangle(0.4, 1.0, 1.8)
     d["FR"] = dsl.trapezoid(1.0, 1.8, inf, inf)
     e = dsl.Antecedent("e", (-3.1416, 3.1416), units="rad")
-    e["BN"] = dsl.trapezoid(-inf, -inf, -1.0, -0.3)
-    e["SN"] = dsl.triangle(-1.0, -0.3, 0.0)
-    e["Z"] = dsl.triangle(-0.3, 0.0, 0.3)
-    e["SP"] = dsl.triangle(0.0, 0.3, 1.0)
-    e["BP"] = dsl.trapezoid(0.3, 1.0, inf, inf)
+    e["BN"] = dsl.trapezoid(-inf, -inf, -1.0, -0.02)
+    e["SN"] = dsl.triangle(-1.0, -0.02, 0.0)
+    e["Z"] = dsl.triangle(-0.02, 0.0, 0.02)
+    e["SP"] = dsl.triangle(0.0, 0.02, 1.0)
+    e["BP"] = dsl.trapezoid(0.02, 1.0, inf, inf)
     f = dsl.Consequent("F", (-1.0, 1.0))
     levels = {
         "LVB": 1.0,

@@ -71,20 +71,20 @@ def test_rule_1_far_left_and_big_negative_gives_exactly_ls() -> None:
 
 
 def test_four_rules_at_equal_strength_average_their_levels() -> None:
-    # d = -0.7: L = CL = 0.5; e = -0.15: SN = Z = 0.5 -> cells RVS, RB, RS, RVB, each 0.25.
-    out = CTL({"d": -0.7, "e": -0.15})["F"][0]
+    # d = -0.7: L = CL = 0.5; e = -0.01: SN = Z = 0.5 -> cells RVS, RB, RS, RVB, each 0.25.
+    out = CTL({"d": -0.7, "e": -0.01})["F"][0]
     assert out == pytest.approx((-0.25 - 0.75 - 0.5 - 1.0) / 4, abs=1e-15)
 
 
 def test_nothing_sensed_gives_pure_attraction() -> None:
-    # d = +2.8 (FR = 1); e = 0.5: SP = 5/7, BP = 2/7 -> RVS and RS.
+    # d = +2.8 (FR = 1); e = 0.5: SP = (1 - 0.5) / 0.98 = 25/49, BP = 24/49 -> RVS and RS.
     out = CTL({"d": 2.8, "e": 0.5})["F"][0]
-    assert out == pytest.approx(-0.25 * 5 / 7 - 0.5 * 2 / 7, abs=1e-15)
+    assert out == pytest.approx(-0.25 * 25 / 49 - 0.5 * 24 / 49, abs=1e-15)
 
 
 def test_every_cell_core_gives_its_level() -> None:
     d_core = {"FL": -2.5, "L": -1.0, "CL": -0.2, "CR": 0.2, "R": 1.0, "FR": 2.5}
-    e_core = {"BN": -2.0, "SN": -0.3, "Z": 0.0, "SP": 0.3, "BP": 2.0}
+    e_core = {"BN": -2.0, "SN": -0.02, "Z": 0.0, "SP": 0.02, "BP": 2.0}
     table = PAPER.rules.table
     assert table is not None
     for e_term, cells in table.cells.items():
@@ -125,7 +125,7 @@ def test_outputs_keep_the_broadcast_input_shape() -> None:
 
 
 def test_firing_strengths_have_one_column_per_rule() -> None:
-    s = CTL.firing_strengths({"d": [-0.7, 2.8], "e": [-0.15, 0.5]})
+    s = CTL.firing_strengths({"d": [-0.7, 2.8], "e": [-0.01, 0.5]})
     assert s.shape == (2, 30)
     assert s[0].sum() == pytest.approx(1.0)
     np.testing.assert_allclose(np.sort(s[0])[-4:], 0.25)
@@ -305,11 +305,11 @@ def _fll_paper() -> str:
         "  enabled: true",
         "  range: -3.1416 3.1416",
         "  lock-range: true",
-        "  term: BN Trapezoid -3.1416 -3.1416 -1.0 -0.3",
-        "  term: SN Triangle -1.0 -0.3 0.0",
-        "  term: Z Triangle -0.3 0.0 0.3",
-        "  term: SP Triangle 0.0 0.3 1.0",
-        "  term: BP Trapezoid 0.3 1.0 3.1416 3.1416",
+        "  term: BN Trapezoid -3.1416 -3.1416 -1.0 -0.02",
+        "  term: SN Triangle -1.0 -0.02 0.0",
+        "  term: Z Triangle -0.02 0.0 0.02",
+        "  term: SP Triangle 0.0 0.02 1.0",
+        "  term: BP Trapezoid 0.02 1.0 3.1416 3.1416",
         "OutputVariable: F",
         "  enabled: true",
         "  range: -1 1",

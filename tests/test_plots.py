@@ -264,7 +264,7 @@ def test_variable_plot_labels_every_term_at_its_peak() -> None:
     assert annotations(ax) == ["BN", "SN", "Z", "SP", "BP"]
     where = {t.get_text(): t.xy for t in ax.texts}  # type: ignore[attr-defined]
     assert where["Z"][0] == pytest.approx(0.0, abs=0.01) and where["Z"][1] == pytest.approx(1.0)
-    assert where["SN"][0] == pytest.approx(-0.3, abs=0.01)
+    assert where["SN"][0] == pytest.approx(-0.02, abs=0.01)
     # the BN shoulder's plateau inside the range is [-3.1416, -1]: label in its middle
     assert where["BN"][0] == pytest.approx((-3.1416 - 1.0) / 2, abs=0.01)
     assert ax.get_xlabel() == "e [rad]"
@@ -324,8 +324,8 @@ def test_aggregate_of_a_sugeno_output_has_levels_and_degrees(
     agg = paper.aggregate({"d": 0.2, "e": -0.5})["F"]
     fired = np.flatnonzero(agg.degree[0] > 0)
     assert (agg.rule[fired] + 1).tolist() == [4, 10]  # BN & CR, SN & CR (rows of 6)
-    # e = -0.5: BN = (-0.3 + 0.5) / 0.7, SN = (-0.5 + 1) / 0.7; d = 0.2: CR = 1
-    np.testing.assert_allclose(agg.degree[0, fired], [0.2 / 0.7, 0.5 / 0.7], rtol=1e-12)
+    # e = -0.5: BN = (-0.02 + 0.5) / 0.98, SN = (-0.5 + 1) / 0.98; d = 0.2: CR = 1
+    np.testing.assert_allclose(agg.degree[0, fired], [0.48 / 0.98, 0.5 / 0.98], rtol=1e-12)
     np.testing.assert_allclose(agg.level[0, fired], [1.0, 1.0])
     assert agg.x.size == 0 and agg.mu.shape == (1, 0)
     assert agg.value.tolist() == [1.0]
@@ -340,7 +340,7 @@ def test_rule_viewer_has_one_row_per_fired_rule(paper: fuzzyrled.Controller) -> 
     assert row_labels(fig) == ["rule 4", "rule 10"]
     assert len(fig.axes) == 3 * 3  # (2 rules + aggregate) x (d, e, F)
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
-    assert "CR: 1.00" in texts and "BN: 0.29" in texts and "SN: 0.71" in texts
+    assert "CR: 1.00" in texts and "BN: 0.49" in texts and "SN: 0.51" in texts
     assert "F = 1" in texts
     assert fig.get_suptitle() == "rled_avoidance at d = 0.2 m, e = -0.5 rad: F = 1 F_max"
 

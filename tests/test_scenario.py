@@ -16,7 +16,10 @@ from fuzzyrled.errors import FuzzyError, RulesetError
 from plant.obstacles import Box, Disc, Segment
 from plant.scenario import Scenario, builtin_scenarios, load_scenario, scenario_path
 
-BUILTINS = ["paper_case1", "appearing", "crossing", "no_obstacle", "static_only"]
+BUILTINS = [
+    "paper_case1", "paper_combined", "appearing", "crossing", "no_obstacle", "parked_near_goal",
+    "static_near", "static_only", "two_moving",
+]  # fmt: skip
 
 
 def write(tmp_path: Path, text: str, name: str = "case.yaml") -> Path:

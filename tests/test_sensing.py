@@ -126,7 +126,13 @@ def test_nearest_picks_the_closer_of_two_obstacles_per_joint() -> None:
     ]
     reading = sense(ARM, STRAIGHT, obstacles, 0.0)
     assert reading.nearest.tolist() == [1, 0]
-    assert reading.d.tolist() == pytest.approx([-0.18, 0.38])
+    # joint 1 has one on each side: the nearer (left) one, moved towards the far reading
+    r = 0.18 / 0.38
+    assert reading.d[0] == pytest.approx(-(0.18 + 2.62 * r * r * (3 - 2 * r)))
+    expected, nearest, _ = oracles.sonar_reading_discs(
+        ARM.lengths, STRAIGHT, tuple(obstacles), 0.0, half_width=HW, sonar_range=2.8, sweep=True
+    )
+    assert reading.d.tolist() == pytest.approx(expected) and nearest == [1, 0]
     assert reading.clearance == pytest.approx(0.18)
 
 
@@ -550,12 +556,11 @@ def test_batch_call_equals_per_sample_calls(
         assert batch.nearest[k].tolist() == one.nearest.tolist()
         assert bool(batch.collided[k]) == bool(one.collided)
     assert np.all(np.abs(batch.d) <= 1.5)
-    # joint 1 sees every link: |d_1| is the overall clearance, clipped to [0, range] ...
+    # joint 1 sees every link: |d_1| is never below the overall clearance (clipped to
+    # [0, range]), the balance of the two sides only moves it towards the range ...
     literal = sense(ARM, qs, obstacles, ts, sonar_range=1.5, sweep=False)
     expected = np.where(batch.clearance <= 1.5, np.clip(batch.clearance, 0.0, 1.5), 1.5)
-    np.testing.assert_allclose(np.abs(literal.d[:, 0]), expected, rtol=1e-12)
-    # ... and the distance along the sweep is never shorter than the clearance
-    assert np.all(np.abs(batch.d) >= np.abs(literal.d) - 1e-12)
+    assert np.all(np.abs(literal.d[:, 0]) >= expected - 1e-12)
 
 
 def test_sweep_distance_of_a_disc_beside_a_link_is_its_clearance() -> None:

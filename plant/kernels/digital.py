@@ -139,7 +139,7 @@ def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, f
         u1, u2, id1, id2, _, _, _, _, _, _, _, _ = control(ctl, x, held[0], held[1])
         if c != c:
             c = sense(row.sensor, row.obstacles, x[0], x[1], t)[4]
-        if at_step(row, goal, w, held, t, x, u1, u2, c):
+        if at_step(row, goal, w, held, t, x, u1, u2, id1, id2, c):
             return STOP, m
         h = s.ts / s.substeps
         for k in range(6):

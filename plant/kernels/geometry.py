@@ -168,11 +168,12 @@ def _box_core(sx, sy, ex, ey, vx, vy, cx, cy, hx, hy, cos, sin):
 
 @kernel
 def position(obstacle, t):
-    """The obstacle's reference point at time ``t`` [s]: ``ref + vel (t − appear_at)`` [m].
+    """The obstacle's reference point at time ``t`` [s], [m]: it moves until ``stop_at``.
 
-    (Also before it appears: the clearance, not the position, says whether it is there.)
+    ``ref + vel (min(t, stop_at) − appear_at)``, also before it appears (the clearance, not the
+    position, says whether it is there).
     """
-    elapsed = t - obstacle.appear_at
+    elapsed = min(t, obstacle.stop_at) - obstacle.appear_at
     return obstacle.ref_x + obstacle.vel_x * elapsed, obstacle.ref_y + obstacle.vel_y * elapsed
 
 

@@ -1,11 +1,20 @@
 """The planner's sonar: signed distances per joint, the nearest obstacles, the clearance.
 
 Joint 1 moves both links (its lever is taken from the base), joint 2 link 2 (from the elbow).
-For each joint the reading is the least distance over the links it moves and the obstacles that
-have appeared, signed by the side of the link the obstacle lies on: negative on the left (the
-side the links sweep when ``q_i`` increases), ``+δ`` when nothing is within the range ``δ``. With
-``sweep`` the distance is the one along the links' motion (the clearance over ``|sin|`` of the
-angle between the lever and the obstacle direction), else the clearance itself.
+Each (link, obstacle) pair that joint moves gives a distance and a side: negative on the left
+(the side the links sweep when ``q_i`` increases). With ``sweep`` the distance is the one along
+the links' motion (the clearance over ``|sin|`` of the angle between the lever and the obstacle
+direction; a pair changes side only where that distance is infinite), else the clearance.
+
+The reading ``d_i`` is built from the nearest pair on each side, ``a`` the nearer and ``b`` the
+farther distance (ours; the paper says only "the distance to the nearest obstacle")::
+
+    d_i = ±(a + (δ − a) s(a / b)),   s(r) = smoothstep((r − BALANCE) / (1 − BALANCE)),
+
+signed by the nearer side, ``+δ`` when nothing is within the range ``δ``. With obstacles on one
+side only (``b = ∞``) this is the nearest distance itself; as both sides become equally near it
+moves to ``±δ`` ("nothing to avoid on balance"), where the two far columns of the planner's table
+agree, so ``d_i`` never jumps from one side to the other at a distance where the planner acts.
 """
 
 from __future__ import annotations
@@ -14,6 +23,9 @@ import math
 
 from fuzzyrled.jit import kernel
 from plant.kernels.geometry import CONTACT, clearance, link_obstacle, links
+
+BALANCE = 0.0
+"""Ratio nearer / farther side distance above which the reading moves towards ``±δ`` (ours)."""
 
 
 @kernel
@@ -32,6 +44,24 @@ def _side(lx, ly, tx, ty, length, reach):
 
 
 @kernel
+def balanced(left, right, delta):
+    """The signed reading ``d`` [m] from the nearest distances on the left and on the right."""
+    if left < right:
+        near, far, sign = left, right, -1.0
+    else:
+        near, far, sign = right, left, 1.0
+    if not near <= delta:  # nothing in range (or NaN: read as nothing, the watch stops the run)
+        return delta
+    if near <= 0.0:  # in contact: the watch stops the run
+        return sign * 0.0
+    ratio = near / far if far < math.inf else 0.0
+    x = (ratio - BALANCE) / (1.0 - BALANCE)
+    x = min(max(x, 0.0), 1.0)
+    s = x * x * (3.0 - 2.0 * x)
+    return sign * (near + (delta - near) * s)
+
+
+@kernel
 def sense(sensor, obstacles, q1, q2, t):
     """Signed distances, nearest obstacles and clearance at angles ``(q1, q2)`` [rad], ``t`` [s].
 
@@ -43,12 +73,12 @@ def sense(sensor, obstacles, q1, q2, t):
     Returns
     -------
     (d1, d2, nearest1, nearest2, clearance)
-        ``d_i`` [m] in ``[-δ, δ]``, the index of the obstacle each joint reads (``-1``: none
-        within range), and the least clearance of both links to every obstacle [m].
+        ``d_i`` [m] in ``[-δ, δ]``, the index of the nearest obstacle each joint reads (``-1``:
+        none within range), and the least clearance of both links to every obstacle [m].
     """
     u1x, u1y, u2x, u2y = links(sensor.l1, sensor.l2, q1, q2)
+    left1, right1, left2, right2 = math.inf, math.inf, math.inf, math.inf
     best1, best2 = math.inf, math.inf
-    side1, side2 = 0.0, 0.0
     k1, k2 = -1, -1
     least = math.inf
     for link in range(2):
@@ -75,16 +105,23 @@ def sense(sensor, obstacles, q1, q2, t):
                     along = c / cosine if cosine > 0.0 else math.inf
                 if joint == 0:
                     if along < best1:
-                        best1, side1, k1 = along, side, i
-                elif along < best2:
-                    best2, side2, k2 = along, side, i
+                        best1, k1 = along, i
+                    if side > 0.0:
+                        left1 = min(left1, along)
+                    else:
+                        right1 = min(right1, along)
+                else:
+                    if along < best2:
+                        best2, k2 = along, i
+                    if side > 0.0:
+                        left2 = min(left2, along)
+                    else:
+                        right2 = min(right2, along)
     delta = sensor.range
-    if best1 > delta:
-        d1, k1 = delta, -1
-    else:
-        d1 = math.copysign(max(best1, 0.0), 0.0 - side1)
-    if best2 > delta:
-        d2, k2 = delta, -1
-    else:
-        d2 = math.copysign(max(best2, 0.0), 0.0 - side2)
+    if not best1 <= delta:
+        k1 = -1
+    if not best2 <= delta:
+        k2 = -1
+    d1 = balanced(left1, right1, delta)
+    d2 = balanced(left2, right2, delta)
     return d1, d2, k1, k2, least

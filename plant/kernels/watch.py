@@ -29,19 +29,20 @@ WATCH = np.dtype([
     ("goal_since", "f8"), ("event", "i8"), ("event_time", "f8"), ("event_clearance", "f8"),
     ("min_clearance", "f8"), ("min_clearance_time", "f8"), ("peak_voltage", "f8"),
     ("peak_current", "f8"), ("checks", "i8"), ("last_time", "f8"), ("last_clearance", "f8"),
-    ("last_speed", "f8"), ("sweeps", "i8"),
+    ("last_speed", "f8"), ("sweeps", "i8"), ("saturated_time", "f8"), ("step_time", "f8"),
 ])  # fmt: skip
 """The watch: since when the arm is in the goal region (NaN: it is not), what stopped the run,
 when and at which clearance [m], the least clearance and when, the peak ``|u_e|`` [V] and
 ``|I|`` [A], how many states were checked; the last checked step end (time, clearance, the
-bound of the links' speed [m/s]) and how many steps needed the swept test."""
+bound of the links' speed [m/s]) and how many steps needed the swept test; the time [s] an
+amplifier spent at its voltage or current limit and the time of the last step checked."""
 
 
 def new_watch() -> np.ndarray:
     """A fresh :data:`WATCH` record (a one-element array)."""
     w = np.zeros(1, dtype=WATCH)
     w[0]["goal_since"] = w[0]["event_time"] = w[0]["event_clearance"] = math.nan
-    w[0]["last_time"] = w[0]["last_clearance"] = math.nan
+    w[0]["last_time"] = w[0]["last_clearance"] = w[0]["step_time"] = math.nan
     w[0]["min_clearance"] = math.inf
     w[0]["min_clearance_time"] = math.nan
     return w
@@ -77,12 +78,19 @@ def sample(row, goal, w, held, t, x, k, d, clearance, force, tol):
 
 
 @kernel
-def at_step(row, goal, w, held, t, x, u1, u2, c):
-    """The extrema after a step (state ``x`` at ``t``, voltage ``u``, clearance ``c``).
+def at_step(row, goal, w, held, t, x, u1, u2, id1, id2, c):
+    """The extrema after a step: state ``x`` at ``t``, voltage ``u``, ``I_d``, clearance ``c``.
 
+    The step counts as saturated when a voltage or desired current is at its limit at its end.
     True if the run stops there (a contact, with ``stop_on_collision``).
     """
     w.checks += 1
+    motor = row.controller.nominal_motor
+    volts, amps = motor.voltage_limit, motor.current_limit
+    if max(abs(u1), abs(u2)) >= volts or max(abs(id1), abs(id2)) >= amps:
+        if w.step_time == w.step_time:
+            w.saturated_time += t - w.step_time
+    w.step_time = t
     if c < w.min_clearance:
         w.min_clearance, w.min_clearance_time = c, t
     w.peak_voltage = max(w.peak_voltage, abs(u1), abs(u2))
@@ -190,10 +198,10 @@ def check_step(row, goal, w, held, t, x, work, t_old, h_old):
     f1, f2, _, _, _, _, c = forces(row, x[0], x[1], t)
     if held[0] == held[0]:
         f1, f2 = held[0], held[1]
-    u1, u2 = control(row.controller, x, f1, f2)[:2]
+    u1, u2, id1, id2 = control(row.controller, x, f1, f2)[:4]
     speed = max(_link_speed(row.sensor, x), w.last_speed)
     if _swept(row, goal, w, work, t_old, h_old, t, c, speed):
         return True
     w.last_time, w.last_clearance = t, c
     w.last_speed = _link_speed(row.sensor, x)
-    return at_step(row, goal, w, held, t, x, u1, u2, c)
+    return at_step(row, goal, w, held, t, x, u1, u2, id1, id2, c)

@@ -20,8 +20,8 @@ motors:
   ke: [0.26, 0.26]             # [V s/rad] ours
   resistance: [1.6, 1.6]       # [ohm] ours
   inductance: [4.8e-3, 4.8e-3] # [H] ours (L/R = 3 ms: the loop is stiff)
-  voltage_limit: null          # ours: no amplifier limit
-  current_limit: null          # ours
+  voltage_limit: 48.0          # [V] ours: a 48 V supply (an AMC 12A8-class brush PWM amplifier takes 20-80 V)
+  current_limit: 12.0          # [A] that amplifier's peak current (I_d is clipped there)
 nominal:                       # what the controller believes (all ours)
   mass_scale: 0.95             # link masses 5 % low
   payload: 0.5                 # the max payload the controller is designed for
@@ -30,13 +30,13 @@ nominal:                       # what the controller believes (all ours)
   ke_scale: 1.05               # K_e 5 % high
   friction_scale: 0.8          # friction 20 % low
 controller:                    # robust two-step controller, eqs. 18-27 (gains ours)
-  kd: [20.0, 10.0]             # [N m s/rad]
+  kd: [60.0, 20.0]             # [N m s/rad] ours: damping ratio >= 0.7 with the planner's goal stiffness
   kp: [20.0, 20.0]             # [V/A]
-  rho1: [10.0, 10.0]           # [N m]
+  rho1: [30.0, 13.0]           # [N m] ours: above |f~_1| over the declared uncertainty (see README)
   rho2: 3.0                    # [V]
   eps1: 2.0                    # ours: boundary layer of gamma_1 (0.5 damps the final approach 4x slower)
   eps2: 0.5                    # ours
-  coupling: true               # K_1^T a in u_e (Lyapunov cross term)
+  coupling: false              # paper eq. 23 has no K_1^T a in u_e (true: our option)
   tracking: null               # paper: a = -qd (no planned trajectory)
   id_filter: 0.002             # [s] ours: filter giving dI_d/dt
   rate: null                   # continuous controller

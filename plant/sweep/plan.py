@@ -123,6 +123,7 @@ class SweepPlan:
         base = _frozen_nominal(scenario, controller)
         import fuzzyrled
 
+        scenario.check_planner(scenario.ruleset_path())
         ruleset = fuzzyrled.dumps(fuzzyrled.load(scenario.ruleset_path()))
         return cls(base, ruleset, tuple(vary), samples, seed, chunk_size, duration)
 
@@ -195,6 +196,17 @@ class SweepPlan:
                 break
         if problems:
             raise SweepError("\n".join(problems))
+
+    def bound_warnings(self) -> list[str]:
+        """Where ``controller.rho1`` is below the model error the samples declare.
+
+        See :func:`plant.bounds.robust_bound_warnings` (over every sample).
+        """
+        from plant.bounds import robust_bound_warnings
+
+        values = self.values()
+        samples = [self.sample_scenario(i, values[i]) for i in range(self.samples)]
+        return robust_bound_warnings(samples)
 
     def planner(self) -> FuzzyPlanner:
         """The planner compiled from the embedded ruleset."""

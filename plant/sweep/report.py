@@ -281,6 +281,7 @@ def _title(result: SweepResult) -> str:
 _STATUS_COLOURS = {
     "goal": "tab:green",
     "collision": "tab:red",
+    "stalled": "tab:brown",
     "timeout": "tab:orange",
     "diverged": "tab:purple",
     "error": "black",

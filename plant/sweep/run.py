@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 __all__ = ["STATUSES", "SweepResult", "run_chunk"]
 
 
-STATUSES = ("goal", "collision", "timeout", "diverged", "error")
+STATUSES = ("goal", "collision", "stalled", "timeout", "diverged", "error")
 """Statuses a sample can end with (``"error"``: its run raised)."""
 
 
