@@ -208,12 +208,17 @@ class SimResult:
             )
 
     def columns(self) -> tuple[list[str], FloatArray]:
-        """Column names and the (T, n_columns) table written by :meth:`save_csv`."""
+        """Column names and the (T, n_columns) table written by :meth:`save_csv`.
+
+        ``t`` [s]; ``q1, q2`` [rad]; ``qdot1, qdot2`` (q̇) [rad/s]; ``I1, I2``, ``Id1, Id2`` [A];
+        ``u1, u2`` [V]; ``F1, F2`` (F_art) [N m]; ``d1, d2`` [m]; ``e1, e2`` (q − q_d) [rad];
+        ``V`` [J]; ``clearance`` [m]; ``obs<k>_x, obs<k>_y`` [m] per obstacle ``k`` (from 0).
+        """
         names = ["t"]
         blocks: list[FloatArray] = [self.time[:, None]]
         for label, arr in (
             ("q", self.q),
-            ("qd", self.qd),
+            ("qdot", self.qd),
             ("I", self.current),
             ("Id", self.i_d),
             ("u", self.voltage),

@@ -382,11 +382,14 @@ def test_csv_has_a_header_and_one_row_per_sample(tiny_run: SimResult, tmp_path: 
     path = tmp_path / "run.csv"
     tiny_run.save_csv(path)
     header = path.read_text().splitlines()[0].split(",")
-    assert header[:5] == ["t", "q1", "q2", "qd1", "qd2"]
-    assert header[-4:] == ["V", "clearance", "obs0_x", "obs0_y"]
+    assert header == (
+        ["t", "q1", "q2", "qdot1", "qdot2", "I1", "I2", "Id1", "Id2", "u1", "u2", "F1", "F2"]
+        + ["d1", "d2", "e1", "e2", "V", "clearance", "obs0_x", "obs0_y"]
+    )
     table = np.loadtxt(path, delimiter=",", skiprows=1)
     assert table.shape == (len(tiny_run.time), len(header))
     np.testing.assert_allclose(table[:, 1:3], tiny_run.q, rtol=1e-9)
+    np.testing.assert_allclose(table[:, 3:5], tiny_run.qd, rtol=1e-9, atol=1e-12)
 
 
 def test_metrics_are_json_ready(tiny_run: SimResult) -> None:
