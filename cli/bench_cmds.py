@@ -40,10 +40,11 @@ def measure(*, quick: bool) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``engine`` (points/s and µs per call), ``closed_loop`` (µs per call at B = 1 and B = 256),
-        ``simulation`` (the paper's case: simulated and wall time, real-time factor,
-        right-hand-side calls, the first run's wall time, which
-        includes loading the kernels; the first 3 s of it with ``quick``) and ``machine``.
+        ``engine`` (points/s and µs per call), ``closed_loop`` (µs per right-hand-side call at
+        B = 1 and B = 256, with the planner's force held and evaluated, and the planner's share),
+        ``simulation`` (the paper's case: status, simulated and wall time, real-time factor,
+        right-hand-side calls, the first run's wall time, which includes loading the kernels)
+        and ``machine``.
     """
     import os
     import platform
@@ -53,7 +54,7 @@ def measure(*, quick: bool) -> dict[str, Any]:
     reps = 3 if quick else 7
     rng = np.random.default_rng(0)
     engine = _engine_numbers(rng, reps=reps, n=100_000 if quick else 1_000_000)
-    closed_loop = _closed_loop_numbers(rng, reps=reps)
+    closed_loop = _closed_loop_numbers(rng, calls=400 if quick else 2000)
     machine = {
         "python": platform.python_version(),
         "numpy": np.__version__,
@@ -63,7 +64,7 @@ def measure(*, quick: bool) -> dict[str, Any]:
     return {
         "engine": engine,
         "closed_loop": closed_loop,
-        "simulation": _simulation_numbers(quick=quick),
+        "simulation": _simulation_numbers(),
         "machine": machine,
     }
 
@@ -97,12 +98,34 @@ def _engine_numbers(rng: Any, *, reps: int, n: int) -> dict[str, float]:
     }
 
 
-def _closed_loop_numbers(rng: Any, *, reps: int) -> dict[str, float]:
-    """Microseconds per planner and right-hand-side call of the paper's case at B = 1 and 256.
+def _paired_median_times(
+    fns: tuple[Callable[[], object], Callable[[], object]], *, calls: int
+) -> tuple[float, float]:
+    """Median wall time of single calls of two functions, called in turn ``calls`` times [s].
 
-    Both are the compiled kernels (:mod:`plant.kernels`): the planner with its sonar
-    (:func:`plant.kernels.loop.observe`), and the whole closed-loop rate, planner included
-    (:func:`plant.kernels.loop.rates`), over B states in one call.
+    Alternating the two exposes both to the same load on the machine, and the median of single
+    calls ignores the few a busy machine stretches.
+    """
+    import statistics
+
+    samples: tuple[list[float], list[float]] = ([], [])
+    for fn in fns:
+        fn()
+    for _ in range(calls):
+        for fn, times in zip(fns, samples, strict=True):
+            start = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - start)
+    return statistics.median(samples[0]), statistics.median(samples[1])
+
+
+def _closed_loop_numbers(rng: Any, *, calls: int) -> dict[str, float]:
+    """Microseconds per right-hand-side call of the paper's case at B = 1 and 256, and its planner.
+
+    One compiled kernel, :func:`plant.kernels.loop.rates` (the closed-loop rate of B states in one
+    call), timed twice: with the planner's force held (plant and controller only) and with the
+    planner and its sonar evaluated at every state, as in a continuous run. The planner's cost is
+    the difference, so it is never more than the right-hand side that contains it.
     """
     import numpy as np
 
@@ -114,34 +137,37 @@ def _closed_loop_numbers(rng: Any, *, reps: int) -> dict[str, float]:
     scenario = load_scenario("paper_case1")
     loop = ClosedLoop.from_scenario(scenario)
     row = params.row(loop)
-    free = np.full(2, np.nan)
+    evaluated, held = np.full(2, np.nan), np.array([5.0, -2.0])
     closed_loop: dict[str, float] = {}
     x1 = initial_state(loop, scenario)
     for batch in (1, 256):
         x = np.repeat(x1, batch, axis=0) + rng.normal(0.0, 1e-3, (batch, 8))
         t, out = np.zeros(batch), np.empty((batch, 8))
-        d, force = np.empty((batch, 2)), np.empty((batch, 2))
-        nearest, clearance = np.empty((batch, 2), dtype=np.intp), np.empty(batch)
-        inner = 50 if batch == 1 else 5
-        closed_loop[f"planner_us_B{batch}"] = 1e6 * _median_time(
-            partial(k_loop.observe, row, free, t, x, d, nearest, clearance, force),
-            inner=inner, reps=reps,
-        )  # fmt: skip
-        closed_loop[f"rate_us_B{batch}"] = 1e6 * _median_time(
-            partial(k_loop.rates, row, free, t, x, out), inner=inner, reps=reps
+        without, with_planner = _paired_median_times(
+            (
+                partial(k_loop.rates, row, held, t, x, out),
+                partial(k_loop.rates, row, evaluated, t, x, out),
+            ),
+            calls=calls if batch == 1 else calls // 4,
         )
+        closed_loop[f"rate_us_B{batch}"] = 1e6 * with_planner
+        closed_loop[f"rate_held_us_B{batch}"] = 1e6 * without
+        closed_loop[f"planner_us_B{batch}"] = 1e6 * max(0.0, with_planner - without)
     return closed_loop
 
 
-def _simulation_numbers(*, quick: bool) -> dict[str, Any]:
-    """Two runs of the paper's case (the first one in this process loads the kernels)."""
+def _simulation_numbers() -> dict[str, Any]:
+    """Two whole runs of the paper's case (the first one in this process loads the kernels).
+
+    The run is short (about 0.2 s of wall time once loaded), so ``quick`` does not shorten it: a
+    shortened run would stop before the goal and time only the first, fastest seconds.
+    """
     from plant.scenario import load_scenario
     from plant.simulate import simulate
 
     scenario = load_scenario("paper_case1")
-    duration = 3.0 if quick else None
-    first = simulate(scenario, duration=duration)  # in a new process: imports, kernels loaded
-    run = simulate(scenario, duration=duration)
+    first = simulate(scenario)  # in a new process: imports, kernels loaded
+    run = simulate(scenario)
     return {
         "scenario": scenario.name,
         "method": scenario.simulation.method,
@@ -172,10 +198,11 @@ def bench(
     typer.echo(f"  controller call     {eng['controller_points_per_s']:12.4g} points/s"
                f"   {eng['controller_single_call_us']:8.1f} us per single call")
     typer.echo(f"  general path        {eng['general_path_points_per_s']:12.4g} points/s")
-    typer.echo("closed loop of the paper's case, per call")
+    typer.echo("closed loop of the paper's case, per call of B states (median of single calls)")
     for batch in (1, 256):
-        typer.echo(f"  B = {batch:<4} planner and sonar {loop[f'planner_us_B{batch}']:9.1f} us   "
-                   f"right-hand side {loop[f'rate_us_B{batch}']:9.1f} us")
+        typer.echo(f"  B = {batch:<4} right-hand side {loop[f'rate_us_B{batch}']:8.1f} us"
+                   f" = plant and controller {loop[f'rate_held_us_B{batch}']:7.1f}"
+                   f" + planner and sonar {loop[f'planner_us_B{batch}']:7.1f}")
     sim = report["simulation"]
     typer.echo(f"simulation of {sim['scenario']} ({sim['method']}): "
                f"{sim['simulated_s']:.2f} s simulated in {sim['wall_s']:.2f} s, "
