@@ -29,7 +29,34 @@ if TYPE_CHECKING:
     from plant.params import Row
     from plant.scenario import Scenario
 
-__all__ = ["Metrics", "SimResult", "assemble", "compute_metrics", "time_to_goal"]
+__all__ = [
+    "STATUS_WORDS",
+    "Metrics",
+    "SimResult",
+    "assemble",
+    "compute_metrics",
+    "status_words",
+    "time_to_goal",
+]
+
+#: How a run's status reads in figures and summaries (the status values themselves stay as data).
+STATUS_WORDS = {
+    "goal": "goal reached",
+    "collision": "collision",
+    "diverged": "diverged",
+    "timeout": "stopped short of the goal",
+}
+
+
+def status_words(status: str) -> str:
+    """A status in words: :data:`STATUS_WORDS`, or any other status with ``_`` as spaces.
+
+    Examples
+    --------
+    >>> status_words("timeout"), status_words("stalled"), status_words("input_limit")
+    ('stopped short of the goal', 'stalled', 'input limit')
+    """
+    return STATUS_WORDS.get(status, status.replace("_", " "))
 
 
 @dataclass(frozen=True)
