@@ -282,12 +282,13 @@ def test_sugeno_constants_are_drawn_as_stems_at_their_values() -> None:
     assert tops == {1.0}
 
 
-def test_linear_terms_are_listed_as_formulas() -> None:
+def test_linear_terms_are_listed_as_formulas_one_row_each() -> None:
     rs = fuzzyrled.load_builtin("sugeno_linear")
     ax = plots.plot_variable(rs.outputs["y"], "y")
-    box = next(t.get_text() for t in ax.texts if "=" in t.get_text())
-    assert "left = 1·x +0.5·v -2" in box and "flat = 0.2·x +0" in box
-    assert "brake" in annotations(ax)  # the constant is a stem
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["left", "flat", "right", "brake"]
+    (right,) = ax.child_axes
+    formulas = [t.get_text() for t in right.get_yticklabels()]
+    assert formulas == ["y = x + 0.5·v − 2", "y = 0.2·x", "y = x − 0.5·v + 2", "y = 0"]
 
 
 def test_plot_variables_draws_one_panel_per_variable_and_rejects_unknown_names() -> None:

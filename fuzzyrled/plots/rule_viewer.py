@@ -29,6 +29,12 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_rules"]
 
+#: Inches of the viewer's figure that are not panels: the title, column titles, axis labels.
+_FIXED_HEIGHT = 1.5
+#: Inches per row of panels: enough for a term, its labels and the rule's sentence above it,
+#: however few rules fire (the figure grows with the rows, the panels do not shrink).
+_ROW_HEIGHT = 1.05
+
 _VIEWER_KEY = (
     "red line: input value / crisp output\nyellow: fired part of each term\n"
     "w: rule strength (Sugeno: stem height at level z)"
@@ -127,7 +133,7 @@ def plot_rules(
     n_cols = len(ctl.inputs) + len(ctl.outputs)
     n_rows = len(shown) + 1
     if fig is None:
-        fig = new_figure(max(6.4, 2.3 * n_cols), 0.5 + 1.05 * n_rows)
+        fig = new_figure(max(6.4, 2.3 * n_cols), _FIXED_HEIGHT + _ROW_HEIGHT * n_rows)
     engine = fig.get_layout_engine()
     if isinstance(engine, ConstrainedLayoutEngine):
         engine.set(h_pad=0.12, hspace=0.08)

@@ -23,6 +23,7 @@ __all__ = [
     "RANGE_SHADE",
     "RESOLUTION",
     "axis_label",
+    "format_number",
     "level_norm",
     "new_figure",
     "require_name",
@@ -52,6 +53,18 @@ def new_figure(width: float, height: float) -> Figure:
 def axis_label(name: str, units: str) -> str:
     """``name [units]``, or the name alone without units."""
     return f"{name} [{units}]" if units else name
+
+
+def format_number(value: float, spec: str = "g") -> str:
+    """``value`` formatted with ``spec``, never as ``-0`` (a negative zero, or one rounded to it).
+
+    Examples
+    --------
+    >>> format_number(-0.0), format_number(-1e-17, ".2f"), format_number(-0.25)
+    ('0', '0.00', '-0.25')
+    """
+    text = format(value, spec)
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
 
 
 def term_colors(n: int) -> list[Any]:

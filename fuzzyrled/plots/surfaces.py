@@ -9,12 +9,19 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fuzzyrled.errors import InputError
-from fuzzyrled.plots.style import axis_label, level_norm, new_figure, require_name
+from fuzzyrled.plots.style import (
+    axis_label,
+    format_number,
+    level_norm,
+    new_figure,
+    require_name,
+)
 from fuzzyrled.types import FloatArray
 
 if TYPE_CHECKING:
@@ -187,6 +194,14 @@ def _jumps(z: FloatArray, step: float) -> np.ndarray[Any, np.dtype[np.bool_]]:
     return mask
 
 
+def _contour_label(level: float, *, scale: float) -> str:
+    """A contour's label (``%g``): ``0`` for a level within rounding of 0 at ``scale``.
+
+    Not ``-0`` or ``-2.8e-17``, which the contour levels of a surface spanning 0 can be.
+    """
+    return format_number(0.0 if abs(level) < 1e-9 * scale else level)
+
+
 def plot_surface_heatmap(s: Surface, *, ax: Axes | None = None, levels: int = 9) -> Axes:
     """Draw a surface as a heatmap with labelled contour lines and a colour bar.
 
@@ -222,7 +237,8 @@ def plot_surface_heatmap(s: Surface, *, ax: Axes | None = None, levels: int = 9)
         if inner.size:
             z = np.ma.masked_array(s.z, mask=_jumps(s.z, 0.25 * float(np.ptp(finite))))
             lines = ax.contour(s.x, s.y, z, levels=inner, colors="k", linewidths=0.7)
-            ax.clabel(lines, fontsize=7, fmt="%g", inline=True)
+            scale = float(np.abs(finite).max())
+            ax.clabel(lines, fontsize=7, fmt=partial(_contour_label, scale=scale), inline=True)
     bar = ax.figure.colorbar(mesh, ax=ax, shrink=0.9)
     bar.set_label(axis_label(s.z_name, s.z_units))
     ax.set_xlabel(axis_label(s.x_name, s.x_units))
@@ -251,6 +267,8 @@ def plot_surface_3d(s: Surface, *, ax: Axes3D | None = None) -> Axes3D:
     >>> plot_surface_3d(s).get_zlabel()
     'tip [%]'
     """
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
     if ax is None:
         ax = new_figure(5.6, 4.4).add_subplot(projection="3d")
     cmap, norm = level_norm(*s.z_range, s.z)
@@ -267,10 +285,15 @@ def plot_surface_3d(s: Surface, *, ax: Axes3D | None = None) -> Axes3D:
         edgecolor="0.25",
         antialiased=True,
     )
-    ax.set_xlabel(axis_label(s.x_name, s.x_units))
-    ax.set_ylabel(axis_label(s.y_name, s.y_units))
-    ax.set_zlabel(axis_label(s.z_name, s.z_units), labelpad=4)
-    ax.tick_params(labelsize=8)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a few ticks: 3-D labels crowd each other
+        axis.set_major_locator(MaxNLocator(5))
+        axis.set_major_formatter(
+            FuncFormatter(lambda v, _: format_number(v).replace("-", "\N{MINUS SIGN}"))
+        )
+    ax.set_xlabel(axis_label(s.x_name, s.x_units), labelpad=2)
+    ax.set_ylabel(axis_label(s.y_name, s.y_units), labelpad=2)
+    ax.set_zlabel(axis_label(s.z_name, s.z_units), labelpad=6)
+    ax.tick_params(labelsize=8, pad=1)
     ax.view_init(elev=30, azim=-60)
     ax.set_box_aspect(None, zoom=0.95)
     ax.set_title(s.title, fontsize=10)
