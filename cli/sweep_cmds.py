@@ -62,7 +62,13 @@ def _median(dist: dict[str, Any]) -> str:
 
 
 def _format_summary(summary: dict[str, Any], chunks: int) -> str:
-    counts = ", ".join(f"{k} {v}" for k, v in summary["statuses"].items() if v)
+    from plant.results import status_words
+
+    counts = ", ".join(
+        f"{'run raised an error' if k == 'error' else status_words(k)} {v}"
+        for k, v in summary["statuses"].items()
+        if v
+    )
     lines = [
         f"sweep {summary['scenario']} · controller {summary['controller']} · "
         f"{summary['samples']} samples (seed {summary['seed']}) · {chunks} chunks",
@@ -75,6 +81,9 @@ def _format_summary(summary: dict[str, Any], chunks: int) -> str:
         f"  final error [deg]    {_median(summary['final_error_deg'])}",
         "  (95 % intervals: Wilson for rates, order statistics for medians)",
     ]
+    figure = summary.get("clearance_figure")
+    if figure and figure["column"] != "obstacle_speed_mps":
+        lines.append(f"  clearance figure     {figure['note']}")
     return "\n".join(lines)
 
 

@@ -441,8 +441,8 @@ def test_distribution_leaves_out_missing_values() -> None:
 def test_the_report_files_load_back(smoke: Scenario, tmp_path: Path) -> None:
     result = run_sweep(small_plan(smoke, duration=0.05), workers=1)
     files = write_report(result, tmp_path)
-    assert [f.name for f in files] == [
-        "samples.csv", "samples.json", "summary.json", "histograms.png", "clearance_vs_speed.png"
+    assert [f.name for f in files] == [  # the disc's speed is the same in every sample
+        "samples.csv", "samples.json", "summary.json", "histograms.png", "clearance_vs_payload.png"
     ]
     with (tmp_path / "samples.csv").open(encoding="utf-8") as handle:
         table = list(csv.DictReader(handle))

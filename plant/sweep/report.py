@@ -13,7 +13,10 @@ Samples whose run raised (status ``"error"``) are left out of the rates and dist
 counted apart. :func:`write_report` writes ``samples.csv`` (one row per sample: index, chunk,
 drawn values, obstacle speed, status, metrics), ``samples.json`` (the same rows),
 ``summary.json`` and the figures :func:`plot_distributions` (``histograms.png``) and
-:func:`plot_clearance_vs_speed` (``clearance_vs_speed.png``).
+:func:`plot_clearance_vs_speed` (``clearance_vs_speed.png`` when the obstacles' speed varies,
+else ``clearance_vs_<drawn value>.png`` against the drawn value that goes most with the clearance,
+or none: :func:`clearance_axis`; its reason is in ``summary.json``). Statuses keep their values
+in the files; the figures say them in words ("timeout": stopped short of the goal).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,11 +39,14 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = [
+    "ClearanceAxis",
     "Distribution",
     "Rate",
+    "clearance_axis",
     "median_interval",
     "plot_clearance_vs_speed",
     "plot_distributions",
+    "statuses_of",
     "summarize",
     "wilson_interval",
     "write_report",
@@ -133,14 +140,22 @@ class Distribution:
         low, high = median_interval(x)
         q = np.quantile(x, [0.05, 0.25, 0.5, 0.75, 0.95])
         return cls(
-            int(x.size), float(q[2]), low, high, float(q[0]), float(q[1]), float(q[3]),
-            float(q[4]), float(x[0]), float(x[-1]),
+            int(x.size),
+            float(q[2]),
+            low,
+            high,
+            float(q[0]),
+            float(q[1]),
+            float(q[3]),
+            float(q[4]),
+            float(x[0]),
+            float(x[-1]),
         )
 
 
-def median_interval(values: Sequence[float] | FloatArray, alpha: float = 0.05) -> tuple[
-    float | None, float | None
-]:
+def median_interval(
+    values: Sequence[float] | FloatArray, alpha: float = 0.05
+) -> tuple[float | None, float | None]:
     """Distribution-free confidence interval of the median from order statistics.
 
     ``[x_(r), x_(n−r+1)]`` with ``r`` the largest rank such that
@@ -179,7 +194,7 @@ def summarize(result: SweepResult) -> dict[str, Any]:
     """
     rows = result.rows
     ran = [r for r in rows if r["status"] != "error"]
-    counts = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
+    counts = {s: sum(r["status"] == s for r in rows) for s in statuses_of(rows)}
     has_obstacles = bool(result.plan.scenario.obstacles)
     plan = result.plan
     return {
@@ -201,10 +216,93 @@ def summarize(result: SweepResult) -> dict[str, Any]:
         ),
         "final_error_deg": _as_dict(Distribution.of(r["final_error_deg"] for r in ran)),
         "intervals": "95 %: Wilson score for rates; order statistics for medians",
+        "clearance_figure": _as_dict(clearance_axis(result)),
     }
 
 
-def _as_dict(obj: Rate | Distribution) -> dict[str, Any]:
+def statuses_of(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """:data:`~plant.sweep.run.STATUSES` in their order, then any other status found in ``rows``.
+
+    Examples
+    --------
+    >>> statuses_of([{"status": "stalled"}, {"status": "goal"}])[-1]
+    'stalled'
+    """
+    extra = sorted({str(r["status"]) for r in rows} - set(STATUSES))
+    return [*STATUSES, *extra]
+
+
+@dataclass(frozen=True)
+class ClearanceAxis:
+    """What the clearance figure draws the minimum clearance against (or why there is none).
+
+    Attributes
+    ----------
+    column : str or None
+        A key of the sample rows: ``"obstacle_speed_mps"`` when the obstacles' speed differs
+        between samples, else the drawn value whose ranks go most with the clearance's; None when
+        no figure is drawn.
+    file : str or None
+        ``clearance_vs_speed.png``, ``clearance_vs_<column>.png``, or None.
+    note : str
+        Why that axis, or why no figure, in words.
+    """
+
+    column: str | None
+    file: str | None
+    note: str
+
+
+def _rank_correlation(x: FloatArray, y: FloatArray) -> float:
+    """Spearman's ρ (Pearson's correlation of the ranks; ties broken by order): 0 if constant."""
+    rx, ry = np.argsort(np.argsort(x)).astype(float), np.argsort(np.argsort(y)).astype(float)
+    if np.ptp(x) == 0.0 or np.ptp(y) == 0.0:
+        return 0.0
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def clearance_axis(result: SweepResult) -> ClearanceAxis:
+    """Choose the clearance figure's horizontal axis (see :class:`ClearanceAxis`).
+
+    Against the obstacle speed when it varies; otherwise against the drawn value with the largest
+    ``|ρ|`` (Spearman) with the minimum clearance; no figure without obstacles, with fewer than
+    three samples that ran, or when nothing that varies changes between samples.
+    """
+    rows = [r for r in result.rows if r["status"] != "error" and r["min_clearance_m"] is not None]
+    if not result.plan.scenario.obstacles:
+        return ClearanceAxis(None, None, "no clearance figure: the scenario has no obstacles")
+    if len(rows) < 3:
+        return ClearanceAxis(None, None, "no clearance figure: fewer than 3 samples ran")
+    clearance = np.array([r["min_clearance_m"] for r in rows], dtype=float)
+    speed = np.array([r["obstacle_speed_mps"] for r in rows], dtype=float)
+    if np.ptp(speed) > 1e-12 * max(1.0, float(np.abs(speed).max())):
+        return ClearanceAxis(
+            "obstacle_speed_mps", "clearance_vs_speed.png", "against the obstacle speed"
+        )
+    drawn = [c for v in result.plan.vary for c in v.columns()]
+    scores = {
+        c: abs(_rank_correlation(np.array([r[c] for r in rows], dtype=float), clearance))
+        for c in drawn
+    }
+    moving = {c: rho for c, rho in scores.items() if np.ptp([r[c] for r in rows]) > 0.0}
+    if not moving:
+        return ClearanceAxis(
+            None,
+            None,
+            "no clearance figure: the obstacle speed is the same in every sample and nothing "
+            "drawn varies",
+        )
+    best = max(moving, key=lambda c: moving[c])
+    stem = re.sub(r"[^A-Za-z0-9]+", "_", best).strip("_")
+    return ClearanceAxis(
+        best,
+        f"clearance_vs_{stem}.png",
+        f"against {best} (|Spearman ρ| {moving[best]:.2f} with the clearance, the largest of the "
+        "drawn values); the obstacle speed is the same in every sample",
+    )
+
+
+def _as_dict(obj: Rate | Distribution | ClearanceAxis) -> dict[str, Any]:
     return {k: getattr(obj, k) for k in obj.__dataclass_fields__}
 
 
@@ -257,14 +355,17 @@ def _write_figures(result: SweepResult, folder: Path) -> list[Path]:
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), layout="constrained")
     plot_distributions(result, axes=list(axes))
     fig.suptitle(_title(result))
-    paths = [folder / "histograms.png", folder / "clearance_vs_speed.png"]
+    paths = [folder / "histograms.png"]
     fig.savefig(paths[0], dpi=110)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6, 4.2), layout="constrained")
-    plot_clearance_vs_speed(result, ax=ax)
-    ax.set_title(_title(result), fontsize=9)
-    fig.savefig(paths[1], dpi=110)
-    plt.close(fig)
+    axis = clearance_axis(result)
+    if axis.file is not None:
+        fig, ax = plt.subplots(figsize=(6, 4.2), layout="constrained")
+        plot_clearance_vs_speed(result, ax=ax)
+        ax.set_title(_title(result), fontsize=9)
+        paths.append(folder / axis.file)
+        fig.savefig(paths[1], dpi=110)
+        plt.close(fig)
     return paths
 
 
@@ -285,6 +386,20 @@ _STATUS_COLOURS = {
     "diverged": "tab:purple",
     "error": "black",
 }
+#: Colours of statuses :data:`_STATUS_COLOURS` does not know, in the order they are met.
+_OTHER_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray", "tab:blue")
+
+
+def _status_colours(statuses: Sequence[str]) -> dict[str, str]:
+    others = iter(_OTHER_COLOURS * (1 + len(statuses) // len(_OTHER_COLOURS)))
+    return {s: _STATUS_COLOURS[s] if s in _STATUS_COLOURS else next(others) for s in statuses}
+
+
+def _status_label(status: str) -> str:
+    """A status in the words of :func:`plant.results.status_words` ("error": the run raised)."""
+    from plant.results import status_words
+
+    return "run raised an error" if status == "error" else status_words(status)
 
 
 def _bins(values: FloatArray) -> list[float]:
@@ -302,6 +417,7 @@ def plot_distributions(result: SweepResult, axes: Sequence[Axes] | None = None) 
     Each panel marks the median (line) and its 95 % interval (band). Returns the three axes.
     """
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     if axes is None:
         _, made = plt.subplots(1, 3, figsize=(13, 3.8))
@@ -322,42 +438,72 @@ def plot_distributions(result: SweepResult, axes: Sequence[Axes] | None = None) 
             ax.text(0.5, 0.5, "no values", ha="center", va="center", transform=ax.transAxes)
         else:
             bins = _bins(values)
-            stacks = [[r[key] for r in rows if r["status"] == s] for s in STATUSES]
-            kept = [(s, v) for s, v in zip(STATUSES, stacks, strict=True) if v]
+            statuses = statuses_of(result.rows)
+            colours = _status_colours(statuses)
+            stacks = [[r[key] for r in rows if r["status"] == s] for s in statuses]
+            kept = [(s, v) for s, v in zip(statuses, stacks, strict=True) if v]
             ax.hist(
-                [v for _, v in kept], bins=bins, stacked=True,
-                color=[_STATUS_COLOURS[s] for s, _ in kept], label=[s for s, _ in kept],
+                [v for _, v in kept],
+                bins=bins,
+                stacked=True,
+                color=[colours[s] for s, _ in kept],
+                label=[_status_label(s) for s, _ in kept],
             )
             dist = Distribution.of(values.tolist())
             if dist.median is not None:
                 ax.axvline(dist.median, color="k", lw=1.2, label=f"median {dist.median:.3g}")
             if dist.median_low is not None and dist.median_high is not None:
-                ax.axvspan(dist.median_low, dist.median_high, color="k", alpha=0.12, zorder=0,
-                           label="95 % interval of the median")
+                ax.axvspan(
+                    dist.median_low,
+                    dist.median_high,
+                    color="k",
+                    alpha=0.12,
+                    zorder=0,
+                    label="95 % interval of the median",
+                )
             ax.legend(fontsize=7)
         ax.set_xlabel(label)
         ax.set_ylabel("samples")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts: whole numbers
     return list(axes)
 
 
 def plot_clearance_vs_speed(result: SweepResult, ax: Axes | None = None) -> Axes:
-    """Minimum clearance against the fastest obstacle's speed, one dot per sample by status."""
+    """Minimum clearance against what varies (:func:`clearance_axis`), a dot per sample by status.
+
+    Against the fastest obstacle's speed when it varies, else against the drawn value that goes
+    most with the clearance; an empty axes with the reason when neither varies.
+    """
     import matplotlib.pyplot as plt
+
+    from plant.sweep.vary import PARAMETERS
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 4.2))
-    for status in STATUSES:
+    axis = clearance_axis(result)
+    if axis.column is None:
+        ax.text(0.5, 0.5, axis.note, ha="center", va="center", wrap=True, transform=ax.transAxes)
+        return ax
+    statuses = statuses_of(result.rows)
+    colours = _status_colours(statuses)
+    for status in statuses:
         rows = [
             r for r in result.rows if r["status"] == status and r["min_clearance_m"] is not None
         ]
         if rows:
             ax.scatter(
-                [r["obstacle_speed_mps"] for r in rows], [r["min_clearance_m"] for r in rows],
-                s=18, color=_STATUS_COLOURS[status], label=f"{status} ({len(rows)})",
+                [r[axis.column] for r in rows],
+                [r["min_clearance_m"] for r in rows],
+                s=18,
+                color=colours[status],
+                label=f"{_status_label(status)} ({len(rows)})",
             )
-    ax.axhline(0.0, color="tab:red", lw=0.8, ls="--")
-    ax.set_xlabel("obstacle speed [m/s] (fastest obstacle)")
+    ax.axhline(0.0, color="tab:red", lw=0.8, ls="--", label="contact")
+    if axis.column == "obstacle_speed_mps":
+        ax.set_xlabel("obstacle speed [m/s] (fastest obstacle)")
+    else:
+        vary = next(v for v in result.plan.vary if axis.column in v.columns())
+        ax.set_xlabel(f"{axis.column} [{PARAMETERS[vary.parameter].unit}] (drawn)")
     ax.set_ylabel("minimum clearance [m]")
-    if ax.has_data():
-        ax.legend(fontsize=8)
+    ax.legend(fontsize=8)
     return ax
