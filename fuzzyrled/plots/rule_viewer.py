@@ -238,7 +238,7 @@ def _antecedent_panel(ax: Axes, rs: Ruleset, antecedent: Expr, name: str, value:
         words = " ".join([*prop.hedges, prop.term]).strip()
         labels.append(f"{'not ' if negated else ''}{words}: {degree:.2f}")
     ax.axvline(value, color=MARK, lw=1.2)
-    _corner_text(ax, np.append(x, value), np.append(ink, 1.0), "\n".join(labels))
+    _corner_text(ax, x, ink, "\n".join(labels))  # over the thin input line rather than the curve
 
 
 def _corner_text(ax: Axes, x: FloatArray, y: FloatArray, text: str, **kw: Any) -> None:
