@@ -146,9 +146,10 @@ def _label_poses(ax: Axes, result: SimResult, tips: FloatArray, picks: Any, colo
     """Time labels (one decimal) at a few well-spaced tips, none repeated, none piled up."""
     count = min(5, len(picks))
     chosen = np.unique(np.linspace(0, len(picks) - 1, count).round().astype(int))
+    chosen = np.concatenate([chosen[[-1, 0]], chosen[1:-1]]) if len(chosen) > 1 else chosen
     placed: list[FloatArray] = []
     texts: set[str] = set()
-    for rank in chosen[::-1]:  # the last pose first: it is the one the run ends in
+    for rank in chosen:  # the last and the first pose first: where the run ends and starts
         k = picks[rank]
         text = f"{result.time[k]:.1f} s"
         tip = tips[rank]
@@ -228,6 +229,20 @@ def _mark_appearances(
                    label="unknown obstacle appears")]  # fmt: skip
 
 
+def _mark_collision(ax: Axes, result: SimResult) -> list[Any]:
+    """A red cross on the obstacle the arm ran into (the least clearance at the last sample)."""
+    from matplotlib.lines import Line2D
+
+    oc = result.obstacle_clearance
+    if result.status != "collision" or oc.size == 0:
+        return []
+    j = int(np.nanargmin(np.where(np.isfinite(oc[-1]), oc[-1], np.inf)))
+    where = result.obstacles[-1, j]
+    style: dict[str, Any] = {"marker": "X", "ms": 13, "color": OBSTACLE_COLOUR, "mec": "white"}
+    ax.plot(*where, ls="none", zorder=6, **style)
+    return [Line2D([], [], ls="none", label=f"collision, {result.time[-1]:.2f} s", **style)]
+
+
 def plot_workspace(
     result: SimResult,
     scenario: Scenario,
@@ -294,6 +309,7 @@ def plot_workspace(
     k_range = int(np.searchsorted(t, min(appear))) if appear else 0
     handles.append(_draw_sonar_range(ax, result, scenario, min(k_range, len(t) - 1), "0.35"))
     handles += _mark_appearances(ax, result, obstacles, cmap, norm)
+    handles += _mark_collision(ax, result)
     _label_poses(ax, result, poses[:, 2], picks, colours)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -335,7 +351,7 @@ def _plot_distances(ax: Axes, result: SimResult, delta: float | None) -> None:
             t, np.where(unsensed, top, np.nan), color=JOINT_COLOURS[i], lw=4, alpha=0.3,
             solid_capstyle="butt",
         )  # fmt: skip
-    if delta is not None:
+    if delta is not None and np.isclose(result.d, delta).any():
         label = f"nothing sensed (d = +δ = {delta:g} m)"
         ax.plot([], [], color="0.5", lw=4, alpha=0.3, label=label)
     clearance = np.where(np.isfinite(result.clearance), result.clearance, np.nan)
@@ -394,13 +410,19 @@ def plot_time_series(
     if not events:
         axes[1].legend(handles=[Line2D([], [], ls="none", label="no events")], **legend)
     axes[-1].set_xlabel("$t$ [s]")
-    axes[-1].set_xlim(t[0], t[-1])
+    axes[-1].set_xlim(*_time_limits(t))
     if scenario is not None:
         delta = scenario.planner.sonar_range
         axes[3].set_ylim(-1.15 * delta, 1.15 * delta)
     name = result.scenario_name
-    fig.suptitle(f"{name}: joint motion and obstacle distances ({run_outcome(result)})")
+    fig.suptitle(f"{name}: joint motion and obstacle distances — {run_outcome(result)}")
     return fig
+
+
+def _time_limits(t: FloatArray) -> tuple[float, float]:
+    """The run's span [s], 1 % wider on the right: a mark at the last sample stays visible."""
+    span = float(t[-1] - t[0]) if len(t) > 1 else 1.0
+    return float(t[0]), float(t[-1]) + 0.01 * span
 
 
 def _log_floor(values: FloatArray) -> float | None:
@@ -450,7 +472,7 @@ def plot_energy(
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("$t$ [s]")
-    axes[-1].set_xlim(t[0], t[-1])
+    axes[-1].set_xlim(*_time_limits(t))
     fig.suptitle(
         r"$V = \frac{1}{2}\,a^{\top} M a + \frac{1}{2}\,\eta^{\top} L \eta$, currents and voltages"
     )

@@ -251,7 +251,7 @@ def test_time_series_and_energy_mark_the_goal_time_and_the_appearance(
         assert f"goal reached, {goal:.2f} s" in texts
         assert "appearing disc appears, 3.0 s" in texts
     title = figures.plot_time_series(result, scenario).get_suptitle()  # type: ignore[arg-type]
-    assert title == f"appearing: joint motion and obstacle distances (goal reached at {goal:.2f} s)"
+    assert title == f"appearing: joint motion and obstacle distances — goal reached at {goal:.2f} s"
 
 
 def test_energy_log_axis_starts_below_the_least_positive_v_not_at_a_floor(
@@ -302,3 +302,37 @@ def test_status_words_read_timeout_as_stopped_short_of_the_goal() -> None:
     assert status_words("timeout") == "stopped short of the goal"
     assert status_words("goal") == "goal reached"
     assert status_words("actuator_saturated") == "actuator saturated"
+
+
+@pytest.fixture(scope="module")
+def collision_run() -> tuple[SimResult, object]:
+    """The arm swung into a static rock without avoidance (it hits it at about 1.2 s)."""
+    from plant.scenario import Scenario
+
+    base = load_scenario("no_obstacle").model_dump()
+    base["obstacles"] = [{"shape": "disc", "name": "rock", "center": (1.5, 0.5), "radius": 0.2}]
+    base["controller"]["kind"] = "attraction_only"
+    scenario = Scenario.model_validate(base)
+    return simulate(scenario), scenario
+
+
+def test_a_collision_is_marked_on_the_obstacle_and_on_the_time_axes(
+    collision_run: tuple[SimResult, object],
+) -> None:
+    result, scenario = collision_run
+    assert result.status == "collision" and result.metrics.time_to_goal_s is None
+    end = result.time[-1]
+    ax = figures.plot_workspace(result, scenario)  # type: ignore[arg-type]
+    assert ax.get_title() == f"no_obstacle: goal not reached (collision at {end:.2f} s)"
+    (cross,) = [line for line in ax.get_lines() if line.get_marker() == "X"]
+    np.testing.assert_allclose(np.ravel(cross.get_data()), [1.5, 0.5])  # on the rock
+    assert f"collision, {end:.2f} s" in legend_texts(ax)
+    labels = [t.get_text() for t in ax.texts if re.fullmatch(r"\d+\.\d s", t.get_text())]
+    assert labels[:2] == [f"{end:.1f} s", "0.0 s"]  # where the run ends and starts, always
+    fig = figures.plot_time_series(result, scenario)  # type: ignore[arg-type]
+    touch = float(result.time[np.flatnonzero(result.clearance <= 0)[0]])
+    for panel in fig.get_axes():
+        assert vertical_lines(panel) == {round(touch, 6): "tab:red"}
+        assert panel.get_xlim()[1] > end  # the mark at the last sample is inside the axes
+    assert f"collision, {touch:.2f} s" in legend_texts(fig.get_axes()[0])
+    assert "nothing sensed (d = +δ = 2.8 m)" not in legend_texts(fig.get_axes()[3])  # always sensed
