@@ -29,7 +29,34 @@ if TYPE_CHECKING:
     from plant.params import Row
     from plant.scenario import Scenario
 
-__all__ = ["Metrics", "SimResult", "assemble", "compute_metrics", "time_to_goal"]
+__all__ = [
+    "STATUS_WORDS",
+    "Metrics",
+    "SimResult",
+    "assemble",
+    "compute_metrics",
+    "status_words",
+    "time_to_goal",
+]
+
+#: How a run's status reads in figures and summaries (the status values themselves stay as data).
+STATUS_WORDS = {
+    "goal": "goal reached",
+    "collision": "collision",
+    "diverged": "diverged",
+    "timeout": "stopped short of the goal",
+}
+
+
+def status_words(status: str) -> str:
+    """A status in words: :data:`STATUS_WORDS`, or any other status with ``_`` as spaces.
+
+    Examples
+    --------
+    >>> status_words("timeout"), status_words("stalled"), status_words("input_limit")
+    ('stopped short of the goal', 'stalled', 'input limit')
+    """
+    return STATUS_WORDS.get(status, status.replace("_", " "))
 
 
 @dataclass(frozen=True)
@@ -224,12 +251,17 @@ class SimResult:
             )
 
     def columns(self) -> tuple[list[str], FloatArray]:
-        """Column names and the (T, n_columns) table written by :meth:`save_csv`."""
+        """Column names and the (T, n_columns) table written by :meth:`save_csv`.
+
+        ``t`` [s]; ``q1, q2`` [rad]; ``qdot1, qdot2`` (q̇) [rad/s]; ``I1, I2``, ``Id1, Id2`` [A];
+        ``u1, u2`` [V]; ``F1, F2`` (F_art) [N m]; ``d1, d2`` [m]; ``e1, e2`` (q − q_d) [rad];
+        ``V`` [J]; ``clearance`` [m]; ``obs<k>_x, obs<k>_y`` [m] per obstacle ``k`` (from 0).
+        """
         names = ["t"]
         blocks: list[FloatArray] = [self.time[:, None]]
         for label, arr in (
             ("q", self.q),
-            ("qd", self.qd),
+            ("qdot", self.qd),
             ("I", self.current),
             ("Id", self.i_d),
             ("u", self.voltage),
