@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 EXIT_OK = 0
 EXIT_INVALID = 1
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
 
 DEFAULT_DPI = 110
 """Resolution of the PNG files the commands draw, unless ``--dpi`` says otherwise."""

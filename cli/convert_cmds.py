@@ -29,6 +29,7 @@ def convert(
 
     from cli._common import load_ruleset
     from fuzzyrled.io import formats
+    from fuzzyrled.io.atomic import write_text
     from fuzzyrled.io.foreign import ConversionWarning
 
     if Path(target).exists() and not force:
@@ -41,5 +42,5 @@ def convert(
             text = formats.dumps(ruleset, fmt)
         for w in caught:
             typer.echo(f"warning: {w.message}", err=True)
-        Path(target).write_text(text, encoding="utf-8")
+        write_text(target, text)
     typer.echo(f"{source} -> {target} ({fmt}): ruleset '{ruleset.name}'")

@@ -270,6 +270,7 @@ def new(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Write a commented starter ruleset: evenly spaced terms and an empty rule table."""
+    from fuzzyrled.io.atomic import write_text
     from fuzzyrled.io.yaml import loads
 
     ins = _parse_counts(inputs, "--inputs")
@@ -285,5 +286,5 @@ def new(
     text = starter_text(name, ins, outs, sugeno=sugeno, ranges=bounds, file=str(file))
     with user_errors():
         rs = loads(text, filename=str(file))
-        file.write_text(text, encoding="utf-8")
+        write_text(file, text)
     typer.echo(f"{file}: written, {summary(rs)}")

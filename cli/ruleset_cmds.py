@@ -3,6 +3,8 @@
 import csv
 import io
 import sys
+import textwrap
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -20,6 +22,7 @@ from cli._common import (
     user_errors,
 )
 from cli._figures import save_rule_table, save_rule_viewer
+from cli._output import Force, refuse_existing
 
 if TYPE_CHECKING:
     from fuzzyrled.engine import Controller
@@ -122,12 +125,13 @@ def show(
         Path | None, typer.Option("--out", help="PNG file for --plot (default <name>_table.png).")
     ] = None,
     dpi: Dpi = DEFAULT_DPI,
+    force: Force = False,
 ) -> None:
     """Print variables, terms and the rule table as a grid (or draw the table: --plot)."""
     with user_errors():
         rs = load_ruleset(file)
     if plot:
-        typer.echo(str(save_rule_table(rs, out, dpi)))
+        typer.echo(str(save_rule_table(rs, out, dpi, force)))
         return
     if out is not None:
         fail("show: --out needs --plot", EXIT_USAGE)
@@ -137,31 +141,79 @@ def show(
 # ------------------------------------------------------------------------------ eval
 
 
-def read_csv(path: Path) -> dict[str, list[float]]:
-    """Columns of a CSV file with a header row; every error names file and line."""
+CSV_CHUNK = 65_536
+"""Rows of an ``eval --csv`` batch read, evaluated and written at a time (memory stays bounded
+whatever the file's length)."""
+
+
+def open_csv(path: Path) -> "tuple[Any, list[str]]":
+    """Open a CSV file (a regular file only) and read its header; errors name file and line."""
+    import stat
+
     try:
-        text = path.read_text(encoding="utf-8")
+        if not stat.S_ISREG(path.stat().st_mode):
+            fail(f"{path}: not a regular file (a CSV file is read whole, a device or pipe is not)")
+        handle = path.open(encoding="utf-8", newline="")
     except OSError as exc:
         fail(f"{path}: {exc.strerror or exc}")
-    reader = csv.reader(io.StringIO(text))
-    header = next(reader, None)
+    reader = csv.reader(handle)
+    header = _next_row(path, reader, 1)
     if not header:
         fail(f"{path}:1: expected a header row of input names, got an empty file")
-    names = [h.strip() for h in header]
+    return reader, [h.strip() for h in header]
+
+
+def _next_row(path: Path, reader: Any, lineno: int) -> "list[str] | None":
+    try:
+        return next(reader, None)
+    except UnicodeDecodeError as exc:
+        fail(f"{path}:{lineno}: expected UTF-8 text, got the byte 0x{exc.object[exc.start]:02x}")
+    except csv.Error as exc:
+        fail(f"{path}:{lineno}: {exc}")
+
+
+def read_csv_chunks(
+    path: Path, reader: Any, names: list[str], size: int = CSV_CHUNK
+) -> "Iterator[dict[str, list[float]]]":
+    """The rows after the header, ``size`` at a time, as columns; every error names the line."""
+    lineno = 1
+    while True:
+        columns: dict[str, list[float]] = {n: [] for n in names}
+        count = 0
+        while count < size:
+            lineno += 1
+            row = _next_row(path, reader, lineno)
+            if row is None:
+                break
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(names):
+                fail(
+                    f"{path}:{lineno}: expected {len(names)} values ({', '.join(names)}), "
+                    f"got {len(row)}"
+                )
+            for name, cell in zip(names, row, strict=True):
+                try:
+                    columns[name].append(float(cell))
+                except ValueError:
+                    fail(
+                        f"{path}:{lineno}: column '{name}': expected a number, "
+                        f"got '{cell.strip()}'"
+                    )
+            count += 1
+        if count:
+            yield columns
+        if count < size:
+            return
+
+
+def read_csv(path: Path) -> dict[str, list[float]]:
+    """Columns of a whole CSV file with a header row; every error names file and line."""
+    reader, names = open_csv(path)
     columns: dict[str, list[float]] = {n: [] for n in names}
-    for lineno, row in enumerate(reader, start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(names):
-            fail(
-                f"{path}:{lineno}: expected {len(names)} values ({', '.join(names)}), "
-                f"got {len(row)}"
-            )
-        for name, cell in zip(names, row, strict=True):
-            try:
-                columns[name].append(float(cell))
-            except ValueError:
-                fail(f"{path}:{lineno}: column '{name}': expected a number, got '{cell.strip()}'")
+    for part in read_csv_chunks(path, reader, names):
+        for name in names:
+            columns[name] += part[name]
     return columns
 
 
@@ -198,65 +250,95 @@ def eval_(
         typer.Option("--plot", help="With --at: draw the rule viewer (fired rules, aggregate)."),
     ] = False,
     dpi: Dpi = DEFAULT_DPI,
+    force: Force = False,
 ) -> None:
     """Evaluate a ruleset at one point (--at) or on a CSV batch (--csv)."""
     if (at is None) == (csv_in is None):
         fail("eval: give exactly one of --at or --csv", EXIT_USAGE)
     if plot and at is None:
         fail("eval: --plot draws one point: use it with --at, not --csv", EXIT_USAGE)
-    columns: dict[str, list[float]] = (
-        {k: [v] for k, v in parse_point(at).items()} if at is not None else read_csv(csv_in)  # type: ignore[arg-type]
-    )
+    columns = {k: [v] for k, v in parse_point(at).items()} if at is not None else {}
+    if at is None and out is not None:
+        refuse_existing([out], force)
     import numpy as np
 
     from fuzzyrled.engine import compile
 
     with user_errors():
-        rs = load_ruleset(file)
-        ctl = compile(rs)
+        ctl = compile(load_ruleset(file))
+    if at is None:
+        _eval_batch(ctl, csv_in, out, explain, as_json)  # type: ignore[arg-type]
+        return
+    with user_errors():
         arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
         evaluation = ctl.evaluate(arrays) if explain else None
         outputs = evaluation.outputs if evaluation is not None else ctl(arrays)
-    if at is not None:
-        _print_point(ctl, columns, outputs, evaluation, as_json)
-        if plot:
-            point = {k: v[0] for k, v in columns.items()}
-            typer.echo(f"wrote {save_rule_viewer(ctl, point, out, dpi)}", err=True)
-        return
-    text = _batch_text(ctl, columns, outputs, as_json)
+    _print_point(ctl, columns, outputs, evaluation, as_json)
+    if plot:
+        point = {k: v[0] for k, v in columns.items()}
+        typer.echo(f"wrote {save_rule_viewer(ctl, point, out, dpi, force)}", err=True)
+
+
+def _eval_batch(
+    ctl: "Controller", csv_in: Path, out: Path | None, explain: bool, as_json: bool
+) -> None:
+    """Evaluate a CSV batch chunk by chunk, writing each chunk's rows as it is done."""
+    from fuzzyrled.io.atomic import replacing
+
+    reader, names = open_csv(csv_in)
+    chunks = read_csv_chunks(csv_in, reader, names)
     if out is None:
-        sys.stdout.write(text)
-    else:
-        with user_errors():
-            out.write_text(text, encoding="utf-8")
-    if evaluation is not None:
-        for i in range(len(next(iter(outputs.values())))):
-            fired = _explain_rows(ctl, evaluation.strengths, i)
-            typer.echo(
-                f"row {i}: " + "; ".join(f"rule {f['rule']}={f['strength']:.4g}" for f in fired),
-                err=True,
-            )
+        _write_batch(ctl, chunks, sys.stdout, explain, as_json)
+        return
+    with user_errors(), replacing(out) as handle:
+        _write_batch(ctl, chunks, handle, explain, as_json)
 
 
-def _batch_text(
-    ctl: "Controller", columns: dict[str, list[float]], outputs: dict[str, Any], as_json: bool
-) -> str:
-    """The rows of a batch, inputs then outputs: CSV (exact floats) or JSON records."""
-    n = len(next(iter(outputs.values())))
-    records = [
-        {**{k: columns[k][i] for k in ctl.inputs}, **{k: float(outputs[k][i]) for k in ctl.outputs}}
-        for i in range(n)
-    ]
+def _write_batch(
+    ctl: "Controller",
+    chunks: "Iterator[dict[str, list[float]]]",
+    stream: Any,
+    explain: bool,
+    as_json: bool,
+) -> None:
+    """The rows, inputs then outputs: CSV (exact floats) or one JSON list of records."""
+    import json
+
+    import numpy as np
+
+    writer = csv.writer(stream, lineterminator="\n")
+    fields = [*ctl.inputs, *ctl.outputs]
     if as_json:
-        import json
-
-        return json.dumps(records, indent=2) + "\n"
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=[*ctl.inputs, *ctl.outputs], lineterminator="\n")
-    writer.writeheader()
-    for record in records:
-        writer.writerow({k: repr(v) for k, v in record.items()})
-    return buffer.getvalue()
+        stream.write("[")
+    else:
+        writer.writerow(fields)
+    first, row0 = True, 0
+    for columns in chunks:
+        with user_errors():
+            arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
+            evaluation = ctl.evaluate(arrays) if explain else None
+            outputs = evaluation.outputs if evaluation is not None else ctl(arrays)
+        n = len(next(iter(outputs.values())))
+        for i in range(n):
+            values = [columns[k][i] for k in ctl.inputs]
+            values += [float(outputs[k][i]) for k in ctl.outputs]
+            if as_json:
+                record = json.dumps(dict(zip(fields, values, strict=True)), indent=2)
+                stream.write(("\n" if first else ",\n") + textwrap.indent(record, "  "))
+            else:
+                writer.writerow([repr(v) for v in values])
+            first = False
+        if evaluation is not None:
+            for i in range(n):
+                fired = _explain_rows(ctl, evaluation.strengths, i)
+                typer.echo(
+                    f"row {row0 + i}: "
+                    + "; ".join(f"rule {f['rule']}={f['strength']:.4g}" for f in fired),
+                    err=True,
+                )
+        row0 += n
+    if as_json:
+        stream.write("]\n" if first else "\n]\n")
 
 
 def _print_point(

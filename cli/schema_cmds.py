@@ -9,6 +9,7 @@ from typing import Annotated, Any
 import typer
 
 from cli._common import fail, user_errors
+from cli._output import Force, refuse_existing
 
 
 def register(app: typer.Typer) -> None:
@@ -34,6 +35,7 @@ def schema(
     scenario: Annotated[
         bool, typer.Option("--scenario", help="The schema of scenario files instead.")
     ] = False,
+    force: Force = False,
 ) -> None:
     """Print the JSON Schema of ruleset files (or scenario files), for editor completion.
 
@@ -43,13 +45,16 @@ def schema(
     """
     import json
 
+    from fuzzyrled.io.atomic import write_text
     from fuzzyrled.schema import ruleset_schema
 
+    if out is not None:
+        refuse_existing([out], force)
     data = scenario_schema() if scenario else ruleset_schema()
     text = json.dumps(data, indent=2, ensure_ascii=False) + "\n"
     if out is None:
         typer.echo(text, nl=False)
         return
     with user_errors():
-        out.write_text(text, encoding="utf-8")
+        write_text(out, text)
     typer.echo(f"wrote {out}", err=True)

@@ -1,13 +1,20 @@
 """``fuzzyrled simulate``: run a scenario's closed loop, write data, figures and metrics."""
 
 import math
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
+from cli._common import (
+    EXIT_INTERRUPTED,
+    EXIT_USAGE,
+    fail,
+    stdout_is_terminal,
+    tell_compiling,
+    user_errors,
+)
+from cli._output import Force, refuse_existing, run_folder
 
 if TYPE_CHECKING:
     from plant.results import SimResult
@@ -19,14 +26,16 @@ def register(app: typer.Typer) -> None:
     app.command("simulate")(simulate)
 
 
-def _new_run_dir(base: Path, name: str) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    candidate = base / f"{name}-{stamp}"
-    suffix = 1
-    while candidate.exists():
-        suffix += 1
-        candidate = base / f"{name}-{stamp}-{suffix}"
-    return candidate
+DATA_FILES = ("result.npz", "result.csv", "metrics.json")
+FIGURE_FILES = ("workspace.png", "time_series.png", "energy.png")
+
+
+def _outputs(folder: Path, figures: bool, animation: bool) -> list[Path]:
+    """The files a run writes into ``folder``."""
+    names = list(DATA_FILES)
+    if figures:
+        names += [*FIGURE_FILES, *(["run.gif"] if animation else [])]
+    return [folder / n for n in names]
 
 
 def _format_metrics(metrics: dict[str, Any]) -> str:
@@ -67,11 +76,13 @@ def _write_data(result: "SimResult", folder: Path) -> dict[str, Any]:
     """Write ``result.npz``, ``result.csv`` and ``metrics.json`` to ``folder``; the metrics."""
     import json
 
+    from fuzzyrled.io.atomic import write_text
+
     folder.mkdir(parents=True, exist_ok=True)
     result.save_npz(folder / "result.npz")
     result.save_csv(folder / "result.csv")
     metrics: dict[str, Any] = result.metrics.to_dict()
-    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    write_text(folder / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     return metrics
 
 
@@ -108,6 +119,7 @@ def simulate(
     figures: Annotated[
         bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")
     ] = True,
+    force: Force = False,
 ) -> None:
     """Simulate the RLED arm among obstacles; write data (.npz, .csv), figures and metrics.json."""
     if duration is not None and not (math.isfinite(duration) and duration > 0):
@@ -116,20 +128,27 @@ def simulate(
 
     from plant.scenario import load_scenario
 
+    if out is not None:  # before the run: an hour of simulation must not end in a refusal
+        refuse_existing(_outputs(out, figures, animation), force)
     with user_errors():
         spec = load_scenario(scenario)
         if ruleset is not None:
             planner = spec.planner.model_copy(update={"ruleset": _ruleset_source(ruleset)})
             spec = spec.model_copy(update={"planner": planner})
         tell_compiling(spec)
-        result = _run(spec, duration, bar=stdout_is_terminal() and not as_json)
-        folder = out if out is not None else _new_run_dir(Path("runs"), spec.name)
+        try:
+            result = _run(spec, duration, bar=stdout_is_terminal() and not as_json)
+        except KeyboardInterrupt:
+            fail("\ninterrupted: the run stopped, nothing was written", EXIT_INTERRUPTED)
+        folder = out if out is not None else run_folder(spec.name)
         metrics = _write_data(result, folder)
         written = _write_figures(result, spec, folder, animation) if figures else []
     if as_json:
         typer.echo(json.dumps(metrics, indent=2))
         return
     typer.echo(f"scenario {spec.name}: {result.status}")
+    if result.status == "diverged" and result.message:
+        typer.echo(f"  {result.message}")
     typer.echo(_format_metrics(metrics))
     typer.echo(
         f"results in {folder}/ (result.npz, result.csv, metrics.json"

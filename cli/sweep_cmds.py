@@ -1,18 +1,23 @@
 """``fuzzyrled sweep``: Monte Carlo robustness sweeps of a scenario (see :mod:`plant.sweep`)."""
 
 import os
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
+from cli._common import (
+    EXIT_INTERRUPTED,
+    EXIT_USAGE,
+    fail,
+    stdout_is_terminal,
+    tell_compiling,
+    user_errors,
+)
+from cli._output import Force, refuse_existing, run_folder
 
 if TYPE_CHECKING:
     from plant.sweep import SweepPlan, SweepResult
-
-EXIT_INTERRUPTED = 130
 
 _VARY_HELP = (
     "What varies, NAME=SPEC items separated by commas (the option may repeat). NAME: payload, "
@@ -28,14 +33,17 @@ def register(app: typer.Typer) -> None:
     app.command("sweep")(sweep)
 
 
-def _default_out(name: str, controller: str) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    candidate = Path("runs") / f"sweep-{name}-{controller}-{stamp}"
-    suffix = 1
-    while candidate.exists():
-        suffix += 1
-        candidate = Path("runs") / f"sweep-{name}-{controller}-{stamp}-{suffix}"
-    return candidate
+REPORT_FILES = (
+    "samples.csv", "samples.json", "summary.json", "histograms.png", "clearance_vs_speed.png",
+    "chunks",
+)
+"""What a sweep writes into its folder (besides ``plan.json``)."""
+
+
+def _check_out(out: Path, force: bool) -> None:
+    """A folder without a sweep plan must not hold files the sweep would replace."""
+    if not (out / "plan.json").exists():
+        refuse_existing([out / name for name in REPORT_FILES], force)
 
 
 def _percent(rate: dict[str, Any]) -> str:
@@ -163,21 +171,26 @@ def sweep(
     plots: Annotated[
         bool, typer.Option("--plots/--no-plots", help="Write the PNG figures.")
     ] = True,
+    force: Force = False,
 ) -> None:
     """Monte Carlo sweep: simulate N perturbed copies of a scenario, report rates and spreads."""
     if resume and out is None:
         fail("--resume: expected --out DIR, the folder of the sweep to continue", EXIT_USAGE)
     from plant.sweep import summarize, write_report
 
+    if out is not None:
+        _check_out(out, force)
     with user_errors():
         plan = _plan(
             scenario, ruleset, vary or [], samples, seed, controller, chunk_size, duration
         )
         kind = plan.scenario.controller.kind
-        folder = out if out is not None else _default_out(plan.scenario.name, kind)
+        folder = out if out is not None else run_folder("sweep", plan.scenario.name, kind)
         tell_compiling(plan.scenario)
         bar = stdout_is_terminal() and not as_json
         result = _run(plan, folder, workers, scheduler, resume, bar=bar)
+        for note in result.notes:
+            typer.echo(note, err=True)
         written_files = write_report(result, folder, plots=plots)
     summary = summarize(result)
     if as_json:

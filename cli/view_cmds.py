@@ -19,6 +19,7 @@ from cli._common import (
     user_errors,
 )
 from cli._figures import save_figure, stem
+from cli._output import Force, refuse_existing
 
 PROGRESS_POINTS = 250_000
 """Grids of at least this many points show a progress bar (on a terminal)."""
@@ -43,6 +44,7 @@ def plot(
         bool, typer.Option("--each", help="One PNG per variable instead of one with all.")
     ] = False,
     dpi: Dpi = DEFAULT_DPI,
+    force: Force = False,
 ) -> None:
     """Draw membership functions: one PNG with a panel per variable (or one PNG each)."""
     from fuzzyrled import plots
@@ -55,8 +57,9 @@ def plot(
             figures = [(f"{stem(rs)}_{n}.png", plots.plot_variables(rs, [n])) for n in names]
         else:
             figures = [(f"{stem(rs)}_variables.png", plots.plot_variables(rs, names))]
+    refuse_existing([out / name for name, _ in figures], force)
     for name, fig in figures:
-        typer.echo(str(save_figure(fig, out / name, dpi)))
+        typer.echo(str(save_figure(fig, out / name, dpi, force=True)))
 
 
 def surface(
@@ -77,6 +80,7 @@ def surface(
         Path | None, typer.Option("--out", help="PNG file (default <name>_surface_<output>.png).")
     ] = None,
     dpi: Dpi = DEFAULT_DPI,
+    force: Force = False,
 ) -> None:
     """Draw a control surface: heatmap with contours (left) and 3-D view (right), one PNG."""
     from fuzzyrled import plots
@@ -91,7 +95,7 @@ def surface(
             s = plots.surface(ctl, x=x, y=y, output=output, fixed=fixed, n=n, progress=step)
         fig = plots.plot_surface(s)
     path = out or Path(f"{stem(ctl.ruleset)}_surface_{s.z_name}.png")
-    typer.echo(str(save_figure(fig, path, dpi)))
+    typer.echo(str(save_figure(fig, path, dpi, force)))
 
 
 @contextlib.contextmanager

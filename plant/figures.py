@@ -504,9 +504,18 @@ def write_animation(
     spread = np.linspace(0, len(samples) - 1, _PALETTE_SAMPLES).round().astype(int)
     palette = _gif_palette([_render(scene, result, int(k)) for k in samples[np.unique(spread)]])
     frames = _gif_frames((_render(scene, result, int(k)) for k in samples), palette)
+    from fuzzyrled.io.atomic import replacing
+
     out = Path(path)
+    with replacing(out, binary=True) as handle:
+        _save_gif(frames, handle, delay)
+    return out
+
+
+def _save_gif(frames: list[Any], handle: Any, delay: int) -> None:
+    """The frames as an animated GIF into ``handle``."""
     frames[0].save(
-        out,
+        handle,
         format="GIF",
         save_all=True,
         append_images=frames[1:],
@@ -516,7 +525,6 @@ def write_animation(
         transparency=_UNCHANGED,
         disposal=1,
     )
-    return out
 
 
 def write_all(
@@ -528,17 +536,17 @@ def write_all(
     max_frames: int = 240,
 ) -> list[Path]:
     """Write workspace.png, time_series.png, energy.png (and run.gif) into ``folder``."""
+    from fuzzyrled.io.atomic import replacing
+
     out = Path(folder)
     written = []
-    ax = plot_workspace(result, scenario)
-    path = out / "workspace.png"
-    ax.get_figure(root=True).savefig(path, dpi=110)  # type: ignore[union-attr]
-    written.append(path)
-    for name, fig in (
-        ("time_series.png", plot_time_series(result)),
-        ("energy.png", plot_energy(result)),
+    for name, draw in (
+        ("workspace.png", lambda: plot_workspace(result, scenario).get_figure(root=True)),
+        ("time_series.png", lambda: plot_time_series(result)),
+        ("energy.png", lambda: plot_energy(result)),
     ):
-        fig.savefig(out / name, dpi=110)
+        with replacing(out / name, binary=True) as handle:
+            draw().savefig(handle, dpi=110, format="png")  # type: ignore[union-attr]
         written.append(out / name)
     if animate:
         written.append(write_animation(result, scenario, out / "run.gif", max_frames=max_frames))

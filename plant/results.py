@@ -184,15 +184,17 @@ class SimResult:
 
     def save_npz(self, path: str | os.PathLike[str]) -> None:
         """Write every series, the status and the metrics to a compressed ``.npz`` file."""
-        arrays = {name: getattr(self, name) for name in _SERIES}
-        np.savez_compressed(
-            Path(path),
-            **arrays,
-            status=np.array(self.status),
-            scenario_name=np.array(self.scenario_name),
-            message=np.array(self.message),
-            metrics=np.array(json.dumps(self.metrics.to_dict())),
-        )
+        from fuzzyrled.io.atomic import replacing
+
+        arrays: dict[str, Any] = {name: getattr(self, name) for name in _SERIES}
+        arrays |= {
+            "status": np.array(self.status),
+            "scenario_name": np.array(self.scenario_name),
+            "message": np.array(self.message),
+            "metrics": np.array(json.dumps(self.metrics.to_dict())),
+        }
+        with replacing(path, binary=True) as handle:
+            np.savez_compressed(handle, **arrays)
 
     @classmethod
     def load_npz(cls, path: str | os.PathLike[str]) -> SimResult:
@@ -232,10 +234,13 @@ class SimResult:
 
     def save_csv(self, path: str | os.PathLike[str]) -> None:
         """Write the time series as CSV with a header row (SI units, angles in rad)."""
+        from fuzzyrled.io.atomic import replacing
+
         names, table = self.columns()
-        np.savetxt(
-            Path(path), table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
-        )
+        with replacing(path) as handle:
+            np.savetxt(
+                handle, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
+            )
 
 
 def assemble(

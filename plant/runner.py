@@ -13,6 +13,7 @@ in the kernels, so a member gives the same numbers alone and in a batch.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -29,7 +30,7 @@ if TYPE_CHECKING:
     from plant.params import Row
     from plant.scenario import Scenario
 
-__all__ = ["RowRun", "needs_python_planner", "sample_times"]
+__all__ = ["Cancelled", "RowRun", "needs_python_planner", "rhs_budget", "sample_times"]
 
 MAX_SAMPLES = 5_000_000
 """Most output samples one run records (about 0.5 GB of series); a longer record is refused
@@ -39,6 +40,40 @@ BLOCK = 128
 """Output samples per kernel call (at 100 Hz: 1.28 s). The run goes at most one block past the
 sample at which the monitor stops it; those samples are not recorded."""
 
+STEPS_PER_CALL = 2_000
+"""Most RADAU5 steps per kernel call (a few ms), so that Ctrl-C and a sweep's stop are seen
+within a fraction of a second however small the steps get."""
+
+SAMPLES_PER_CALL = 200_000
+"""Most controller samples per kernel call in the digital mode (about 0.3 s), where the
+recording allows it (a call records at least one output)."""
+
+MAX_CONTROLLER_SAMPLES = 20_000_000
+"""Most controller samples of one digital run (about 40 s of one core); more is refused before
+the run, naming the number."""
+
+RHS_BUDGET_BASE = 200_000
+RHS_BUDGET_PER_SECOND = 20_000
+RHS_BUDGET_PER_PLANNER_SAMPLE = 20
+"""The right-hand-side calls a continuous run may take: ``BASE + t_end · (PER_SECOND +
+PER_PLANNER_SAMPLE · planner.rate)``: for the paper's case (4,000 calls over 16.8 s) about 130
+times what it needs, with room for the solver's restart at every planner sample (the
+benchmark's 1 kHz planner: 115,000 calls, 7,000 per simulated second). A 40 s run may take
+1,000,000 calls: about 25 s on a loaded core. A run that spends its budget stops as
+``"diverged"``, its message naming the settings that make a loop too stiff (``kd: [1e12,
+1e12]`` did 10 million calls in 170 s without it)."""
+
+
+STIFF_HINT = (
+    "the closed loop is too stiff or switches too fast for the solver (check controller.kd, "
+    "controller.kp, controller.eps1 / eps2, planner.rate, simulation.rtol and atol)"
+)
+"""What a run the solver cannot finish says about the settings that cause it."""
+
+
+class Cancelled(KeyboardInterrupt):
+    """A run stopped from outside (a sweep's Ctrl-C), between two kernel calls."""
+
 
 def sample_times(rate: float, t_end: float) -> FloatArray:
     """Output times ``k / rate`` up to ``t_end`` (and ``t_end`` itself)."""
@@ -47,6 +82,12 @@ def sample_times(rate: float, t_end: float) -> FloatArray:
     if t_end - times[-1] > TIME_TOL:
         times = np.append(times, t_end)
     return times
+
+
+def rhs_budget(t_end: float, planner_rate: float | None) -> int:
+    """Right-hand-side calls a continuous run of ``t_end`` [s] may take (see RHS_BUDGET_BASE)."""
+    per_second = RHS_BUDGET_PER_SECOND + RHS_BUDGET_PER_PLANNER_SAMPLE * (planner_rate or 0.0)
+    return int(RHS_BUDGET_BASE + t_end * per_second)
 
 
 def needs_python_planner(loop: ClosedLoop) -> bool:
@@ -72,6 +113,8 @@ class RowRun:
         Called with each recorded sample's time [s].
     substeps : int
         Digital mode: plant substeps per controller sample (:func:`plant.digital.check_digital`).
+    stop : threading.Event, optional
+        Set from another thread to end the run between two kernel calls (:class:`Cancelled`).
     """
 
     def __init__(
@@ -82,6 +125,7 @@ class RowRun:
         t_end: float,
         progress: Callable[[float], None] | None = None,
         substeps: int = 1,
+        stop: threading.Event | None = None,
     ) -> None:
         from plant import params
 
@@ -96,7 +140,9 @@ class RowRun:
         self.python_planner = needs_python_planner(loop)
         self.held = np.full(2, np.nan)
         self.calls = 0
+        self.h_last = math.nan
         self.substeps = substeps
+        self.stop = stop
         self.limits = np.array(STATE_LIMITS, dtype=np.float64)  # read here: tests may set it
         recorded = math.floor(self.t_end * self.sim.output_rate) + 2
         if recorded > MAX_SAMPLES:
@@ -106,6 +152,13 @@ class RowRun:
                 "simulation.output_rate)"
             )
         rate = scenario.planner.rate
+        control_rate = scenario.controller.rate
+        if control_rate is not None and self.t_end * control_rate > MAX_CONTROLLER_SAMPLES:
+            raise SimulationConfigError(
+                f"controller.rate: {self.t_end:g} s at {control_rate:g} Hz would take "
+                f"{self.t_end * control_rate:,.0f} controller samples; at most "
+                f"{MAX_CONTROLLER_SAMPLES:,} (lower controller.rate or the duration)"
+            )
         if self.python_planner and rate is None and scenario.controller.rate is None:
             raise SimulationConfigError(
                 "planner: its ruleset has no two-input factorised table, so the simulator "
@@ -187,6 +240,22 @@ class RowRun:
         self.monitor.finish(float(self.watch[0]["goal_since"]))
         return self.monitor
 
+    def _between_calls(self) -> None:
+        """Raise :class:`Cancelled` when the run was stopped from outside."""
+        if self.stop is not None and self.stop.is_set():
+            raise Cancelled(f"{self.scenario.name}: stopped")
+
+    def _over_budget(self, t: float, calls: int, budget: int) -> bool:
+        """Stop the run as diverged once its right-hand-side calls exceed ``budget``."""
+        if calls <= budget:
+            return False
+        self.monitor.diverge(
+            t,
+            f"the solver spent its budget of {budget:,} right-hand-side calls for "
+            f"{self.t_end:g} s by t = {t:.4g} s (steps near {self.h_last:.2g} s): {STIFF_HINT}",
+        )
+        return True
+
     def _run_continuous(self) -> None:
         from plant.kernels import radau
         from plant.kernels.advance import FAILURE, PLAN, PLANNER, STOP, UNHEALTHY, advance
@@ -206,15 +275,20 @@ class RowRun:
             st[0]["t_bound"] = min(period, self.t_end)
         radau.linearise(self.row, held, st[0], y, work)
         st[0]["h"] = min(1e-5, float(st[0]["t_bound"]))
+        budget = rhs_budget(self.t_end, rate)
         nxt = 0
         while True:
+            self._between_calls()
             event, stop = advance(
                 self.row, held, st, y, work, outputs, out, self.limits, plan, self.goal,
-                self.watch, self.t_end, nxt, BLOCK, TIME_TOL,
+                self.watch, self.t_end, nxt, BLOCK, TIME_TOL, STEPS_PER_CALL,
             )  # fmt: skip
             self.hand_over(outputs, out, nxt, stop)
             nxt = stop
             t = float(st[0]["t"])
+            self.h_last = float(st[0]["h"])
+            if event == 0 and self._over_budget(t, int(st[0]["calls"]), budget):
+                break
             if event == PLAN:
                 held[:] = self._force(t, y)
                 continue
@@ -222,7 +296,9 @@ class RowRun:
                 self.stopped(y)
             elif event == FAILURE:
                 step = float(st[0]["step"])
-                self.monitor.diverge(t, f"RADAU5 failed: step size {step:.3g} s below round-off")
+                self.monitor.diverge(
+                    t, f"RADAU5 failed: step size {step:.3g} s below round-off; {STIFF_HINT}"
+                )
             elif event == UNHEALTHY:
                 self.monitor.diverge(t, divergence_reason(y, tuple(self.limits)))
             if event != 0:  # anything but a full block
@@ -253,15 +329,18 @@ class RowRun:
         s["out_period"] = 1.0 / self.sim.output_rate
         s["in_kernel"] = not self.python_planner
         coeffs = etd_coefficients(self.row, ts / self.substeps)
+        per_output = max(1.0, rate / self.sim.output_rate)  # controller samples per output
+        block = max(1, min(BLOCK, int(SAMPLES_PER_CALL / (per_output * self.substeps))))
         m = int(self.t_end * self.sim.output_rate) + 3  # the outputs and the final sample
         times, out = np.empty(m), Samples.empty(m)
         x, held, bad = self.x, self.held, np.empty(8)
         held[:] = 0.0
         nxt = 0
         while True:
+            self._between_calls()
             event, stop = advance_digital(
                 self.row, held, st, x, coeffs, times, out, self.limits, self.goal, self.watch,
-                nxt, BLOCK, TIME_TOL, bad,
+                nxt, block, TIME_TOL, bad,
             )  # fmt: skip
             self.hand_over(times, out, nxt, stop)
             nxt = stop

@@ -148,6 +148,7 @@ def simulate_members(
     duration: float | None = None,
     progress: Callable[[float], None] | None = None,
     planner: FuzzyPlanner | None = None,
+    stop: threading.Event | None = None,
 ) -> list[SimResult]:
     """Run B scenarios as one batch, on all cores.
 
@@ -166,6 +167,9 @@ def simulate_members(
     planner : FuzzyPlanner, optional
         An already compiled planner for the members whose planner section is the first
         member's (default: compile the first scenario's).
+    stop : threading.Event, optional
+        Set from another thread to end the runs between two kernel calls: they raise
+        :class:`plant.runner.Cancelled`.
 
     Returns
     -------
@@ -197,7 +201,7 @@ def simulate_members(
         for s in scenarios
     ]
     x0 = np.concatenate([initial_state(loop, s) for loop, s in zip(loops, scenarios, strict=True)])
-    return _run(loops, scenarios, x0, t_end, progress, started)
+    return _run(loops, scenarios, x0, t_end, progress, started, stop)
 
 
 def _end_time(scenario: Scenario, duration: float | None) -> float:
@@ -232,6 +236,7 @@ def _run(
     t_end: float,
     progress: Callable[[float], None] | None,
     started: float,
+    stop: threading.Event | None = None,
 ) -> list[SimResult]:
     """Run member ``b`` (``loops[b]``, ``scenarios[b]``, from ``x0[b]``); assemble results."""
     batch = x0.shape[0]
@@ -244,15 +249,20 @@ def _run(
     else:
         tracker = _Progress(progress, batch)
         reporters = [tracker.member(b) for b in range(batch)]
+    stop = stop if stop is not None else threading.Event()
     runs = [
-        RowRun(loops[b], scenarios[b], x0[b], t_end, reporters[b], substeps[b])
+        RowRun(loops[b], scenarios[b], x0[b], t_end, reporters[b], substeps[b], stop)
         for b in range(batch)
     ]
     if batch == 1:
         runs[0].run()
     else:
         with ThreadPoolExecutor(max_workers=min(batch, os.cpu_count() or 1)) as pool:
-            list(pool.map(RowRun.run, runs))
+            try:
+                list(pool.map(RowRun.run, runs))
+            except BaseException:  # Ctrl-C: the members end at their next kernel call
+                stop.set()
+                raise
     wall = _time.perf_counter() - started
     return [
         assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall, run.extrema)

@@ -166,12 +166,13 @@ def _cli_imports(path: Path) -> set[str]:
 
 
 def test_command_modules_import_the_shared_modules_only_never_each_other() -> None:
-    shared = {"cli._common", "cli._figures"}
+    shared = {"cli._common", "cli._figures", "cli._output"}
     for path in sorted((ROOT / "cli").glob("*.py")):
         imported = _cli_imports(path)
         assert imported <= shared, f"{path.name} imports {sorted(imported - shared)}"
     assert _cli_imports(ROOT / "cli" / "_common.py") == set()
-    assert _cli_imports(ROOT / "cli" / "_figures.py") == {"cli._common"}
+    assert _cli_imports(ROOT / "cli" / "_figures.py") == {"cli._common", "cli._output"}
+    assert _cli_imports(ROOT / "cli" / "_output.py") == {"cli._common"}
 
 
 def test_help_lists_the_commands_in_table_order() -> None:

@@ -129,7 +129,8 @@ def test_surface_progress_bar_only_on_a_terminal_and_for_big_grids(
     def run(n: int) -> str:
         out = tmp_path / f"{n}.png"
         result = RUNNER.invoke(
-            app, ["surface", "rled_avoidance", "--n", str(n), "--dpi", "20", "--out", str(out)]
+            app, ["surface", "rled_avoidance", "--n", str(n), "--dpi", "20", "--out", str(out),
+                  "--force"]
         )
         assert result.exit_code == 0, result.output
         return result.stdout.replace(str(out), "").strip()

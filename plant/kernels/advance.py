@@ -3,8 +3,9 @@
 One call of :func:`advance` takes many steps, samples the output times each step covers from
 its collocation polynomial, holds the planner's force between its samples when the planner has
 a rate (the solver restarts at each: the right-hand side jumps there), and returns at the first
-of: a block of new samples, the end, a failed step, a state outside the absurdity limits, or a
-planner sample whose force must be computed outside the kernels.
+of: a block of new samples, a number of steps (a call takes a bounded time), the end, a failed
+step, a state outside the absurdity limits, or a planner sample whose force must be computed
+outside the kernels.
 """
 
 from __future__ import annotations
@@ -54,8 +55,8 @@ def _start_interval(row, held, s, y, work, plan, t_end, tol):
 
 @kernel
 def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_end, first, block,
-            tol):  # fmt: skip
-    """Step ``y (8,)`` until ``block`` new output samples, the end, or the run stops.
+            tol, max_steps):  # fmt: skip
+    """Step ``y (8,)`` until ``block`` new output samples, ``max_steps`` steps, the end, or a stop.
 
     Parameters
     ----------
@@ -84,6 +85,9 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
         Return once this many outputs are sampled.
     tol : float
         Time tolerance [s].
+    max_steps : int
+        Return (as :data:`BLOCK`) after this many steps even if fewer outputs are sampled, so
+        that one call takes a bounded time; calling again continues where it left off.
 
     Returns
     -------
@@ -94,6 +98,7 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
     s, p, w = st[0], plan[0], watch[0]
     n = y.shape[0]
     nxt = first
+    steps = 0
     while True:
         if p.period > 0.0 and (p.pending or s.t >= p.next - tol) and s.t < t_end - tol:
             if not _start_interval(row, held, s, y, work, p, t_end, tol):
@@ -107,9 +112,10 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
                 return STOP, nxt
         if s.status == FINISHED:
             return END, nxt
-        if nxt - first >= block:
+        if nxt - first >= block or steps >= max_steps:
             return BLOCK, nxt
         step(row, held, s, y, work)
+        steps += 1
         if s.status == FAILED:
             return FAILURE, nxt
         t = s.t

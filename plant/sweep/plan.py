@@ -50,6 +50,10 @@ run as batches, their numbers depend on it at the solver's tolerance, see
 :mod:`plant.sweep.run`)."""
 _FORMAT = "fuzzyrled-sweep/1"
 
+MAX_SAMPLES = 100_000
+"""Most samples one sweep takes (each is a run of its own: 100,000 runs of the paper's case are
+about a day of one core); a larger ``N`` is refused before anything is drawn."""
+
 
 @dataclass(frozen=True)
 class SweepPlan:
@@ -108,12 +112,17 @@ class SweepPlan:
         from plant.sections import CONTROLLER_KINDS
 
         problems = []
-        if not (isinstance(samples, int) and samples >= 1):
-            problems.append(f"samples: expected a whole number >= 1, got {samples!r}")
+        if not (isinstance(samples, int) and 1 <= samples <= MAX_SAMPLES):
+            problems.append(
+                f"samples: expected a whole number from 1 to {MAX_SAMPLES:,}, got {samples!r}"
+            )
         if not (isinstance(seed, int) and seed >= 0):
             problems.append(f"seed: expected a whole number >= 0, got {seed!r}")
-        if not (isinstance(chunk_size, int) and chunk_size >= 1):
-            problems.append(f"chunk size: expected a whole number >= 1, got {chunk_size!r}")
+        if not (isinstance(chunk_size, int) and 1 <= chunk_size <= MAX_SAMPLES):
+            problems.append(
+                f"chunk size: expected a whole number from 1 to {MAX_SAMPLES:,}, "
+                f"got {chunk_size!r}"
+            )
         if duration is not None and not (math.isfinite(duration) and duration > 0):
             problems.append(f"duration: expected a positive number of seconds, got {duration}")
         if controller is not None and controller not in CONTROLLER_KINDS:
@@ -232,32 +241,87 @@ class SweepPlan:
 
     @classmethod
     def from_json(cls, text: str) -> SweepPlan:
-        """Inverse of :meth:`to_json`."""
-        from plant.scenario import Scenario
+        """Inverse of :meth:`to_json`.
 
-        doc = json.loads(text)
+        Raises
+        ------
+        SweepError
+            The text is not a plan :meth:`to_json` wrote: not JSON, another format, a missing
+            or mistyped field (named), an invalid scenario.
+        """
+        import pydantic
+
+        try:
+            doc = json.loads(text)
+        except ValueError as exc:
+            raise SweepError(f"not a sweep plan: not JSON ({exc})") from None
+        if not isinstance(doc, dict):
+            raise SweepError(f"not a sweep plan: expected a JSON object, got {type(doc).__name__}")
         if doc.get("format") != _FORMAT:
             raise SweepError(f"not a sweep plan (format {doc.get('format')!r}, expected {_FORMAT})")
-        scenario = Scenario.model_validate(doc["scenario"])
-        if doc.get("source"):
-            scenario = scenario.with_source(Path(doc["source"]))
-        vary = tuple(
-            Vary(
-                v["name"], v["parameter"], v["obstacle"], v["mode"],
-                tuple(v["low"]), tuple(v["high"]), v["spec"],
+        try:
+            return cls._from_doc(doc)
+        except pydantic.ValidationError as exc:
+            first = exc.errors()[0]
+            where = ".".join(str(p) for p in first["loc"])
+            raise SweepError(f"scenario.{where}: {first['msg']}") from None
+        except _BadField as exc:
+            raise SweepError(str(exc)) from None
+
+    @classmethod
+    def _from_doc(cls, doc: dict[str, Any]) -> SweepPlan:
+        from plant.scenario import Scenario
+
+        scenario = Scenario.model_validate(_field(doc, "scenario", dict))
+        source = doc.get("source")
+        if source:
+            scenario = scenario.with_source(Path(_field(doc, "source", str)))
+        vary = []
+        for k, v in enumerate(_field(doc, "vary", list)):
+            where = f"vary[{k}]"
+            if not isinstance(v, dict):
+                raise _BadField(f"{where}: expected a JSON object, got {type(v).__name__}")
+            low, high = _field(v, "low", list, where), _field(v, "high", list, where)
+            if not all(isinstance(x, int | float) for x in [*low, *high]):
+                raise _BadField(f"{where}: low and high: expected lists of numbers")
+            obstacle = v.get("obstacle")
+            if obstacle is not None and not isinstance(obstacle, int):
+                raise _BadField(f"{where}.obstacle: expected a whole number or null")
+            vary.append(
+                Vary(
+                    _field(v, "name", str, where), _field(v, "parameter", str, where), obstacle,
+                    _field(v, "mode", str, where), tuple(low), tuple(high),
+                    _field(v, "spec", str, where),
+                )
             )
-            for v in doc["vary"]
-        )
+        duration = doc.get("duration")
+        if duration is not None and not isinstance(duration, int | float):
+            raise _BadField(f"duration: expected a number or null, got {duration!r}")
         return cls(
-            scenario, doc["ruleset"], vary, doc["samples"], doc["seed"], doc["chunk_size"],
-            doc["duration"],
-        )
+            scenario, _field(doc, "ruleset", str), tuple(vary), _field(doc, "samples", int),
+            _field(doc, "seed", int), _field(doc, "chunk_size", int), duration,
+        )  # fmt: skip
 
     def fingerprint(self) -> str:
         """SHA-256 of :meth:`to_json` without the source path (what the results depend on)."""
         doc = json.loads(self.to_json())
         doc.pop("source", None)
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+class _BadField(ValueError):
+    """A field of a plan file that is missing or of the wrong type."""
+
+
+def _field(doc: dict[str, Any], key: str, kind: type, where: str = "") -> Any:
+    """``doc[key]``, checked to be a ``kind`` (a missing or mistyped field names itself)."""
+    name = f"{where}.{key}" if where else key
+    if key not in doc:
+        raise _BadField(f"{name}: missing")
+    value = doc[key]
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise _BadField(f"{name}: expected {kind.__name__}, got {value!r:.60}")
+    return value
 
 
 def _frozen_nominal(scenario: Scenario, controller: str | None) -> Scenario:

@@ -238,11 +238,13 @@ def write_report(
     names = list(rows[0]) if rows else ["index"]
     lines = [",".join(names)] + [",".join(_csv_value(r.get(k)) for k in names) for r in rows]
     written = [folder / "samples.csv", folder / "samples.json", folder / "summary.json"]
-    written[0].write_text("\n".join(lines) + "\n", encoding="utf-8")
-    written[1].write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
+    from fuzzyrled.io.atomic import write_text
+
+    write_text(written[0], "\n".join(lines) + "\n")
+    write_text(written[1], json.dumps(rows, indent=1) + "\n")
     summary = summarize(result)
     summary["timing"] = {"chunks_wall_time_s": result.wall_time_s, "resumed_chunks": result.resumed}
-    written[2].write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_text(written[2], json.dumps(summary, indent=2) + "\n")
     if plots:
         written += _write_figures(result, folder)
     return written
@@ -251,6 +253,8 @@ def write_report(
 def _write_figures(result: SweepResult, folder: Path) -> list[Path]:
     import matplotlib
 
+    from fuzzyrled.io.atomic import replacing
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -258,12 +262,14 @@ def _write_figures(result: SweepResult, folder: Path) -> list[Path]:
     plot_distributions(result, axes=list(axes))
     fig.suptitle(_title(result))
     paths = [folder / "histograms.png", folder / "clearance_vs_speed.png"]
-    fig.savefig(paths[0], dpi=110)
+    with replacing(paths[0], binary=True) as handle:
+        fig.savefig(handle, dpi=110, format="png")
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 4.2), layout="constrained")
     plot_clearance_vs_speed(result, ax=ax)
     ax.set_title(_title(result), fontsize=9)
-    fig.savefig(paths[1], dpi=110)
+    with replacing(paths[1], binary=True) as handle:
+        fig.savefig(handle, dpi=110, format="png")
     plt.close(fig)
     return paths
 

@@ -11,8 +11,11 @@ raises is reported with status ``"error"`` and its message; it does not stop the
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import math
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +29,7 @@ if TYPE_CHECKING:
     from plant.results import SimResult
     from plant.scenario import Scenario
 
-__all__ = ["STATUSES", "SweepResult", "run_chunk"]
+__all__ = ["STATUSES", "SweepResult", "rows_digest", "run_chunk"]
 
 
 STATUSES = ("goal", "collision", "timeout", "diverged", "error")
@@ -51,6 +54,8 @@ class SweepResult:
         Chunks read back from ``OUT/chunks`` instead of run.
     chunk_files : list of Path
         ``OUT/chunks/chunk_XXXX.json`` of every chunk (empty without an output folder).
+    notes : list of str
+        Chunk files found in ``OUT/chunks`` but not trusted, and why (they were run again).
     """
 
     plan: SweepPlan
@@ -58,6 +63,13 @@ class SweepResult:
     wall_time_s: float = 0.0
     resumed: int = 0
     chunk_files: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def rows_digest(rows: list[dict[str, Any]]) -> str:
+    """SHA-256 of a chunk's rows as canonical JSON (sorted keys; a NaN raises ValueError)."""
+    text = json.dumps(rows, sort_keys=True, allow_nan=False, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 class _Outcome(NamedTuple):
@@ -68,7 +80,9 @@ class _Outcome(NamedTuple):
     batch: int  # members of the batch it ran in (always 1: every sample runs alone)
 
 
-def run_chunk(plan_json: str, chunk: int) -> dict[str, Any]:
+def run_chunk(
+    plan_json: str, chunk: int, stop: threading.Event | None = None
+) -> dict[str, Any]:
     """Run chunk ``chunk`` of a plan; the unit of work for processes and Dask workers.
 
     Parameters
@@ -77,19 +91,22 @@ def run_chunk(plan_json: str, chunk: int) -> dict[str, Any]:
         :meth:`SweepPlan.to_json` (parsed once per process).
     chunk : int
         Chunk index.
+    stop : threading.Event, optional
+        Set from another thread to end the chunk's runs between two kernel calls (they raise
+        :class:`plant.runner.Cancelled`; the chunk is not finished).
 
     Returns
     -------
     dict
         JSON-ready record: ``fingerprint``, ``chunk``, ``rows`` (one per sample, in order),
-        ``wall_time_s``, ``host``.
+        ``rows_sha256`` (:func:`rows_digest`), ``wall_time_s``, ``host``.
     """
     started = time.perf_counter()
     plan, planner, values = _worker_plan(plan_json)
     columns = plan.columns()
     indices = list(plan.chunk_range(chunk))
     scenarios = [plan.sample_scenario(i, values[i]) for i in indices]
-    outcome = [_simulate_alone(s, plan, planner) for s in scenarios]
+    outcome = [_simulate_alone(s, plan, planner, stop) for s in scenarios]
     rows = []
     for j, i in enumerate(indices):
         drawn = {c: float(v) for c, v in zip(columns, values[i], strict=True)}
@@ -98,6 +115,7 @@ def run_chunk(plan_json: str, chunk: int) -> dict[str, Any]:
         "fingerprint": plan.fingerprint(),
         "chunk": chunk,
         "rows": rows,
+        "rows_sha256": rows_digest(rows),
         "wall_time_s": time.perf_counter() - started,
         "host": f"{os.uname().nodename}:{os.getpid()}",
     }
@@ -110,12 +128,16 @@ def _worker_plan(plan_json: str) -> tuple[SweepPlan, FuzzyPlanner, FloatArray]:
     return plan, plan.planner(), plan.values()
 
 
-def _simulate_alone(scenario: Scenario, plan: SweepPlan, planner: FuzzyPlanner) -> _Outcome:
-    """One sample's own run; a run that raises is reported, not raised."""
+def _simulate_alone(
+    scenario: Scenario, plan: SweepPlan, planner: FuzzyPlanner, stop: threading.Event | None
+) -> _Outcome:
+    """One sample's own run; a run that raises is reported, not raised (a stop is raised)."""
     from plant.simulate import simulate_members
 
     try:
-        result = simulate_members([scenario], duration=plan.duration, planner=planner)[0]
+        result = simulate_members(
+            [scenario], duration=plan.duration, planner=planner, stop=stop
+        )[0]
     except Exception as exc:  # noqa: BLE001 - one failing sample must not stop the sweep
         return _Outcome(None, f"{type(exc).__name__}: {exc}", 1)
     return _Outcome(result, "", 1)

@@ -80,7 +80,8 @@ def run_sweep(
         raise SweepError(f"--workers: expected a whole number >= 1, got {workers!r}")
     _check_scheduler(scheduler)
     folder = Path(out) if out is not None else None
-    records = prepare_output(plan, folder, resume) if folder is not None else {}
+    found = prepare_output(plan, folder, resume) if folder is not None else None
+    records = found.records if found is not None else {}
     resumed = len(records)
     total = plan.chunks
     if progress is not None and records:
@@ -104,6 +105,7 @@ def run_sweep(
         rows=[row for c in range(total) for row in records[c]["rows"]],
         wall_time_s=float(sum(r["wall_time_s"] for r in records.values())),
         resumed=resumed,
+        notes=found.notes if found is not None else [],
         chunk_files=[chunk_path(folder, c) for c in range(total)] if folder else [],
     )
 
@@ -142,14 +144,17 @@ def _run_in_pool(
     thread starts at no cost, where a new process would import numpy and load the kernels
     (about a second) before its first sample; no worker can outlive the sweep.
     """
+    import threading
     from concurrent.futures import ThreadPoolExecutor, as_completed
 
+    stop = threading.Event()
     pool = ThreadPoolExecutor(max_workers=min(workers, len(pending)))
     try:
-        futures = [pool.submit(run_chunk, plan_json, chunk) for chunk in pending]
+        futures = [pool.submit(run_chunk, plan_json, chunk, stop) for chunk in pending]
         for future in as_completed(futures):
             done(future.result())
-    except BaseException:  # Ctrl-C or a failed chunk: do not wait for the queued ones
+    except BaseException:  # Ctrl-C or a failed chunk: stop the running ones, drop the queued
+        stop.set()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown()
