@@ -2,8 +2,9 @@
 
 import csv
 import io
+import json
+import math
 import sys
-import textwrap
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -294,6 +295,11 @@ def _eval_batch(
         _write_batch(ctl, chunks, handle, explain, as_json)
 
 
+def _json_number(value: float) -> str:
+    """``value`` as :func:`json.dumps` writes it (the shortest repr; NaN, Infinity)."""
+    return repr(value) if math.isfinite(value) else json.dumps(value)
+
+
 def _write_batch(
     ctl: "Controller",
     chunks: "Iterator[dict[str, list[float]]]",
@@ -302,12 +308,12 @@ def _write_batch(
     as_json: bool,
 ) -> None:
     """The rows, inputs then outputs: CSV (exact floats) or one JSON list of records."""
-    import json
-
     import numpy as np
 
     writer = csv.writer(stream, lineterminator="\n")
     fields = [*ctl.inputs, *ctl.outputs]
+    # one record as json.dumps(records, indent=2) lays it out, its numbers filled in below
+    template = "  {\n" + ",\n".join(f"    {json.dumps(k)}: %s" for k in fields) + "\n  }"
     if as_json:
         stream.write("[")
     else:
@@ -323,8 +329,8 @@ def _write_batch(
             values = [columns[k][i] for k in ctl.inputs]
             values += [float(outputs[k][i]) for k in ctl.outputs]
             if as_json:
-                record = json.dumps(dict(zip(fields, values, strict=True)), indent=2)
-                stream.write(("\n" if first else ",\n") + textwrap.indent(record, "  "))
+                record = template % tuple(map(_json_number, values))
+                stream.write(("\n" if first else ",\n") + record)
             else:
                 writer.writerow([repr(v) for v in values])
             first = False

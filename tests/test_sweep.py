@@ -198,7 +198,7 @@ def test_a_plan_survives_its_json_with_the_same_fingerprint(smoke: Scenario) -> 
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"samples": 0}, "samples: expected a whole number >= 1"),
+        ({"samples": 0}, "samples: expected a whole number from 1 to 100,000"),
         ({"seed": -1}, "seed: expected a whole number >= 0"),
         ({"chunk_size": 0}, "chunk size"),
         ({"duration": -2.0}, "duration"),
@@ -475,7 +475,7 @@ def test_cli_sweep_runs_and_writes_its_results(tmp_path: Path) -> None:
         (["--vary", "mass=±120%"], "must stay > 0"),
         (["--controller", "pid"], "unknown controller 'pid'"),
         (["--scheduler", "bogus"], "expected 'local' or the address of a Dask scheduler"),
-        (["--samples", "0"], "samples: expected a whole number >= 1"),
+        (["--samples", "0"], "samples: expected a whole number from 1 to 100,000"),
     ],
 )
 def test_cli_bad_inputs_exit_1_before_anything_runs(
