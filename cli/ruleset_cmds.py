@@ -167,10 +167,28 @@ def open_csv(path: Path) -> "tuple[Any, list[str]]":
 def _next_row(path: Path, reader: Any, lineno: int) -> "list[str] | None":
     try:
         return next(reader, None)
-    except UnicodeDecodeError as exc:
-        fail(f"{path}:{lineno}: expected UTF-8 text, got the byte 0x{exc.object[exc.start]:02x}")
+    except UnicodeDecodeError as exc:  # the text reader decodes ahead: find the byte's line
+        line, byte = _first_bad_byte(path, exc)
+        fail(f"{path}:{line}: expected UTF-8 text, got the byte 0x{byte:02x}")
     except csv.Error as exc:
         fail(f"{path}:{lineno}: {exc}")
+
+
+def _first_bad_byte(path: Path, error: UnicodeDecodeError) -> tuple[int, int]:
+    """Line and value of the first byte of ``path`` that is not UTF-8."""
+    import codecs
+
+    decoder = codecs.getincrementaldecoder("utf-8")()
+    line = 1
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 16), b""):
+            try:
+                decoder.decode(block)
+            except UnicodeDecodeError as exc:
+                start = max(0, exc.start - (len(exc.object) - len(block)))
+                return line + block.count(b"\n", 0, start), block[start]
+            line += block.count(b"\n")
+    return line, error.object[error.start]
 
 
 def read_csv_chunks(

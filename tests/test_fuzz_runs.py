@@ -28,7 +28,7 @@ from unittest import mock
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from fuzzyrled.errors import RulesetError
@@ -43,7 +43,7 @@ CASE_SECONDS = 20
 """Time bound of one case [s] (generous: the machine may be loaded; a hang is what it finds)."""
 
 FUZZ = settings(
-    max_examples=25,
+    max_examples=40,
     derandomize=True,
     deadline=None,
     database=None,
@@ -127,12 +127,15 @@ def test_a_mutated_scenario_runs_or_is_refused_with_a_located_message(text: str)
                 spec = load_scenario(path)
             except RulesetError as exc:
                 assert str(path) in str(exc)
+                event("refused at load")
                 return
             try:
                 result = simulate(spec, duration=0.05)
             except SimulationConfigError as exc:
                 assert str(exc)
+                event("refused before the run")
                 return
+    event(f"ran: {result.status}")
     assert result.status in ("goal", "collision", "timeout", "diverged")
     assert result.status != "diverged" or result.message
     assert all(math.isfinite(t) for t in result.time)
