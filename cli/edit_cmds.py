@@ -1,6 +1,5 @@
 """``fuzzyrled edit``: edit a ruleset in the user's editor, saving it only when it is valid."""
 
-import contextlib
 import os
 import shutil
 import subprocess
@@ -63,22 +62,6 @@ def _problems(data: bytes, file: Path, fmt: str) -> "tuple[list[str], Ruleset | 
         return [f"{file}: {exc}"], None
 
 
-def replace_atomically(target: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``target``, then rename it over ``target``."""
-    fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        shutil.copymode(target, name)
-        os.replace(name, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(name)
-        raise
-
-
 def _run_editor(argv: list[str], path: Path, file: Path, keep: Path) -> None:
     try:
         status = subprocess.run([*argv, str(path)], check=False).returncode
@@ -130,13 +113,15 @@ def edit(
 
 def _save(target: Path, original: bytes, edited: bytes, file: Path, copy: Path) -> None:
     """Replace ``target`` by ``edited``, unless it changed on disk since it was read."""
+    from fuzzyrled.io.atomic import write_bytes
+
     with user_errors():
         if target.read_bytes() != original:
             fail(
                 f"{file}: changed on disk while you were editing; not overwritten "
                 f"(your version: {copy})"
             )
-        replace_atomically(target, edited)
+        write_bytes(target, edited)  # atomic, keeping the file's permissions
 
 
 def _again() -> bool:

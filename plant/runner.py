@@ -45,8 +45,7 @@ STEPS_PER_CALL = 2_000
 within a fraction of a second however small the steps get."""
 
 SAMPLES_PER_CALL = 200_000
-"""Most controller samples per kernel call in the digital mode (about 0.3 s), where the
-recording allows it (a call records at least one output)."""
+"""Most controller samples per kernel call in the digital mode (about 0.3 s)."""
 
 MAX_CONTROLLER_SAMPLES = 20_000_000
 """Most controller samples of one digital run (about 40 s of one core); more is refused before
@@ -329,8 +328,6 @@ class RowRun:
         s["out_period"] = 1.0 / self.sim.output_rate
         s["in_kernel"] = not self.python_planner
         coeffs = etd_coefficients(self.row, ts / self.substeps)
-        per_output = max(1.0, rate / self.sim.output_rate)  # controller samples per output
-        block = max(1, min(BLOCK, int(SAMPLES_PER_CALL / (per_output * self.substeps))))
         m = int(self.t_end * self.sim.output_rate) + 3  # the outputs and the final sample
         times, out = np.empty(m), Samples.empty(m)
         x, held, bad = self.x, self.held, np.empty(8)
@@ -340,7 +337,7 @@ class RowRun:
             self._between_calls()
             event, stop = advance_digital(
                 self.row, held, st, x, coeffs, times, out, self.limits, self.goal, self.watch,
-                nxt, block, TIME_TOL, bad,
+                nxt, BLOCK, TIME_TOL, bad, SAMPLES_PER_CALL,
             )  # fmt: skip
             self.hand_over(times, out, nxt, stop)
             nxt = stop

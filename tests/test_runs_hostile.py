@@ -77,16 +77,26 @@ def test_the_budget_leaves_room_for_the_paper_case_and_a_1khz_planner() -> None:
     assert rhs_budget(16.8, 1000.0) > 5 * 114_530
 
 
-def test_a_stop_from_another_thread_ends_a_run_at_its_next_kernel_call() -> None:
+def slow_digital() -> Scenario:
+    """A digital run with 4,000,000 controller samples between two outputs."""
+    return Scenario.model_validate(
+        {"name": "slow", "controller": {"rate": 4e5}, "simulation": {"output_rate": 0.1}}
+    )
+
+
+@pytest.mark.parametrize("make", [stiff, slow_digital], ids=["continuous", "digital"])
+def test_a_stop_from_another_thread_ends_a_run_at_its_next_kernel_call(make: Any) -> None:
     from plant.runner import Cancelled
     from plant.simulate import simulate_members
 
     stop = threading.Event()
     raised: list[BaseException] = []
+    spec = make()
+    simulate_members([spec], duration=1e-3)  # the kernels compiled or loaded before the clock
 
     def run() -> None:
         try:
-            simulate_members([stiff()], duration=5.0, stop=stop)
+            simulate_members([spec], duration=40.0, stop=stop)
         except Cancelled as exc:
             raised.append(exc)
 

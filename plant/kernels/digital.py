@@ -70,7 +70,7 @@ def etdrk4_step(arm, motor, dist, t, h, y, u1, u2, coeffs, scratch, out):
 
 @kernel
 def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, first, block, tol,
-                    bad):  # fmt: skip
+                    bad, max_samples):  # fmt: skip
     """Run controller samples on ``x (8,)`` until ``block`` outputs, the end, or trouble.
 
     Parameters
@@ -100,6 +100,9 @@ def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, f
         Time tolerance [s].
     bad : ndarray, shape (8,)
         Receives the unhealthy state (``x`` keeps the last healthy one).
+    max_samples : int
+        Return (as ``BLOCK``) after this many controller samples even if fewer outputs are
+        recorded, so that one call takes a bounded time; calling again continues.
 
     Returns
     -------
@@ -111,8 +114,9 @@ def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, f
     y = np.empty(6)
     y_new = np.empty(6)
     scratch = np.empty((7, 6))
+    k0 = s.k
     while True:
-        if m - first >= block:
+        if m - first >= block or s.k - k0 >= max_samples:
             return BLOCK, m
         t = s.k * s.ts
         c = math.nan
