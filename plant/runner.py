@@ -8,6 +8,12 @@ stops, and repeats. A planner whose ruleset has no factorised table (any other r
 engine runs) is evaluated here, through :class:`fuzzyrled.engine.Controller`'s reference path,
 at each of its samples; such a planner needs ``planner.rate``. Every other computation happens
 in the kernels, so a member gives the same numbers alone and in a batch.
+
+The work is bounded: a kernel call takes at most :data:`STEPS_PER_CALL` solver steps (or
+:data:`SAMPLES_PER_CALL` controller samples), so Ctrl-C and a ``stop`` event are seen between
+two calls within a fraction of a second; a continuous run that spends its budget of
+right-hand-side calls (:func:`rhs_budget`) ends as ``"diverged"``, naming the settings to look
+at; a record or a digital run too long for memory or time is refused before it starts.
 """
 
 from __future__ import annotations
@@ -286,7 +292,7 @@ class RowRun:
             nxt = stop
             t = float(st[0]["t"])
             self.h_last = float(st[0]["h"])
-            if event == 0 and self._over_budget(t, int(st[0]["calls"]), budget):
+            if event in (0, PLAN) and self._over_budget(t, int(st[0]["calls"]), budget):
                 break
             if event == PLAN:
                 held[:] = self._force(t, y)
