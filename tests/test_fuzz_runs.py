@@ -203,3 +203,13 @@ def test_a_corrupted_chunk_never_changes_the_resumed_results(
         assert again.rows == rows
     finally:
         path.write_text(original, encoding="utf-8")
+
+
+@settings(FUZZ, max_examples=200)
+@given(name=st.text(max_size=120) | st.sampled_from(["..", "../..", "/", "~", ".", "a/../.."]))
+def test_any_scenario_name_gives_one_folder_inside_runs(name: str) -> None:
+    from cli._output import RUNS, safe_name
+
+    folder = safe_name(name)
+    assert folder and not folder.startswith(".") and len(folder) <= 80
+    assert (RUNS / folder).resolve().parent == RUNS.resolve()
