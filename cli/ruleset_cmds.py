@@ -226,16 +226,6 @@ def read_csv_chunks(
             return
 
 
-def read_csv(path: Path) -> dict[str, list[float]]:
-    """Columns of a whole CSV file with a header row; every error names file and line."""
-    reader, names = open_csv(path)
-    columns: dict[str, list[float]] = {n: [] for n in names}
-    for part in read_csv_chunks(path, reader, names):
-        for name in names:
-            columns[name] += part[name]
-    return columns
-
-
 def _explain_rows(ctl: "Controller", strengths: Any, row: int) -> list[dict[str, Any]]:
     return [
         {"rule": r + 1, "text": ctl.rule_texts[r], "strength": float(strengths[row, r])}
