@@ -274,9 +274,18 @@ def write_animation(
     spread = np.linspace(0, len(samples) - 1, _PALETTE_SAMPLES).round().astype(int)
     palette = _gif_palette([_render(scene, result, int(k)) for k in samples[np.unique(spread)]])
     frames = _gif_frames((_render(scene, result, int(k)) for k in samples), palette)
+    from fuzzyrled.io.atomic import replacing
+
     out = Path(path)
+    with replacing(out, binary=True) as handle:
+        _save_gif(frames, handle, delay)
+    return out
+
+
+def _save_gif(frames: list[Any], handle: Any, delay: int) -> None:
+    """The frames as an animated GIF into ``handle``."""
     frames[0].save(
-        out,
+        handle,
         format="GIF",
         save_all=True,
         append_images=frames[1:],
@@ -286,4 +295,3 @@ def write_animation(
         transparency=_UNCHANGED,
         disposal=1,
     )
-    return out

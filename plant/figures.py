@@ -489,6 +489,7 @@ def write_all(
     dpi: float = 110,
 ) -> list[Path]:
     """Write workspace.png, time_series.png, energy.png (and run.gif) into ``folder``."""
+    from fuzzyrled.io.atomic import replacing
     from plant.animation import write_animation
 
     out = Path(folder)
@@ -500,7 +501,8 @@ def write_all(
         ("time_series.png", plot_time_series(result, scenario)),
         ("energy.png", plot_energy(result, scenario)),
     ):
-        figure.savefig(out / name, dpi=dpi)
+        with replacing(out / name, binary=True) as handle:
+            figure.savefig(handle, dpi=dpi, format="png")
         written.append(out / name)
     if animate:
         written.append(write_animation(result, scenario, out / "run.gif", max_frames=max_frames))
