@@ -11,7 +11,6 @@ import math
 import os
 import sys
 from collections.abc import Iterator
-from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, NoReturn
 
 import typer
@@ -85,17 +84,10 @@ def no_pydantic_plugins() -> Iterator[None]:
 
 def load_ruleset(source: str) -> Ruleset:
     """Load a ruleset from a path (any supported format, by extension) or a built-in name."""
-    from fuzzyrled.io.formats import load
-    from fuzzyrled.io.yaml import builtin_names, load_builtin
-    from fuzzyrled.io.yaml import load as load_yaml
+    from fuzzyrled.files import load
 
-    path = Path(source)
     with no_pydantic_plugins():
-        if path.exists() or os.sep in source or path.suffix:
-            return load(path)
-        if source in builtin_names():
-            return load_builtin(source)
-        return load_yaml(path)  # raises the file-not-found error with the name the user gave
+        return load(source)
 
 
 def summary(rs: Ruleset) -> str:

@@ -3,7 +3,7 @@
 The everyday calls:
 
 >>> import fuzzyrled
->>> ruleset = fuzzyrled.load_builtin("rled_avoidance")     # or fuzzyrled.load("my.yaml")
+>>> ruleset = fuzzyrled.load("rled_avoidance")   # a built-in name, or any .yaml/.fll/.fis/.fcl
 >>> ctl = fuzzyrled.compile(ruleset)
 >>> ctl({"d": [-2.8, 0.2], "e": [-2.0, 0.1]})["F"].round(3).tolist()
 [0.5, 0.917]
@@ -29,9 +29,9 @@ _EXPORTS = {
     "RuleSyntaxError": "fuzzyrled.errors",
     "RulesetError": "fuzzyrled.errors",
     "builtin_names": "fuzzyrled.io.yaml",
-    "dump": "fuzzyrled.io.yaml",
+    "dump": "fuzzyrled.files",
     "dumps": "fuzzyrled.io.yaml",
-    "load": "fuzzyrled.io.yaml",
+    "load": "fuzzyrled.files",
     "load_builtin": "fuzzyrled.io.yaml",
     "loads": "fuzzyrled.io.yaml",
     "InputVariable": "fuzzyrled.model",
@@ -72,7 +72,8 @@ if TYPE_CHECKING:
         RulesetError,
         RuleSyntaxError,
     )
-    from fuzzyrled.io.yaml import builtin_names, dump, dumps, load, load_builtin, loads
+    from fuzzyrled.files import dump, load
+    from fuzzyrled.io.yaml import builtin_names, dumps, load_builtin, loads
     from fuzzyrled.model import InputVariable, Operators, OutputVariable, Ruleset
 
 

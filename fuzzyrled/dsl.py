@@ -21,17 +21,34 @@ Examples
 >>> ruleset = system.ruleset
 >>> ruleset.rules.sentences[1]
 'if not service is poor then tip is high'
->>> round(float(system.compile()({"service": 2.0})["tip"][0]), 2)
+>>> round(system.compile()(service=2.0)["tip"], 2)
 13.82
+
+A universe as scikit-fuzzy writes it (``np.arange(0, 11, 1)``) gives the range ``[0, 10]``
+(and, for a consequent, the resolution of the defuzzifier: one sample per point). Every
+mistake is a :class:`~fuzzyrled.errors.RulesetError` that names the variable or term:
+
+>>> import numpy as np
+>>> dsl.Antecedent("x", np.arange(0, 11, 1)).range
+(0.0, 10.0)
+>>> dsl.triangle(5, 0, 10)  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+fuzzyrled.errors.RulesetError: triangle(5, 0, 10): expected a <= b <= c ..., got a=5.0, ...c=10.0
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
+
+import numpy as np
+import pydantic
+from numpy.typing import ArrayLike
 
 from fuzzyrled.engine import Controller, compile
+from fuzzyrled.errors import Issue, RulesetError, short_repr
 from fuzzyrled.model import Ruleset
 from fuzzyrled.rules import And, Assignment, Expr, Not, Or, Proposition, format_rule
 from fuzzyrled.rules import Rule as _ParsedRule
@@ -49,45 +66,95 @@ from fuzzyrled.terms import (
 
 # ------------------------------------------------------------------ term constructors
 
+T = TypeVar("T")
+
+
+def _checked(call: str, build: Callable[[], T]) -> T:
+    """``build()``, with a validation error turned into a :class:`RulesetError` naming ``call``."""
+    from fuzzyrled.io.issues import issues_from_validation_error
+
+    try:
+        return build()
+    except pydantic.ValidationError as exc:
+        issues = issues_from_validation_error(exc, None)
+        raise RulesetError([Issue(i.message, (call, *i.path)) for i in issues]) from None
+
+
+def _call(name: str, *args: Any) -> str:
+    return f"{name}({', '.join(short_repr(a) for a in args)})"
+
 
 def triangle(a: float, b: float, c: float) -> Triangle:
     """Triangular term with feet ``a``, ``c`` and peak ``b``."""
-    return Triangle(a=a, b=b, c=c)
+    return _checked(_call("triangle", a, b, c), lambda: Triangle(a=a, b=b, c=c))
 
 
 def trapezoid(a: float, b: float, c: float, d: float) -> Trapezoid:
     """Trapezoidal term; ``a = b = -inf`` or ``c = d = inf`` make an open shoulder."""
-    return Trapezoid(a=a, b=b, c=c, d=d)
+    return _checked(_call("trapezoid", a, b, c, d), lambda: Trapezoid(a=a, b=b, c=c, d=d))
 
 
 def gaussian(mean: float, sigma: float) -> Gaussian:
     """Gaussian term."""
-    return Gaussian(mean=mean, sigma=sigma)
+    return _checked(_call("gaussian", mean, sigma), lambda: Gaussian(mean=mean, sigma=sigma))
 
 
 def bell(center: float, width: float, slope: float) -> Bell:
     """Generalised bell term ``1 / (1 + |(x - center) / width|^(2 slope))``."""
-    return Bell(center=center, width=width, slope=slope)
+    return _checked(
+        _call("bell", center, width, slope),
+        lambda: Bell(center=center, width=width, slope=slope),
+    )
 
 
 def sigmoid(center: float, slope: float) -> Sigmoid:
     """Sigmoid term ``1 / (1 + exp(-slope (x - center)))``."""
-    return Sigmoid(center=center, slope=slope)
+    return _checked(_call("sigmoid", center, slope), lambda: Sigmoid(center=center, slope=slope))
 
 
 def constant(value: float) -> Constant:
     """Zero-order Sugeno output level."""
-    return Constant(value=value)
+    return _checked(_call("constant", value), lambda: Constant(value=value))
 
 
 def linear(coefficients: dict[str, float], constant: float = 0.0) -> Linear:
     """First-order Sugeno output ``Σ coefficients[input] · input + constant``."""
-    return Linear(coefficients=coefficients, constant=constant)
+    return _checked(
+        _call("linear", coefficients, constant),
+        lambda: Linear(coefficients=coefficients, constant=constant),
+    )
 
 
 def points(xy: Sequence[tuple[float, float]]) -> Points:
     """Piecewise-linear term through ``(x, membership)`` points."""
-    return Points(points=tuple((float(x), float(y)) for x, y in xy))
+    return _checked(
+        _call("points", xy), lambda: Points(points=tuple((float(x), float(y)) for x, y in xy))
+    )
+
+
+def _universe(name: str, universe: ArrayLike) -> tuple[tuple[float, float], int | None]:
+    """The range of a variable, and the number of points of a sampled universe.
+
+    ``(low, high)`` is a range; an array of three or more increasing numbers
+    (``np.arange(0, 11, 1)``, ``np.linspace(0, 1, 101)``) is a scikit-fuzzy universe: its first
+    and last points are the range, its length the resolution.
+    """
+    try:
+        values = np.asarray(universe, dtype=float)
+    except (TypeError, ValueError):
+        values = np.empty(0)
+    if values.ndim != 1 or values.size < 2 or not np.isfinite(values).all():
+        raise RulesetError([Issue(
+            "expected a range (low, high) or a universe of increasing numbers "
+            f"(np.arange(0, 11, 1)), got {short_repr(universe)}",
+            (name, "range"),
+        )])
+    if not (np.diff(values) > 0).all():
+        raise RulesetError([Issue(
+            f"expected increasing numbers, got {short_repr(values.tolist())}", (name, "range")
+        )])
+    size = int(values.size) if values.size > 2 else None
+    return (float(values[0]), float(values[-1])), size
 
 
 # ------------------------------------------------------------------ expressions
@@ -152,21 +219,24 @@ class TermRef(Condition):
 
 
 class _Variable:
-    """An input or output under construction; terms are assigned by item."""
+    """An input or output under construction; terms are assigned by item.
+
+    ``range`` is ``(low, high)`` or a scikit-fuzzy universe (see :func:`_universe`).
+    """
 
     kind = ""
 
     def __init__(
         self,
         name: str,
-        range: tuple[float, float],  # noqa: A002 - matches the YAML field
+        range: ArrayLike,  # noqa: A002 - matches the YAML field
         *,
         units: str = "",
         description: str = "",
         **options: Any,
     ) -> None:
         self.name = name
-        self.range = (float(range[0]), float(range[1]))
+        self.range, self.points = _universe(name, range)
         self.units = units
         self.description = description
         self.options = options
@@ -174,9 +244,10 @@ class _Variable:
 
     def __setitem__(self, term: str, value: TermBase) -> None:
         if not isinstance(value, TermBase):
-            raise TypeError(
-                f"{self.name}[{term!r}]: expected a term (e.g. dsl.triangle(...)), got {value!r}"
-            )
+            raise RulesetError([Issue(
+                f"expected a term (e.g. dsl.triangle(...)), got {short_repr(value)}",
+                (f"{self.name}[{term!r}]",),
+            )])
         self.terms[term] = value
 
     def __getitem__(self, term: str) -> TermRef:
@@ -245,7 +316,8 @@ class ControlSystem:
     and_, or_, implication, aggregation : str, optional
         Operators (YAML ``operators``).
     defuzzifier : str
-        Defuzzifier type; ``resolution`` for integral ones.
+        Defuzzifier type; ``resolution`` for integral ones (default: the most points of a
+        consequent's universe, if one was given as an array, else 100).
     """
 
     def __init__(
@@ -260,7 +332,7 @@ class ControlSystem:
         implication: str = "min",
         aggregation: str | None = None,
         defuzzifier: str = "centroid",
-        resolution: int = 100,
+        resolution: int | None = None,
     ) -> None:
         self.name = name
         self.rules = list(rules)
@@ -269,20 +341,25 @@ class ControlSystem:
         self.operators = {"and": and_, "or": or_, "implication": implication}
         if aggregation is not None:
             self.operators["aggregation"] = aggregation
-        self.defuzzifier = {"type": defuzzifier, "resolution": resolution}
+        self.defuzzifier: dict[str, Any] = {"type": defuzzifier, "resolution": resolution}
 
     def to_data(self) -> dict[str, Any]:
         """The plain-data form (as YAML would hold it)."""
+        variables = self._collect()
+        defuzzifier = dict(self.defuzzifier)
+        if defuzzifier["resolution"] is None:
+            sampled = [v.points for v in variables if v.kind == "outputs" and v.points]
+            defuzzifier["resolution"] = max(sampled, default=100)
         data: dict[str, Any] = {
             "name": self.name,
             "description": self.description,
             "inputs": {},
             "outputs": {},
             "operators": self.operators,
-            "defuzzifier": self.defuzzifier,
+            "defuzzifier": defuzzifier,
             "rules": {"list": [rule.sentence() for rule in self.rules]},
         }
-        for var in self._collect():
+        for var in variables:
             data[var.kind][var.name] = var.to_data()
         return data
 
@@ -296,7 +373,13 @@ class ControlSystem:
     @property
     def ruleset(self) -> Ruleset:
         """The validated model (raises :class:`~fuzzyrled.errors.RulesetError` if invalid)."""
-        return Ruleset.model_validate(self.to_data())
+        from fuzzyrled.io.issues import issues_from_validation_error
+
+        try:
+            return Ruleset.model_validate(self.to_data())
+        except pydantic.ValidationError as exc:
+            issues = issues_from_validation_error(exc, None, model=Ruleset)
+            raise RulesetError([Issue(i.message, (self.name, *i.path)) for i in issues]) from None
 
     def compile(self) -> Controller:
         """Compile the ruleset."""

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -51,6 +51,7 @@ from fuzzyrled.inference import (
     strengths,
 )
 from fuzzyrled.model import InputVariable, Ruleset
+from fuzzyrled.range_warnings import warn_beyond, warn_clamped
 from fuzzyrled.types import BoolArray, FloatArray, IntArray
 
 if TYPE_CHECKING:
@@ -127,9 +128,13 @@ class Aggregate:
     value: FloatArray
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Controller:
-    """A compiled ruleset. Call it with a mapping of input names to scalars or arrays.
+    """A compiled ruleset. Call it with input names to scalars or arrays, or with keywords.
+
+    On scalars a call returns Python floats, on arrays arrays (of the inputs' broadcast shape,
+    at least 1-D). Inputs clamped to their range and outputs beyond their declared range are
+    reported by one :class:`~fuzzyrled.errors.RangeWarning` per call, with a count.
 
     Build it with :func:`compile`. A call takes the table path when :attr:`factorised` (its
     tables: :meth:`table`), the reference path otherwise; :meth:`evaluate`,
@@ -148,8 +153,12 @@ class Controller:
     --------
     >>> import fuzzyrled
     >>> ctl = fuzzyrled.compile(fuzzyrled.load_builtin("rled_avoidance"))
-    >>> float(ctl({"d": -2.8, "e": -2.0})["F"][0])   # rule 1: FL and BN -> LS
-    0.5
+    >>> ctl(d=-2.8, e=-2.0)                  # rule 1: FL and BN -> LS
+    {'F': 0.5}
+    >>> ctl({"d": [-2.8, 0.2], "e": [-2.0, 0.1]})["F"].round(3)
+    array([0.5  , 0.917])
+    >>> ctl
+    Controller('rled_avoidance': inputs d (6 terms), e (5 terms); outputs F (9 terms); 30 rules)
     """
 
     ruleset: Ruleset
@@ -228,17 +237,19 @@ class Controller:
 
     def __call__(
         self,
-        inputs: Mapping[str, ArrayLike],
+        inputs: Mapping[str, ArrayLike] | None = None,
+        /,
         *,
         previous: Mapping[str, ArrayLike] | None = None,
         sequence: bool = False,
         allow_nan: bool = False,
-    ) -> dict[str, FloatArray]:
+        **values: ArrayLike,
+    ) -> dict[str, Any]:
         """Evaluate the controller.
 
         Parameters
         ----------
-        inputs : mapping of str to array_like
+        inputs : mapping of str to array_like, optional
             One value or array per input name; arrays broadcast against each other.
         previous : mapping of str to array_like, optional
             Last outputs, used by outputs whose ``no_fire`` policy is ``hold``: one value per
@@ -250,11 +261,16 @@ class Controller:
             Let NaN inputs through, as fuzzylite does: a NaN membership activates nothing, so
             the outputs of such a row follow their ``no_fire`` policy. Otherwise a NaN input is an
             :class:`~fuzzyrled.errors.InputError`.
+        **values : array_like
+            The inputs as keywords, ``ctl(d=0.1, e=0)`` (instead of, or added to, ``inputs``;
+            an input named like one of the options above goes in ``inputs``).
 
         Returns
         -------
-        dict of str to ndarray
-            One array per output, with the broadcast shape of the inputs (at least 1-D).
+        dict of str to float or ndarray
+            One Python float per output when every input is a number (``int``, ``float`` or a
+            numpy scalar); otherwise one array per output, with the broadcast shape of the
+            inputs (at least 1-D).
 
         Raises
         ------
@@ -263,12 +279,24 @@ class Controller:
             ``error`` policy.
         fuzzyrled.errors.NoRuleFiredError
             No rule fired for an output whose policy is ``error``.
+
+        Warns
+        -----
+        fuzzyrled.errors.RangeWarning
+            Inputs clamped to their range, outputs beyond their declared range (one warning
+            per call, with the counts).
         """
+        given: Mapping[str, ArrayLike] = values if inputs is None else {**inputs, **values}
         if self._tables is None:
-            x, shape = self._prepare(inputs, allow_nan)
-            return self._general(x, shape, previous, sequence)[0]
-        x, shape = self._prepare(inputs, allow_nan, clamp=False)  # the kernel clamps
-        return self._lookup(x, shape, previous, sequence)
+            x, shape = self._prepare(given, allow_nan)
+            result = self._general(x, shape, previous, sequence)[0]
+        else:
+            x, shape = self._prepare(given, allow_nan, clamp=False)  # the kernel clamps
+            result = self._lookup(x, shape, previous, sequence)
+        warn_beyond(self.ruleset, result, stacklevel=3)
+        if all(isinstance(v, _NUMBERS) for v in given.values()):
+            return {name: float(value[0]) for name, value in result.items()}
+        return result
 
     def evaluate(
         self,
@@ -284,6 +312,7 @@ class Controller:
         """
         x, shape = self._prepare(inputs, allow_nan)
         outputs, s, fired = self._general(x, shape, previous, sequence)
+        warn_beyond(self.ruleset, outputs, stacklevel=3)
         return Evaluation(outputs, s.T, fired)
 
     def firing_strengths(self, inputs: Mapping[str, ArrayLike]) -> FloatArray:
@@ -367,6 +396,8 @@ class Controller:
         else:
             for i in self._strict:
                 _check_column(names[i], in_vars[i], x[i], allow_nan)
+        if self._clamp is not None:
+            warn_clamped(self.ruleset, x, *self._clamp, stacklevel=4)
         if clamp and self._clamp is not None:
             np.maximum(x, self._clamp[0], out=x)
             np.minimum(x, self._clamp[1], out=x)
@@ -419,6 +450,16 @@ class Controller:
         for i, arr in enumerate(broadcast):
             x[i] = arr.reshape(-1)
         return x, shape
+
+    def __repr__(self) -> str:
+        def group(names: tuple[str, ...], kind: str) -> str:
+            variables = getattr(self.ruleset, kind)
+            return ", ".join(f"{n} ({len(variables[n].terms)} terms)" for n in names)
+
+        return (
+            f"Controller('{self.ruleset.name}': inputs {group(self.inputs, 'inputs')}; outputs "
+            f"{group(self.outputs, 'outputs')}; {self.n_rules} rule{'s' * (self.n_rules != 1)})"
+        )
 
     # ---------------------------------------------------------------- evaluation paths
 
@@ -476,6 +517,10 @@ class Controller:
             env[out.name] = final
             result[out.name], fired[out.name] = final.reshape(shape), alive
         return result, s, fired
+
+
+_NUMBERS = (int, float, np.number)
+"""Input values that make a call return Python floats (``bool`` is an ``int``, as in numpy)."""
 
 
 def _defuzzify_chunked(

@@ -197,3 +197,11 @@ class InputError(FuzzyError, ValueError):
 
 class NoRuleFiredError(FuzzyError, RuntimeError):
     """No rule fired for an output whose no-fire policy is ``error``."""
+
+
+class RangeWarning(UserWarning):
+    """Inputs were clamped to their range, or outputs left their declared range.
+
+    Issued once per controller call, with the counts; silence it with
+    ``warnings.simplefilter("ignore", fuzzyrled.errors.RangeWarning)``.
+    """

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from fuzzyrled.errors import InputError, expected_one_of
+from fuzzyrled.errors import InputError, suggest
 from fuzzyrled.types import FloatArray
 
 if TYPE_CHECKING:
@@ -41,25 +41,41 @@ class PointController(Protocol):
     :class:`fuzzyrled.engine.Controller` qualifies; so does any stand-in with this call shape.
     """
 
-    def __call__(self, inputs: Mapping[str, npt.ArrayLike]) -> Mapping[str, FloatArray]:
+    def __call__(self, inputs: Mapping[str, npt.ArrayLike], /) -> Mapping[str, FloatArray]:
         """Evaluate on 1-D arrays of equal length N; return an array of shape (N,) per output."""
         ...
 
 
 def _check_names(ctl: PointController, inputs: Sequence[str], output: str) -> None:
-    """Check the controller's declared variable names, when it declares any."""
+    """Check the controller's declared variable names, when it declares any.
+
+    The message says what the planner needs (inputs ``d`` and ``e``, an output ``F``, or the
+    names given), what the ruleset has, and what it lacks.
+    """
     declared_in = getattr(ctl, "inputs", None)
     declared_out = getattr(ctl, "outputs", None)
-    if isinstance(declared_in, tuple):
-        for name in inputs:
-            if name not in declared_in:
-                raise InputError(
-                    "planner: " + expected_one_of("controller input", name, list(declared_in))
-                )
+    lacks = []
+    missing_in = [n for n in inputs if isinstance(declared_in, tuple) and n not in declared_in]
+    if missing_in:
+        hints = "".join(suggest(n, declared_in or ()) for n in missing_in[:1])
+        lacks.append(f"input{'s' * (len(missing_in) > 1)} {' and '.join(missing_in)}{hints}")
     if isinstance(declared_out, tuple) and output not in declared_out:
-        raise InputError(
-            "planner: " + expected_one_of("controller output", output, list(declared_out))
-        )
+        lacks.append(f"output {output}{suggest(output, declared_out)}")
+    if not lacks:
+        return
+    ruleset = getattr(ctl, "ruleset", None)
+    name = getattr(ruleset, "name", None)
+    has = []
+    if isinstance(declared_in, tuple):
+        has.append(f"inputs {', '.join(declared_in) or '(none)'}")
+    if isinstance(declared_out, tuple):
+        has.append(f"outputs {', '.join(declared_out) or '(none)'}")
+    raise InputError(
+        f"planner: {f'ruleset {name!r}' if name else 'the controller'} cannot be the planner: "
+        f"the planner needs inputs {inputs[0]} (signed obstacle distance [m]) and {inputs[1]} "
+        f"(goal error [rad]) and an output {output} (joint force, scaled by f_max); "
+        f"it has {' and '.join(has)}, so it lacks {' and '.join(lacks)}"
+    )
 
 
 @dataclass(frozen=True)

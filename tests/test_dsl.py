@@ -104,5 +104,50 @@ def test_dsl_errors_are_ruleset_errors_with_paths() -> None:
 
 def test_assigning_a_non_term_is_a_type_error() -> None:
     x = dsl.Antecedent("x", (0, 1))
-    with pytest.raises(TypeError, match="expected a term"):
+    with pytest.raises(RulesetError, match="expected a term"):
         x["lo"] = (0, 0, 1)  # type: ignore[assignment]
+
+
+def test_a_numpy_universe_gives_the_range_and_the_resolution_as_scikit_fuzzy_writes_it() -> None:
+    service = dsl.Antecedent("service", np.arange(0, 11, 1))
+    assert service.range == (0.0, 10.0)
+    service["poor"] = dsl.triangle(0, 0, 5)
+    tip = dsl.Consequent("tip", np.arange(0, 26, 0.5))  # 52 points
+    tip["low"] = dsl.triangle(0, 0, 25)
+    system = dsl.ControlSystem("t", [dsl.Rule(service["poor"], tip["low"])])
+    ruleset = system.ruleset
+    assert ruleset.inputs["service"].range == (0.0, 10.0)
+    assert ruleset.outputs["tip"].range == (0.0, 25.5)
+    assert ruleset.defuzzifier.resolution == 52
+    # an explicit resolution wins
+    assert dsl.ControlSystem("t", system.rules, resolution=7).ruleset.defuzzifier.resolution == 7
+
+
+@pytest.mark.parametrize(
+    ("universe", "message"),
+    [
+        (np.array([3, 2, 1]), r"x.range: expected increasing numbers, got \[3.0, 2.0, 1.0\]"),
+        (5, r"x.range: expected a range \(low, high\) or a universe .*got 5$"),
+        ((0, float("nan")), r"x.range: expected a range"),
+        ("abc", r"x.range: expected a range"),
+    ],
+)
+def test_a_bad_universe_is_refused_at_once(universe: object, message: str) -> None:
+    with pytest.raises(RulesetError, match=message):
+        dsl.Antecedent("x", universe)  # type: ignore[arg-type]
+
+
+def test_term_and_system_mistakes_are_our_errors_without_pydantic_links() -> None:
+    with pytest.raises(RulesetError) as caught:
+        dsl.gaussian(0, -1)
+    assert str(caught.value) == "gaussian(0, -1).sigma: expected sigma > 0, got -1.0"
+    assert caught.value.__cause__ is None and caught.value.__suppress_context__
+    x = dsl.Antecedent("x", (0, 1))
+    x["a"] = dsl.triangle(0, 0, 1)
+    y = dsl.Consequent("y", (0, 1))
+    y["b"] = dsl.triangle(0, 0, 1)
+    system = dsl.ControlSystem("s", [dsl.Rule(x["a"], y["b"])], and_="minn")
+    message = r"^s.operators.and: unknown value 'minn' .*did you mean 'min'"
+    with pytest.raises(RulesetError, match=message) as caught:
+        _ = system.ruleset
+    assert "pydantic" not in str(caught.value)

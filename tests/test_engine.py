@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 import fuzzyrled
 from fuzzyrled import InputError, NoRuleFiredError
+from fuzzyrled.errors import RangeWarning
 from fuzzyrled.model import Ruleset
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
@@ -66,19 +67,19 @@ def test_paper_ruleset_uses_the_factorised_path_and_has_30_rules() -> None:
 def test_rule_1_far_left_and_big_negative_gives_exactly_ls() -> None:
     # d = -2.5 lies in FL's core (FL = 1, all other d terms 0); e = -2 in BN's core.
     out = CTL({"d": -2.5, "e": -2.0})["F"]
-    assert out.shape == (1,)
-    assert out[0] == 0.5
+    assert type(out) is float  # scalars in, a Python float out
+    assert out == 0.5
 
 
 def test_four_rules_at_equal_strength_average_their_levels() -> None:
     # d = -0.7: L = CL = 0.5; e = -0.15: SN = Z = 0.5 -> cells RVS, RB, RS, RVB, each 0.25.
-    out = CTL({"d": -0.7, "e": -0.15})["F"][0]
+    out = CTL({"d": -0.7, "e": -0.15})["F"]
     assert out == pytest.approx((-0.25 - 0.75 - 0.5 - 1.0) / 4, abs=1e-15)
 
 
 def test_nothing_sensed_gives_pure_attraction() -> None:
     # d = +2.8 (FR = 1); e = 0.5: SP = 5/7, BP = 2/7 -> RVS and RS.
-    out = CTL({"d": 2.8, "e": 0.5})["F"][0]
+    out = CTL({"d": 2.8, "e": 0.5})["F"]
     assert out == pytest.approx(-0.25 * 5 / 7 - 0.5 * 2 / 7, abs=1e-15)
 
 
@@ -89,7 +90,7 @@ def test_every_cell_core_gives_its_level() -> None:
     assert table is not None
     for e_term, cells in table.cells.items():
         for d_term, cell in zip(PAPER.inputs["d"].term_names, cells, strict=True):
-            got = CTL({"d": d_core[d_term], "e": e_core[e_term]})["F"][0]
+            got = CTL({"d": d_core[d_term], "e": e_core[e_term]})["F"]
             assert got == LEVELS[cell], (e_term, d_term)
 
 
@@ -134,8 +135,11 @@ def test_firing_strengths_have_one_column_per_rule() -> None:
 # ------------------------------------------------------------------ inputs
 
 
-def test_out_of_range_inputs_are_clamped_by_default() -> None:
-    assert CTL({"d": 10.0, "e": 0.0})["F"][0] == CTL({"d": 2.8, "e": 0.0})["F"][0]
+def test_out_of_range_inputs_are_clamped_by_default_with_one_warning() -> None:
+    message = r"1 input value clamped .*\(d 1 of 1 outside \[-2.8, 2.8\]\)$"
+    with pytest.warns(RangeWarning, match=message):
+        clamped = CTL({"d": 10.0, "e": 0.0})["F"]
+    assert clamped == CTL({"d": 2.8, "e": 0.0})["F"]
 
 
 def test_out_of_range_policy_error_names_input_and_row() -> None:
@@ -243,7 +247,7 @@ def test_or_not_hedges_and_weights_by_hand() -> None:
     x = 0.25  # lo = 0.75, hi = 0.25
     w1 = 0.5 * max(0.75**2, 0.25)
     w2 = 1 - 0.25
-    assert ctl({"x": x})["y"][0] == pytest.approx((w1 - w2) / (w1 + w2), abs=1e-15)
+    assert ctl({"x": x})["y"] == pytest.approx((w1 - w2) / (w1 + w2), abs=1e-15)
 
 
 def test_first_order_sugeno_by_hand() -> None:
@@ -259,7 +263,7 @@ def test_first_order_sugeno_by_hand() -> None:
     fast = terms_v["fast"].membership(v)[0]
     w = np.array([neg, min(zero, slow), 0.5 * min(zero, fast), pos])
     z = np.array([x + 0.5 * v - 2.0, 0.2 * x, 0.0, x - 0.5 * v + 2.0])
-    assert ctl({"x": x, "v": v})["y"][0] == pytest.approx(float(w @ z / w.sum()), rel=1e-14)
+    assert ctl({"x": x, "v": v})["y"] == pytest.approx(float(w @ z / w.sum()), rel=1e-14)
 
 
 def test_weighted_sum_of_the_paper_table_equals_general_path() -> None:
@@ -425,6 +429,6 @@ def test_mamdani_tipper_agrees_with_scikit_fuzzy_centroid() -> None:
         )
         reference = skfuzzy.defuzz(x, agg, "centroid")
         # ours samples 200 midpoints, skfuzzy integrates piecewise-linearly on 3001 points
-        assert ctl({"service": service, "food": food})["tip"][0] == pytest.approx(
+        assert ctl({"service": service, "food": food})["tip"] == pytest.approx(
             reference, abs=0.05
         )

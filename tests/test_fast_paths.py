@@ -206,11 +206,11 @@ def test_scalar_call_gives_the_bits_of_its_row_with_clamp_default_and_clip(
     batch = TWO({"x": x, "y": y})["z"]
     i = data.draw(st.integers(0, len(x) - 1))
     alone = TWO({"x": float(x[i]), "y": float(y[i])})["z"]
-    assert alone.shape == (1,) and alone.dtype == np.float64
-    assert alone[0] == batch[i] and math.copysign(1, alone[0]) == math.copysign(1, batch[i])
-    # 0-d arrays, numpy scalars and one-element lists take the array path: the same bits
+    assert type(alone) is float
+    assert alone == batch[i] and math.copysign(1, alone) == math.copysign(1, batch[i])
+    # 0-d arrays and one-element lists take the array path: the same bits, as an array
     for xi, yi in ((np.array(x[i]), np.array(y[i])), (np.float64(x[i]), [y[i]])):
-        assert TWO({"x": xi, "y": yi})["z"].tolist() == alone.tolist()
+        assert TWO({"x": xi, "y": yi})["z"].tolist() == [alone]
 
 
 def test_scalar_call_checks_like_an_array_call() -> None:
@@ -221,7 +221,7 @@ def test_scalar_call_checks_like_an_array_call() -> None:
     with pytest.raises(InputError, match=r"input 'e' row 0: expected a finite number, got inf"):
         CTL({"d": 0.0, "e": math.inf}, allow_nan=True)
     # NaN let through: nothing fires, the default (0.0); the same through the array path
-    assert CTL({"d": math.nan, "e": 0.5}, allow_nan=True)["F"].tolist() == [0.0]
+    assert CTL({"d": math.nan, "e": 0.5}, allow_nan=True)["F"] == 0.0
     assert CTL({"d": [math.nan], "e": [0.5]}, allow_nan=True)["F"].tolist() == [0.0]
     with pytest.raises(InputError, match=r"missing input\(s\) 'e' \(expected d, e\)"):
         CTL({"d": 0.0})
@@ -242,12 +242,12 @@ def test_error_policy_and_hold_take_the_checked_path_for_scalars_too() -> None:
     assert ctl.factorised
     with pytest.raises(InputError, match=r"input 'x' row 0: 1.5 is outside its range \[0, 1\]"):
         ctl({"x": 1.5, "y": 0.5})
-    assert ctl({"x": 0.5, "y": 0.5})["z"].tolist() == TWO({"x": 0.5, "y": 0.5})["z"].tolist()
+    assert ctl({"x": 0.5, "y": 0.5})["z"] == TWO({"x": 0.5, "y": 0.5})["z"]
     hold = _two_inputs().to_data()
     hold["outputs"]["z"]["no_fire"] = "hold"
     held = fuzzyrled.compile(fuzzyrled.Ruleset.model_validate(hold))
     # x = 1, y = 0: no rule fires -> the previous value
-    assert held({"x": 1.0, "y": 0.0}, previous={"z": 0.125})["z"].tolist() == [0.125]
+    assert held({"x": 1.0, "y": 0.0}, previous={"z": 0.125})["z"] == 0.125
 
 
 # ------------------------------------------------------------------ the general path
@@ -286,8 +286,8 @@ def test_general_path_rows_alone_give_their_bits_inside_the_batch(name: str, ctl
         for i in (0, 1, 137, n - 1):
             alone = ctl({k: float(v[i]) for k, v in inputs.items()})
             for out in ctl.outputs:
-                assert alone[out].shape == (1,)
-                np.testing.assert_array_equal(alone[out][0], batch[out][i], err_msg=f"{out} {i}")
+                assert type(alone[out]) is float
+                np.testing.assert_array_equal(alone[out], batch[out][i], err_msg=f"{out} {i}")
 
 
 def test_piecewise_linear_memberships_in_the_strengths_equal_the_terms() -> None:

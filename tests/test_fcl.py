@@ -95,7 +95,7 @@ def test_singleton_fcl_is_the_hand_weighted_average() -> None:
     assert rs.defuzzifier.type == "weighted_average"
     assert (rs.outputs["y"].no_fire, rs.outputs["y"].default) == ("default", 0.0)
     # x = 4: low 0.6 -> 20; high 0.4 * 0.5 -> 60
-    assert fuzzyrled.compile(rs)({"x": 4.0})["y"][0] == pytest.approx(30.0, rel=1e-14)
+    assert fuzzyrled.compile(rs)({"x": 4.0})["y"] == pytest.approx(30.0, rel=1e-14)
 
 
 def test_fcl_blocks_map_onto_the_model() -> None:

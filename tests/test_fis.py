@@ -114,7 +114,7 @@ def test_sugeno_fis_is_the_hand_weighted_average() -> None:
         "type": "linear", "coefficients": {"x": 3.0}, "constant": 5.0}  # fmt: skip
     # x = 4: low 0.6 -> 20; high 0.4 with weight 0.5 -> 3 * 4 + 5 = 17
     expected = (0.6 * 20 + 0.2 * 17) / 0.8
-    assert fuzzyrled.compile(rs)({"x": 4.0})["y"][0] == pytest.approx(expected, rel=1e-14)
+    assert fuzzyrled.compile(rs)({"x": 4.0})["y"] == pytest.approx(expected, rel=1e-14)
 
 
 def test_mamdani_fis_maps_matlab_names_and_conventions() -> None:
@@ -134,7 +134,7 @@ def test_mamdani_fis_maps_matlab_names_and_conventions() -> None:
 def test_an_output_no_rule_fires_for_is_the_middle_of_its_range() -> None:
     text = MAMDANI.replace("-1 2, 2 (1) : 2", "1 2, 2 (1) : 1")
     ctl = fuzzyrled.compile(fis.loads(text))
-    assert ctl({"x": 8.0, "v": 0.5})["y"][0] == 15.0  # nothing fires: MATLAB gives (0 + 30) / 2
+    assert ctl({"x": 8.0, "v": 0.5})["y"] == 15.0  # nothing fires: MATLAB gives (0 + 30) / 2
 
 
 def test_fis_numbers_and_operators_agree_with_fll_after_conversion() -> None:

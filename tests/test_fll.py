@@ -116,9 +116,9 @@ def test_weighted_output_of_an_import_is_the_hand_average() -> None:
     ctl = fuzzyrled.compile(fll.loads(DIMMER))
     # ambient 0.25: dark 0.75 -> high 0.9, bright 0.25 * 0.5 -> low 0.2
     expected = (0.75 * 0.9 + 0.125 * 0.2) / (0.75 + 0.125)
-    assert ctl({"ambient": 0.25})["power"][0] == pytest.approx(expected, rel=1e-15)
+    assert ctl({"ambient": 0.25})["power"] == pytest.approx(expected, rel=1e-15)
     # out of range: clamped (lock-range: true), so 2.0 reads as 1.0 -> only "low"
-    assert ctl({"ambient": 2.0})["power"][0] == pytest.approx(0.2, rel=1e-15)
+    assert ctl({"ambient": 2.0})["power"] == pytest.approx(0.2, rel=1e-15)
 
 
 @requires_fuzzylite

@@ -87,8 +87,29 @@ def test_invalid_f_max_is_refused(f_max: object) -> None:
 
 def test_a_controller_without_the_distance_input_is_refused_with_a_suggestion() -> None:
     ctl = Recorder()
-    with pytest.raises(InputError, match=r"unknown controller input 'dd'.*did you mean 'd'"):
+    with pytest.raises(InputError, match=r"needs inputs dd .* lacks input dd; did you mean 'd'"):
         FuzzyPlanner(controllers=(ctl, ctl), f_max=(1.0, 1.0), d_input="dd")
+
+
+def test_a_ruleset_of_other_variables_is_refused_naming_what_the_planner_needs() -> None:
+    from fuzzyrled import dsl
+
+    theta = dsl.Antecedent("theta", (-1, 1))
+    theta["neg"] = dsl.triangle(-1, -1, 1)
+    omega = dsl.Antecedent("omega", (-1, 1))
+    omega["neg"] = dsl.triangle(-1, -1, 1)
+    torque = dsl.Consequent("torque", (-1, 1))
+    torque["low"] = dsl.constant(-1.0)
+    rule = dsl.Rule(theta["neg"] & omega["neg"], torque["low"])
+    ctl = dsl.ControlSystem("pendulum", [rule], defuzzifier="weighted_average").compile()
+    message = (
+        "planner: ruleset 'pendulum' cannot be the planner: the planner needs inputs d "
+        r"\(signed obstacle distance \[m\]\) and e \(goal error \[rad\]\) and an output F "
+        r"\(joint force, scaled by f_max\); it has inputs theta, omega and outputs torque, so it "
+        "lacks inputs d and e and output F$"
+    )
+    with pytest.raises(InputError, match=message):
+        FuzzyPlanner(controllers=(ctl, ctl), f_max=(1.0, 1.0))
 
 
 # ----------------------------------------------------------------- the built-in ruleset

@@ -77,7 +77,7 @@ def test_surface_grid_spans_the_input_ranges(paper: fuzzyrled.Controller) -> Non
 def test_surface_values_equal_the_controller_at_sample_points(i: int, j: int) -> None:
     ctl = fuzzyrled.compile(fuzzyrled.load_builtin("tipper"))
     s = plots.surface(ctl, n=41)
-    alone = ctl({"service": float(s.x[i, j]), "food": float(s.y[i, j])})["tip"][0]
+    alone = ctl({"service": float(s.x[i, j]), "food": float(s.y[i, j])})["tip"]
     assert s.z[i, j] == pytest.approx(alone, rel=1e-12, abs=1e-12)
 
 
@@ -315,7 +315,7 @@ def test_aggregate_of_a_mamdani_output_is_the_max_of_the_clipped_terms(
     mu = implied.max(axis=0)
     np.testing.assert_allclose(agg.mu[0], mu, atol=1e-12)
     assert agg.value[0] == pytest.approx(float((x * mu).sum() / mu.sum()), rel=1e-12)
-    assert agg.value[0] == tipper({"service": 3.0, "food": 8.0})["tip"][0]
+    assert agg.value[0] == tipper({"service": 3.0, "food": 8.0})["tip"]
 
 
 def test_aggregate_of_a_sugeno_output_has_levels_and_degrees(
