@@ -422,7 +422,7 @@ def test_new_mamdani_with_three_variables_uses_a_rule_list(tmp_path: Path) -> No
     assert rs.defuzzifier.type == "centroid" and rs.rules.table is None
     assert rs.outputs["y"].term_names == ("NB", "NS", "Z", "PS", "PB")
     out = fuzzyrled.compile(rs)({"a": 0.0, "b": 0.0, "c": 0.0})["y"]
-    assert out.tolist() == [0.0]  # no rule yet: the default
+    assert out == 0.0  # no rule yet: the default
 
 
 def test_new_refuses_to_overwrite_unless_forced(tmp_path: Path) -> None:
