@@ -214,7 +214,11 @@ class TermRef(Condition):
     def hedged(self, hedge: str) -> TermRef:
         """Return this reference with one more hedge in front (``not``, ``very``, ...)."""
         hedges = (hedge, *self.hedges)
-        prop = Proposition(self.variable.name, self.term, hedges)
+        try:
+            prop = Proposition(self.variable.name, self.term, hedges)
+        except ValueError as exc:  # an unknown hedge
+            where = f"{self.variable.name}[{self.term!r}].hedged({hedge!r})"
+            raise RulesetError([Issue(str(exc), (where,))]) from None
         return TermRef(prop, self.variables, self.term, hedges)
 
 
@@ -251,7 +255,10 @@ class _Variable:
         self.terms[term] = value
 
     def __getitem__(self, term: str) -> TermRef:
-        return TermRef(Proposition(self.name, term), (self,), term)
+        try:
+            return TermRef(Proposition(self.name, term), (self,), term)
+        except ValueError as exc:  # not a name the rule language can hold
+            raise RulesetError([Issue(str(exc), (f"{self.name}[{term!r}]",))]) from None
 
     def to_data(self) -> dict[str, Any]:
         return {

@@ -55,6 +55,8 @@ from fuzzyrled.range_warnings import warn_beyond, warn_clamped
 from fuzzyrled.types import BoolArray, FloatArray, IntArray
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from fuzzyrled.table import Table
 
 __all__ = ["CHUNK", "Aggregate", "Controller", "Evaluation", "NotFactorisedError", "compile"]
@@ -293,7 +295,7 @@ class Controller:
         else:
             x, shape = self._prepare(given, allow_nan, clamp=False)  # the kernel clamps
             result = self._lookup(x, shape, previous, sequence)
-        warn_beyond(self.ruleset, result, stacklevel=3)
+        warn_beyond(self.ruleset, result, stacklevel=2)
         if all(isinstance(v, _NUMBERS) for v in given.values()):
             return {name: float(value[0]) for name, value in result.items()}
         return result
@@ -312,7 +314,7 @@ class Controller:
         """
         x, shape = self._prepare(inputs, allow_nan)
         outputs, s, fired = self._general(x, shape, previous, sequence)
-        warn_beyond(self.ruleset, outputs, stacklevel=3)
+        warn_beyond(self.ruleset, outputs, stacklevel=2)
         return Evaluation(outputs, s.T, fired)
 
     def firing_strengths(self, inputs: Mapping[str, ArrayLike]) -> FloatArray:
@@ -397,7 +399,7 @@ class Controller:
             for i in self._strict:
                 _check_column(names[i], in_vars[i], x[i], allow_nan)
         if self._clamp is not None:
-            warn_clamped(self.ruleset, x, *self._clamp, stacklevel=4)
+            warn_clamped(self.ruleset, x, *self._clamp, stacklevel=3)
         if clamp and self._clamp is not None:
             np.maximum(x, self._clamp[0], out=x)
             np.minimum(x, self._clamp[1], out=x)
@@ -451,15 +453,36 @@ class Controller:
             x[i] = arr.reshape(-1)
         return x, shape
 
-    def __repr__(self) -> str:
-        def group(names: tuple[str, ...], kind: str) -> str:
-            variables = getattr(self.ruleset, kind)
-            return ", ".join(f"{n} ({len(variables[n].terms)} terms)" for n in names)
+    # ---------------------------------------------------------------- display (Jupyter, plots)
 
-        return (
-            f"Controller('{self.ruleset.name}': inputs {group(self.inputs, 'inputs')}; outputs "
-            f"{group(self.outputs, 'outputs')}; {self.n_rules} rule{'s' * (self.n_rules != 1)})"
-        )
+    def __repr__(self) -> str:
+        from fuzzyrled.display import ruleset_summary
+
+        return f"Controller({ruleset_summary(self.ruleset)})"
+
+    def _repr_html_(self) -> str:
+        from fuzzyrled.display import ruleset_html
+
+        path = "table path (numba kernel)" if self.factorised else "reference path"
+        return ruleset_html(self.ruleset, kind="controller", note=path)
+
+    def _repr_png_(self) -> bytes:
+        from fuzzyrled.display import variables_png
+
+        return variables_png(self.ruleset)
+
+    def plot(self) -> Figure:
+        """The membership functions of every variable (:func:`fuzzyrled.plots.plot_variables`)."""
+        return self.ruleset.plot()
+
+    def view(self, inputs: Mapping[str, float] | None = None, /, **values: float) -> Figure:
+        """The rules fired at one point (:func:`fuzzyrled.plots.plot_rules`); a new Figure.
+
+        ``ctl.view(service=3, food=8)`` or ``ctl.view({"service": 3, "food": 8})``.
+        """
+        from fuzzyrled.plots import plot_rules
+
+        return plot_rules(self, values if inputs is None else {**inputs, **values})
 
     # ---------------------------------------------------------------- evaluation paths
 

@@ -27,9 +27,9 @@ Examples
 
 import math
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from functools import cached_property
-from typing import Any, Literal, NamedTuple
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -40,6 +40,9 @@ from fuzzyrled.norms import SNormName, TNormName
 from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import And, Assignment, Proposition, Rule
 from fuzzyrled.terms import Term
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 """What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
@@ -381,6 +384,29 @@ class Ruleset(BaseModel):
                 data[group][name]["range"] = list(var.range)
                 data[group][name]["terms"] = {t: term.to_params() for t, term in var.terms.items()}
         return data
+
+    # ------------------------------------------------------------ display (fuzzyrled.display)
+
+    def __repr__(self) -> str:
+        from fuzzyrled.display import ruleset_summary
+
+        return f"Ruleset({ruleset_summary(self)})"
+
+    def _repr_html_(self) -> str:
+        from fuzzyrled.display import ruleset_html
+
+        return ruleset_html(self)
+
+    def _repr_png_(self) -> bytes:
+        from fuzzyrled.display import variables_png
+
+        return variables_png(self)
+
+    def plot(self, names: Sequence[str] | None = None) -> "Figure":
+        """The membership functions (:func:`fuzzyrled.plots.plot_variables`); a new Figure."""
+        from fuzzyrled.plots import plot_variables
+
+        return plot_variables(self, names)
 
 
 def _plain(value: Any) -> Any:

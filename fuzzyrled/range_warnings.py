@@ -53,7 +53,7 @@ def warn_clamped(
     lo, hi : ndarray, shape (n_inputs, 1)
         The clamp bounds (``-inf`` / ``inf`` for an input not clamped).
     stacklevel : int
-        Where the warning points (the user's call).
+        Where the warning points, counted from the caller of this function (1: that caller).
     """
     if x.shape[1] == 0 or not _outside(x, lo[:, 0], hi[:, 0]):
         return
@@ -82,7 +82,7 @@ def warn_beyond(ruleset: Ruleset, outputs: Mapping[str, FloatArray], *, stacklev
     outputs : mapping of str to ndarray
         The crisp outputs of one call.
     stacklevel : int
-        Where the warning points (the user's call).
+        Where the warning points, counted from the caller of this function (1: that caller).
     """
     parts, total = [], 0
     for name, value in outputs.items():

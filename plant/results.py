@@ -23,6 +23,8 @@ from fuzzyrled.types import BoolArray, FloatArray
 from plant.loop import TIME_TOL
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from plant.loop import ClosedLoop
     from plant.monitor import Monitor
     from plant.obstacles import Obstacle
@@ -162,6 +164,12 @@ class SimResult:
     scenario_name : str
     message : str
         Why the run stopped, in words (which state diverged, ...).
+    scenario : Scenario or None
+        The scenario that ran (set by :mod:`plant.simulate`; None when read from a file): the
+        workspace figure needs its arm and obstacles.
+
+    In a notebook a result shows its metrics and its workspace figure (:mod:`plant.display`);
+    :meth:`plot` draws any of its figures.
     """
 
     time: FloatArray
@@ -181,6 +189,35 @@ class SimResult:
     scenario_name: str
     obstacle_clearance: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
     message: str = ""
+    scenario: Scenario | None = field(default=None, compare=False, repr=False)
+
+    def __repr__(self) -> str:
+        from plant.display import result_summary
+
+        return f"SimResult({result_summary(self)})"
+
+    def _repr_html_(self) -> str:
+        from plant.display import result_html
+
+        return result_html(self)
+
+    def _repr_png_(self) -> bytes:
+        from plant.display import result_png
+
+        return result_png(self)
+
+    def plot(self, kind: str = "workspace") -> Figure:
+        """One of the run's figures, as a new matplotlib Figure (see :func:`plant.display.plot`).
+
+        ``kind``: ``"workspace"`` (needs :attr:`scenario`), ``"time_series"`` or ``"energy"``.
+        """
+        from plant.display import plot
+
+        return plot(self, kind)
+
+    def view(self) -> Figure:
+        """The workspace figure (the time series when the scenario is not known)."""
+        return self.plot("workspace" if self.scenario is not None else "time_series")
 
     def save_npz(self, path: str | os.PathLike[str]) -> None:
         """Write every series, the status and the metrics to a compressed ``.npz`` file."""
@@ -198,7 +235,7 @@ class SimResult:
     def load_npz(cls, path: str | os.PathLike[str]) -> SimResult:
         """Read a file written by :meth:`save_npz` (no pickles)."""
         with np.load(Path(path), allow_pickle=False) as data:
-            arrays = {name: np.asarray(data[name], dtype=float) for name in _SERIES}
+            arrays: dict[str, Any] = {n: np.asarray(data[n], dtype=float) for n in _SERIES}
             return cls(
                 **arrays,
                 status=str(data["status"]),

@@ -27,6 +27,7 @@ import threading
 import time as _time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -52,7 +53,7 @@ def simulate(
     scenario: Scenario,
     *,
     duration: float | None = None,
-    progress: Callable[[float], None] | None = None,
+    progress: Callable[[float], None] | bool | None = None,
 ) -> SimResult:
     """Run the closed loop of a scenario.
 
@@ -62,8 +63,9 @@ def simulate(
         The experiment (see :mod:`plant.scenario`).
     duration : float, optional
         Simulated time [s]; overrides ``simulation.duration``.
-    progress : callable, optional
-        Called with the simulated time [s] at every recorded sample.
+    progress : callable or bool, optional
+        Called with the simulated time [s] at every recorded sample; ``True`` shows a bar over
+        the simulated time (a notebook's bar in Jupyter, see :class:`fuzzyrled.progress.Progress`).
 
     Returns
     -------
@@ -82,7 +84,14 @@ def simulate(
     >>> result.status, result.q.shape
     ('timeout', (6, 2))
     """
-    return simulate_batch(scenario, duration=duration, progress=progress)[0]
+    if progress is True:
+        from fuzzyrled.progress import Progress
+
+        label = f"simulating {scenario.name}"
+        with Progress(_end_time(scenario, duration), label, unit="s") as bar:
+            return simulate_batch(scenario, duration=duration, progress=bar.update_to)[0]
+    report = progress if callable(progress) else None
+    return simulate_batch(scenario, duration=duration, progress=report)[0]
 
 
 def simulate_batch(
@@ -255,6 +264,9 @@ def _run(
             list(pool.map(RowRun.run, runs))
     wall = _time.perf_counter() - started
     return [
-        assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall, run.extrema)
+        replace(
+            assemble(run.row, loops[b], scenarios[b], run.monitor, run.calls, wall, run.extrema),
+            scenario=scenarios[b],
+        )
         for b, run in enumerate(runs)
     ]
