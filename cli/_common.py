@@ -17,14 +17,26 @@ import typer
 
 if TYPE_CHECKING:
     from fuzzyrled.model import Ruleset
+    from fuzzyrled.progress import Progress
     from plant.scenario import Scenario
 
 EXIT_OK = 0
 EXIT_INVALID = 1
 EXIT_USAGE = 2
+EXIT_GOAL_NOT_REACHED = 3
+"""``simulate``: the run ended without reaching the goal (timeout, collision, divergence)."""
 
 DEFAULT_DPI = 110
 """Resolution of the PNG files the commands draw, unless ``--dpi`` says otherwise."""
+
+Quiet = Annotated[
+    bool,
+    typer.Option(
+        "--quiet", "-q",
+        help="No progress (by default a bar on a terminal, a line every few seconds when piped; "
+        "on stderr).",
+    ),
+]
 
 Dpi = Annotated[
     int, typer.Option("--dpi", min=20, max=600, help="Resolution of the PNG [dots per inch].")
@@ -132,6 +144,13 @@ def tell_compiling(scenario: Scenario) -> None:
     note = compile_note()
     if note is not None:
         typer.echo(note, err=True)
+
+
+def progress(total: float, label: str, *, unit: str, quiet: bool) -> Progress:
+    """The progress of a long command on stderr (see :class:`fuzzyrled.progress.Progress`)."""
+    from fuzzyrled.progress import Progress
+
+    return Progress(total, label, unit=unit, mode="none" if quiet else "auto")
 
 
 def stdout_is_terminal() -> bool:

@@ -14,6 +14,8 @@ from typing import Annotated, Any
 
 import typer
 
+from cli._common import Quiet, progress
+
 
 def register(app: typer.Typer) -> None:
     """Add this group's commands to ``app``."""
@@ -34,8 +36,10 @@ def _median_time(fn: Callable[[], object], *, inner: int, reps: int) -> float:
     return statistics.median(samples)
 
 
-def measure(*, quick: bool) -> dict[str, Any]:
+def measure(*, quick: bool, stage: Callable[[], None] | None = None) -> dict[str, Any]:
     """Our numbers (see the module docstring); ``quick``: fewer points and repetitions.
+
+    ``stage`` is called as each of the three parts (engine, closed loop, simulation) ends.
 
     Returns
     -------
@@ -52,8 +56,13 @@ def measure(*, quick: bool) -> dict[str, Any]:
 
     reps = 3 if quick else 7
     rng = np.random.default_rng(0)
+    tick = stage if stage is not None else (lambda: None)
     engine = _engine_numbers(rng, reps=reps, n=100_000 if quick else 1_000_000)
+    tick()
     closed_loop = _closed_loop_numbers(rng, reps=reps)
+    tick()
+    simulation = _simulation_numbers(quick=quick)
+    tick()
     machine = {
         "python": platform.python_version(),
         "numpy": np.__version__,
@@ -63,7 +72,7 @@ def measure(*, quick: bool) -> dict[str, Any]:
     return {
         "engine": engine,
         "closed_loop": closed_loop,
-        "simulation": _simulation_numbers(quick=quick),
+        "simulation": simulation,
         "machine": machine,
     }
 
@@ -157,9 +166,11 @@ def _simulation_numbers(*, quick: bool) -> dict[str, Any]:
 def bench(
     quick: Annotated[bool, typer.Option("--quick", help="Fewer points and repetitions.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Time the paper's ruleset and closed loop on this machine (our numbers only)."""
-    report = measure(quick=quick)
+    with progress(3, "bench", unit="parts", quiet=quiet) as bar:
+        report = measure(quick=quick, stage=bar.advance)
     if as_json:
         import json
 

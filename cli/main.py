@@ -48,6 +48,7 @@ COMMANDS: Final[dict[str, str]] = {
     "new": "cli.new_cmds",
     "edit": "cli.edit_cmds",
     "bench": "cli.bench_cmds",
+    "list": "cli.list_cmds",
 }
 """Command name -> the module whose ``register(app)`` adds it; in the order of ``--help``."""
 
@@ -157,16 +158,31 @@ app = typer.Typer(
     help="Fuzzy rulesets in YAML: validate, inspect, evaluate; simulate the RLED arm.",
     cls=LazyGroup,
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,  # --install-completion / --show-completion (bash, zsh, fish, PowerShell)
     pretty_exceptions_enable=False,
     rich_markup_mode=None,  # plain click help: importing rich's renderer costs ~0.1 s per start
+    context_settings={"help_option_names": ["-h", "--help"]},  # inherited by every command
 )
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from fuzzyrled import __version__
+
+        typer.echo(f"fuzzyrled {__version__}")
+        raise typer.Exit()
 
 
 @app.callback()
 def _main(
     debug: Annotated[
         bool, typer.Option("--debug", help="Show a traceback for input errors too.")
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_print_version, is_eager=True, help="Print the version and exit."
+        ),
     ] = False,
 ) -> None:
     set_debug(debug)

@@ -7,7 +7,15 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
+from cli._common import (
+    EXIT_GOAL_NOT_REACHED,
+    EXIT_USAGE,
+    Quiet,
+    fail,
+    progress,
+    tell_compiling,
+    user_errors,
+)
 
 if TYPE_CHECKING:
     from plant.results import SimResult
@@ -45,22 +53,13 @@ def _format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(f"  {k:<{width}}  {fmt(v)}" for k, v in metrics.items())
 
 
-def _run(spec: "Scenario", duration: float | None, *, bar: bool) -> "SimResult":
-    """Simulate ``spec``, with a progress bar over the simulated time (``bar``)."""
+def _run(spec: "Scenario", duration: float | None, *, quiet: bool) -> "SimResult":
+    """Simulate ``spec``, reporting the simulated time on stderr unless ``quiet``."""
     from plant.simulate import simulate as run
 
-    if not bar:
-        return run(spec, duration=duration)
     total = float(duration if duration is not None else spec.simulation.duration)
-    with typer.progressbar(length=1000, label=f"simulating {spec.name}") as progress_bar:
-        done = [0]
-
-        def progress(t: float) -> None:
-            step = min(1000, int(1000 * t / total))
-            progress_bar.update(step - done[0])
-            done[0] = step
-
-        return run(spec, duration=duration, progress=progress)
+    with progress(total, f"simulating {spec.name}", unit="s", quiet=quiet) as bar:
+        return run(spec, duration=duration, progress=bar.update_to)
 
 
 def _write_data(result: "SimResult", folder: Path) -> dict[str, Any]:
@@ -108,8 +107,14 @@ def simulate(
     figures: Annotated[
         bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")
     ] = True,
+    quiet: Quiet = False,
 ) -> None:
-    """Simulate the RLED arm among obstacles; write data (.npz, .csv), figures and metrics.json."""
+    """Simulate the RLED arm among obstacles; write data (.npz, .csv), figures and metrics.json.
+
+    Exit status: 0 the arm reached the goal; 3 it did not (timeout, collision or divergence:
+    the status is printed); 1 an error in the input (the message names file, line and field);
+    2 a usage error.
+    """
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         fail(f"--duration: expected a positive number of seconds, got {duration}", EXIT_USAGE)
     import json
@@ -122,20 +127,22 @@ def simulate(
             planner = spec.planner.model_copy(update={"ruleset": _ruleset_source(ruleset)})
             spec = spec.model_copy(update={"planner": planner})
         tell_compiling(spec)
-        result = _run(spec, duration, bar=stdout_is_terminal() and not as_json)
+        result = _run(spec, duration, quiet=quiet)
         folder = out if out is not None else _new_run_dir(Path("runs"), spec.name)
         metrics = _write_data(result, folder)
         written = _write_figures(result, spec, folder, animation) if figures else []
     if as_json:
         typer.echo(json.dumps(metrics, indent=2))
-        return
-    typer.echo(f"scenario {spec.name}: {result.status}")
-    typer.echo(_format_metrics(metrics))
-    typer.echo(
-        f"results in {folder}/ (result.npz, result.csv, metrics.json"
-        + "".join(f", {p.name}" for p in written)
-        + ")"
-    )
+    else:
+        typer.echo(f"scenario {spec.name}: {result.status}")
+        typer.echo(_format_metrics(metrics))
+        typer.echo(
+            f"results in {folder}/ (result.npz, result.csv, metrics.json"
+            + "".join(f", {p.name}" for p in written)
+            + ")"
+        )
+    if result.status != "goal":
+        raise typer.Exit(EXIT_GOAL_NOT_REACHED)
 
 
 def _ruleset_source(ruleset: str) -> str:

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, stdout_is_terminal, tell_compiling, user_errors
+from cli._common import EXIT_USAGE, Quiet, fail, progress, tell_compiling, user_errors
 
 if TYPE_CHECKING:
     from plant.sweep import SweepPlan, SweepResult
@@ -163,6 +163,7 @@ def sweep(
     plots: Annotated[
         bool, typer.Option("--plots/--no-plots", help="Write the PNG figures.")
     ] = True,
+    quiet: Quiet = False,
 ) -> None:
     """Monte Carlo sweep: simulate N perturbed copies of a scenario, report rates and spreads."""
     if resume and out is None:
@@ -176,8 +177,7 @@ def sweep(
         kind = plan.scenario.controller.kind
         folder = out if out is not None else _default_out(plan.scenario.name, kind)
         tell_compiling(plan.scenario)
-        bar = stdout_is_terminal() and not as_json
-        result = _run(plan, folder, workers, scheduler, resume, bar=bar)
+        result = _run(plan, folder, workers, scheduler, resume, quiet=quiet)
         written_files = write_report(result, folder, plots=plots)
     summary = summarize(result)
     if as_json:
@@ -200,25 +200,17 @@ def _run(
     scheduler: str | None,
     resume: bool,
     *,
-    bar: bool,
+    quiet: bool,
 ) -> "SweepResult":
-    """Run the sweep, with a progress bar (``bar``); Ctrl-C says how to resume, exit code 130."""
+    """Run the sweep, its progress per sample on stderr; Ctrl-C says how to resume, code 130."""
     from plant.sweep import run_sweep
 
     try:
-        if not bar:
-            return run_sweep(plan, folder, workers=workers, scheduler=scheduler, resume=resume)
-        label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"
-        with typer.progressbar(length=plan.chunks, label=label) as progress_bar:
-            seen = [0]
-
-            def progress(done: int, total: int) -> None:
-                progress_bar.update(done - seen[0])
-                seen[0] = done
-
+        label = f"sweep {plan.scenario.name} ({plan.scenario.controller.kind})"
+        with progress(plan.samples, label, unit="samples", quiet=quiet) as bar:
             return run_sweep(
                 plan, folder, workers=workers, scheduler=scheduler, resume=resume,
-                progress=progress,
+                sample_progress=lambda done, _total: bar.update_to(done),
             )
     except KeyboardInterrupt:
         written = len(list((folder / "chunks").glob("chunk_*.json")))

@@ -32,7 +32,7 @@ def test_simulate_writes_data_metrics_and_figures(tmp_path: Path) -> None:
     result = RUNNER.invoke(
         app, ["simulate", "--duration", "0.3", "--out", str(out), "--json", "--no-animation"]
     )
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 3, result.output  # a timeout: the goal was not reached
     metrics = json.loads(result.stdout)
     assert set(metrics) == METRICS
     assert metrics["simulated_time_s"] == 0.3 and metrics["status"] == "timeout"
@@ -58,7 +58,7 @@ def test_simulate_prints_a_readable_summary_when_not_json(tmp_path: Path) -> Non
         app,
         ["simulate", "no_obstacle", "--duration", "0.2", "--out", str(tmp_path), "--no-figures"],
     )
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 3, result.output
     assert "scenario no_obstacle: timeout" in result.stdout
     assert "min_clearance_m" in result.stdout and "results in" in result.stdout
     assert "simulating" not in result.stdout  # no progress bar when not on a terminal
@@ -103,4 +103,17 @@ def test_simulate_with_another_ruleset(tmp_path: Path) -> None:
             "--json",
         ],
     )
+    assert result.exit_code == 3, result.output
+
+
+def test_simulate_exits_0_when_the_goal_is_reached_and_says_so_in_its_help(
+    tmp_path: Path,
+) -> None:
+    result = RUNNER.invoke(
+        app, ["simulate", "no_obstacle", "--out", str(tmp_path), "--no-figures", "--json", "-q"]
+    )
     assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["status"] == "goal"
+    assert result.stderr == ""  # --quiet: no progress
+    help_text = RUNNER.invoke(app, ["simulate", "-h"]).stdout
+    assert "Exit status: 0 the arm reached the goal; 3 it did not" in " ".join(help_text.split())

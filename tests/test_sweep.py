@@ -342,6 +342,21 @@ def test_results_are_the_same_on_a_dask_local_cluster(smoke: Scenario) -> None:
     assert seen == [(1, 2), (2, 2)]
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_progress_is_reported_per_sample_not_per_chunk(smoke: Scenario, workers: int) -> None:
+    plan = small_plan(smoke, duration=0.05)
+    samples: list[tuple[int, int]] = []
+    chunks: list[tuple[int, int]] = []
+    run_sweep(
+        plan, workers=workers, progress=lambda d, n: chunks.append((d, n)),
+        sample_progress=lambda d, n: samples.append((d, n)),
+    )
+    n = plan.samples
+    assert n > plan.chunks  # several samples per chunk
+    assert samples == [(k, n) for k in range(1, n + 1)]  # one call per sample, in order of count
+    assert chunks == [(k, plan.chunks) for k in range(1, plan.chunks + 1)]
+
+
 def test_an_interrupted_sweep_resumes_from_the_chunks_written(
     smoke: Scenario, tmp_path: Path
 ) -> None:
@@ -351,10 +366,14 @@ def test_an_interrupted_sweep_resumes_from_the_chunks_written(
     stamp = kept.stat().st_mtime_ns
     lost.unlink()  # as if the run had stopped after chunk 0
     progress: list[tuple[int, int]] = []
+    samples: list[int] = []
     again = run_sweep(
-        plan, tmp_path, workers=1, resume=True, progress=lambda d, n: progress.append((d, n))
+        plan, tmp_path, workers=1, resume=True, progress=lambda d, n: progress.append((d, n)),
+        sample_progress=lambda d, n: samples.append(d),
     )
     assert again.resumed == 1 and progress == [(1, 2), (2, 2)]
+    per_chunk = plan.samples // plan.chunks
+    assert samples[0] == per_chunk and samples[-1] == plan.samples  # resumed ones count first
     assert kept.stat().st_mtime_ns == stamp and lost.exists()
     assert again.rows == first.rows
 

@@ -14,6 +14,7 @@ import functools
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -68,7 +69,9 @@ class _Outcome(NamedTuple):
     batch: int  # members of the batch it ran in (always 1: every sample runs alone)
 
 
-def run_chunk(plan_json: str, chunk: int) -> dict[str, Any]:
+def run_chunk(
+    plan_json: str, chunk: int, on_sample: Callable[[], None] | None = None
+) -> dict[str, Any]:
     """Run chunk ``chunk`` of a plan; the unit of work for processes and Dask workers.
 
     Parameters
@@ -77,6 +80,8 @@ def run_chunk(plan_json: str, chunk: int) -> dict[str, Any]:
         :meth:`SweepPlan.to_json` (parsed once per process).
     chunk : int
         Chunk index.
+    on_sample : callable, optional
+        Called (no arguments) as each sample's run ends, in this process (progress per sample).
 
     Returns
     -------
@@ -89,7 +94,11 @@ def run_chunk(plan_json: str, chunk: int) -> dict[str, Any]:
     columns = plan.columns()
     indices = list(plan.chunk_range(chunk))
     scenarios = [plan.sample_scenario(i, values[i]) for i in indices]
-    outcome = [_simulate_alone(s, plan, planner) for s in scenarios]
+    outcome = []
+    for scenario in scenarios:
+        outcome.append(_simulate_alone(scenario, plan, planner))
+        if on_sample is not None:
+            on_sample()
     rows = []
     for j, i in enumerate(indices):
         drawn = {c: float(v) for c, v in zip(columns, values[i], strict=True)}

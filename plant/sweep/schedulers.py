@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ def run_sweep(
     scheduler: str | None = None,
     resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    sample_progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
     """Run every chunk of a plan (those not yet written, with ``resume``).
 
@@ -58,6 +60,10 @@ def run_sweep(
     progress : callable, optional
         Called as ``progress(done, total)`` (chunks) when one completes (resumed ones count at
         the start).
+    sample_progress : callable, optional
+        Called as ``sample_progress(done, total)`` (samples) as each sample's run ends (the
+        samples of resumed chunks count at the start; on Dask, a chunk's samples count when the
+        chunk comes back). From the worker threads: it must be quick and thread-safe.
 
     Returns
     -------
@@ -86,6 +92,9 @@ def run_sweep(
     if progress is not None and records:
         progress(len(records), total)
     fingerprint = plan.fingerprint()
+    counter = _SampleCounter(sample_progress, plan.samples) if sample_progress else None
+    if counter is not None and records:
+        counter.add(sum(len(r["rows"]) for r in records.values()))
 
     def done(record: dict[str, Any]) -> None:
         if record["fingerprint"] != fingerprint:  # a worker running other code
@@ -98,7 +107,9 @@ def run_sweep(
 
     pending = [c for c in range(total) if c not in records]
     if pending:
-        _dispatch(plan.to_json(), pending, done, workers or os.cpu_count() or 1, scheduler)
+        _dispatch(
+            plan.to_json(), pending, done, workers or os.cpu_count() or 1, scheduler, counter
+        )
     return SweepResult(
         plan=plan,
         rows=[row for c in range(total) for row in records[c]["rows"]],
@@ -127,14 +138,34 @@ def _check_scheduler(scheduler: str | None) -> None:
             ) from None
 
 
-def _run_in_process(plan_json: str, pending: Sequence[int], done: ChunkCallback) -> None:
+class _SampleCounter:
+    """Samples done, counted from any thread, reported as ``callback(done, total)``."""
+
+    def __init__(self, callback: Callable[[int, int], None], total: int) -> None:
+        self.callback, self.total, self.done = callback, total, 0
+        self.lock = threading.Lock()
+
+    def add(self, count: int = 1) -> None:
+        with self.lock:
+            self.done += count
+            self.callback(self.done, self.total)
+
+    def one(self) -> None:
+        self.add(1)
+
+
+def _run_in_process(
+    plan_json: str, pending: Sequence[int], done: ChunkCallback,
+    on_sample: Callable[[], None] | None = None,
+) -> None:
     """Run the chunks ``pending`` one after the other in this process."""
     for chunk in pending:
-        done(run_chunk(plan_json, chunk))
+        done(run_chunk(plan_json, chunk, on_sample))
 
 
 def _run_in_pool(
-    plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int
+    plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int,
+    on_sample: Callable[[], None] | None = None,
 ) -> None:
     """Run the chunks ``pending`` on ``workers`` threads of this process, handing each to ``done``.
 
@@ -146,7 +177,7 @@ def _run_in_pool(
 
     pool = ThreadPoolExecutor(max_workers=min(workers, len(pending)))
     try:
-        futures = [pool.submit(run_chunk, plan_json, chunk) for chunk in pending]
+        futures = [pool.submit(run_chunk, plan_json, chunk, on_sample) for chunk in pending]
         for future in as_completed(futures):
             done(future.result())
     except BaseException:  # Ctrl-C or a failed chunk: do not wait for the queued ones
@@ -185,12 +216,21 @@ def _run_on_dask(
 
 def _dispatch(
     plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int,
-    scheduler: str | None,
+    scheduler: str | None, counter: _SampleCounter | None = None,
 ) -> None:
-    """Run the chunks ``pending`` where asked: on Dask, in this process or in a pool."""
+    """Run the chunks ``pending`` where asked: on Dask, in this process or in a pool.
+
+    Samples are counted as they end in this process's threads; a Dask chunk's when it is back.
+    """
+    on_sample = counter.one if counter is not None else None
     if scheduler is not None:
-        _run_on_dask(plan_json, pending, done, workers, scheduler)
+        def done_counted(record: dict[str, Any]) -> None:
+            done(record)
+            if counter is not None:
+                counter.add(len(record["rows"]))
+
+        _run_on_dask(plan_json, pending, done_counted, workers, scheduler)
     elif workers == 1 or len(pending) == 1:
-        _run_in_process(plan_json, pending, done)
+        _run_in_process(plan_json, pending, done, on_sample)
     else:
-        _run_in_pool(plan_json, pending, done, workers)
+        _run_in_pool(plan_json, pending, done, workers, on_sample)
