@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 
     from fuzzyrled.model import Ruleset
 
-__all__ = ["html_table", "png", "ruleset_html", "ruleset_summary"]
+__all__ = ["html_table", "inline_figures", "png", "ruleset_html", "ruleset_summary"]
 
 PNG_DPI = 80
 """Resolution of the figures shown in a notebook [dots per inch]."""
@@ -39,6 +39,28 @@ def png(fig: Figure, dpi: int = PNG_DPI) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
     return buffer.getvalue()
+
+
+def inline_figures() -> None:
+    """In a Jupyter kernel, show a matplotlib Figure left as a cell's value as its PNG.
+
+    Our figures are made without pyplot, so matplotlib's inline backend (which registers this
+    display when pyplot is imported) may not be active. Called by the ``plot``/``view`` helpers
+    and the rich displays; outside a kernel, and when a PNG display of Figures exists, it does
+    nothing.
+    """
+    from fuzzyrled.progress import in_notebook
+
+    if not in_notebook():
+        return
+    import IPython
+    from matplotlib.figure import Figure
+
+    formatter = IPython.get_ipython().display_formatter.formatters["image/png"]
+    try:
+        formatter.lookup_by_type(Figure)
+    except KeyError:
+        formatter.for_type(Figure, png)
 
 
 def html_table(
@@ -98,4 +120,5 @@ def variables_png(ruleset: Ruleset) -> bytes:
     """The membership functions of every variable, as PNG bytes."""
     from fuzzyrled.plots import plot_variables
 
+    inline_figures()
     return png(plot_variables(ruleset))

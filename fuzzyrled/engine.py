@@ -480,8 +480,10 @@ class Controller:
 
         ``ctl.view(service=3, food=8)`` or ``ctl.view({"service": 3, "food": 8})``.
         """
+        from fuzzyrled.display import inline_figures
         from fuzzyrled.plots import plot_rules
 
+        inline_figures()
         return plot_rules(self, values if inputs is None else {**inputs, **values})
 
     # ---------------------------------------------------------------- evaluation paths

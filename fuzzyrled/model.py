@@ -404,8 +404,10 @@ class Ruleset(BaseModel):
 
     def plot(self, names: Sequence[str] | None = None) -> "Figure":
         """The membership functions (:func:`fuzzyrled.plots.plot_variables`); a new Figure."""
+        from fuzzyrled.display import inline_figures
         from fuzzyrled.plots import plot_variables
 
+        inline_figures()
         return plot_variables(self, names)
 
 

@@ -70,9 +70,11 @@ def plot(result: SimResult, kind: str = "workspace") -> Figure:
         An unknown kind, or the workspace of a result that does not know its scenario (one read
         from a file).
     """
+    from fuzzyrled.display import inline_figures
     from fuzzyrled.errors import FuzzyError, expected_one_of
     from plant import figures
 
+    inline_figures()
     if kind not in KINDS:
         raise FuzzyError(expected_one_of("figure", kind, KINDS))
     if kind == "time_series":
