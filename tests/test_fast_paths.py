@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pytest
+
+pytestmark = pytest.mark.filterwarnings("ignore::fuzzyrled.errors.RangeWarning")  # clamping on purpose
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

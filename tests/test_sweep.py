@@ -357,6 +357,12 @@ def test_progress_is_reported_per_sample_not_per_chunk(smoke: Scenario, workers:
     assert chunks == [(k, plan.chunks) for k in range(1, plan.chunks + 1)]
 
 
+def test_sample_progress_true_draws_a_bar_and_gives_the_same_rows(smoke: Scenario) -> None:
+    plan = small_plan(smoke, duration=0.05)
+    with_bar = run_sweep(plan, workers=1, sample_progress=True)
+    assert comparable(with_bar.rows) == comparable(run_sweep(plan, workers=1).rows)
+
+
 def test_an_interrupted_sweep_resumes_from_the_chunks_written(
     smoke: Scenario, tmp_path: Path
 ) -> None:

@@ -38,7 +38,7 @@ def run_sweep(
     scheduler: str | None = None,
     resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
-    sample_progress: Callable[[int, int], None] | None = None,
+    sample_progress: Callable[[int, int], None] | bool | None = None,
 ) -> SweepResult:
     """Run every chunk of a plan (those not yet written, with ``resume``).
 
@@ -63,7 +63,9 @@ def run_sweep(
     sample_progress : callable, optional
         Called as ``sample_progress(done, total)`` (samples) as each sample's run ends (the
         samples of resumed chunks count at the start; on Dask, a chunk's samples count when the
-        chunk comes back). From the worker threads: it must be quick and thread-safe.
+        chunk comes back). From the worker threads: it must be quick and thread-safe. ``True``
+        shows a bar over the samples (a notebook's bar in Jupyter, see
+        :class:`fuzzyrled.progress.Progress`).
 
     Returns
     -------
@@ -84,6 +86,15 @@ def run_sweep(
     """
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise SweepError(f"--workers: expected a whole number >= 1, got {workers!r}")
+    if sample_progress is True:
+        from fuzzyrled.progress import Progress
+
+        label = f"sweep {plan.scenario.name} ({plan.scenario.controller.kind})"
+        with Progress(plan.samples, label, unit="samples") as bar:
+            return run_sweep(
+                plan, out, workers=workers, scheduler=scheduler, resume=resume,
+                progress=progress, sample_progress=lambda done, _total: bar.update_to(done),
+            )
     _check_scheduler(scheduler)
     folder = Path(out) if out is not None else None
     records = prepare_output(plan, folder, resume) if folder is not None else {}
@@ -92,7 +103,7 @@ def run_sweep(
     if progress is not None and records:
         progress(len(records), total)
     fingerprint = plan.fingerprint()
-    counter = _SampleCounter(sample_progress, plan.samples) if sample_progress else None
+    counter = _SampleCounter(sample_progress, plan.samples) if callable(sample_progress) else None
     if counter is not None and records:
         counter.add(sum(len(r["rows"]) for r in records.values()))
 
