@@ -3,7 +3,8 @@
 One :class:`~fuzzyrled.errors.RangeWarning` per call and per kind, with the counts: inputs
 clamped to their range (policy ``clamp``), outputs beyond their declared range (a first-order
 Sugeno output, a ``weighted_sum``). Each check is two reductions over the batch (its least and
-greatest value, NaN ignored); values are counted only when one of them is out of range.
+greatest value, NaN ignored; Python comparisons for a scalar call); values are counted only
+when one of them is out of range.
 
 Examples
 --------
@@ -30,13 +31,26 @@ from fuzzyrled.types import FloatArray
 __all__ = ["warn_beyond", "warn_clamped"]
 
 
-def _outside(values: FloatArray, lo: FloatArray | float, hi: FloatArray | float) -> bool:
-    """Whether any value (NaN aside) of each row of ``values`` is below ``lo`` or above ``hi``."""
-    axis = values.ndim - 1
-    return bool(
-        (np.fmin.reduce(values, axis=axis) < lo).any()
-        or (np.fmax.reduce(values, axis=axis) > hi).any()
-    )
+def _outside(values: FloatArray, lo: FloatArray, hi: FloatArray) -> bool:
+    """Whether any value (NaN aside) of row ``i`` of ``values`` is out of ``[lo[i], hi[i]]``.
+
+    ``values`` has shape (k, N), ``lo`` and ``hi`` shape (k,). One value per row (a scalar call)
+    is compared in Python (about 1.5 µs); otherwise each row's least and greatest value
+    (``min``/``max``; ``nanmin``/``nanmax`` only when a NaN came back).
+    """
+    lows, highs = lo.tolist(), hi.tolist()
+    if values.shape[1] == 1:
+        column = values[:, 0].tolist()
+        return not all(
+            v != v or low <= v <= high for v, low, high in zip(column, lows, highs, strict=True)
+        )
+    for row, low, high in zip(values, lows, highs, strict=True):
+        least, greatest = row.min(), row.max()
+        if least != least:  # NaN let through (allow_nan): compare the others
+            least, greatest = np.nanmin(row), np.nanmax(row)
+        if least < low or greatest > high:
+            return True
+    return False
 
 
 def warn_clamped(
@@ -88,7 +102,11 @@ def warn_beyond(ruleset: Ruleset, outputs: Mapping[str, FloatArray], *, stacklev
     for name, value in outputs.items():
         lo, hi = ruleset.outputs[name].range
         flat = value.reshape(-1)
-        if flat.size == 0 or not _outside(flat, lo, hi):
+        if flat.size == 1:  # a scalar call: one comparison in Python
+            v = float(flat[0])
+            if v != v or lo <= v <= hi:
+                continue
+        elif flat.size == 0 or not _outside(flat[None, :], np.array([lo]), np.array([hi])):
             continue
         count = int(np.count_nonzero((flat < lo) | (flat > hi)))
         total += count

@@ -18,8 +18,6 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pytest
-
-pytestmark = pytest.mark.filterwarnings("ignore::fuzzyrled.errors.RangeWarning")  # clamping on purpose
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -32,6 +30,8 @@ from plant.obstacles import Disc, Segment
 from plant.planner import FuzzyPlanner
 from plant.robust import NominalModel, RobustGains, control
 from plant.sensing import sense
+
+pytestmark = pytest.mark.filterwarnings("ignore::fuzzyrled.errors.RangeWarning")  # clamps
 
 PAPER = fuzzyrled.load_builtin("rled_avoidance")
 CTL = fuzzyrled.compile(PAPER)
