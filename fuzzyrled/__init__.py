@@ -26,6 +26,7 @@ _EXPORTS = {
     "InputError": "fuzzyrled.errors",
     "Issue": "fuzzyrled.errors",
     "NoRuleFiredError": "fuzzyrled.errors",
+    "RangeWarning": "fuzzyrled.errors",
     "RuleSyntaxError": "fuzzyrled.errors",
     "RulesetError": "fuzzyrled.errors",
     "builtin_names": "fuzzyrled.io.yaml",
@@ -50,6 +51,7 @@ __all__ = [
     "NoRuleFiredError",
     "Operators",
     "OutputVariable",
+    "RangeWarning",
     "RuleSyntaxError",
     "Ruleset",
     "RulesetError",
@@ -69,6 +71,7 @@ if TYPE_CHECKING:
         InputError,
         Issue,
         NoRuleFiredError,
+        RangeWarning,
         RulesetError,
         RuleSyntaxError,
     )

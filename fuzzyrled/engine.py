@@ -288,7 +288,9 @@ class Controller:
             Inputs clamped to their range, outputs beyond their declared range (one warning
             per call, with the counts).
         """
-        given: Mapping[str, ArrayLike] = values if inputs is None else {**inputs, **values}
+        given: Mapping[str, ArrayLike] = (
+            values if inputs is None else {**inputs, **values} if values else inputs
+        )
         if self._tables is None:
             x, shape = self._prepare(given, allow_nan)
             result = self._general(x, shape, previous, sequence)[0]
