@@ -11,22 +11,33 @@ import math
 import os
 import sys
 from collections.abc import Iterator
-from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, NoReturn
 
 import typer
 
 if TYPE_CHECKING:
     from fuzzyrled.model import Ruleset
+    from fuzzyrled.progress import Progress
     from plant.scenario import Scenario
 
 EXIT_OK = 0
 EXIT_INVALID = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_GOAL_NOT_REACHED = 3
+"""``simulate``: the run ended without reaching the goal (timeout, collision, divergence)."""
 
 DEFAULT_DPI = 110
 """Resolution of the PNG files the commands draw, unless ``--dpi`` says otherwise."""
+
+Quiet = Annotated[
+    bool,
+    typer.Option(
+        "--quiet", "-q",
+        help="No progress (by default a bar on a terminal, a line every few seconds when piped; "
+        "on stderr).",
+    ),
+]
 
 Dpi = Annotated[
     int, typer.Option("--dpi", min=20, max=600, help="Resolution of the PNG [dots per inch].")
@@ -86,17 +97,10 @@ def no_pydantic_plugins() -> Iterator[None]:
 
 def load_ruleset(source: str) -> Ruleset:
     """Load a ruleset from a path (any supported format, by extension) or a built-in name."""
-    from fuzzyrled.io.formats import load
-    from fuzzyrled.io.yaml import builtin_names, load_builtin
-    from fuzzyrled.io.yaml import load as load_yaml
+    from fuzzyrled.files import load
 
-    path = Path(source)
     with no_pydantic_plugins():
-        if path.exists() or os.sep in source or path.suffix:
-            return load(path)
-        if source in builtin_names():
-            return load_builtin(source)
-        return load_yaml(path)  # raises the file-not-found error with the name the user gave
+        return load(source)
 
 
 def summary(rs: Ruleset) -> str:
@@ -141,6 +145,13 @@ def tell_compiling(scenario: Scenario) -> None:
     note = compile_note()
     if note is not None:
         typer.echo(note, err=True)
+
+
+def progress(total: float, label: str, *, unit: str, quiet: bool) -> Progress:
+    """The progress of a long command on stderr (see :class:`fuzzyrled.progress.Progress`)."""
+    from fuzzyrled.progress import Progress
+
+    return Progress(total, label, unit=unit, mode="none" if quiet else "auto")
 
 
 def stdout_is_terminal() -> bool:

@@ -7,10 +7,12 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from cli._common import (
+    EXIT_GOAL_NOT_REACHED,
     EXIT_INTERRUPTED,
     EXIT_USAGE,
+    Quiet,
     fail,
-    stdout_is_terminal,
+    progress,
     tell_compiling,
     user_errors,
 )
@@ -54,22 +56,13 @@ def _format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(f"  {k:<{width}}  {fmt(v)}" for k, v in metrics.items())
 
 
-def _run(spec: "Scenario", duration: float | None, *, bar: bool) -> "SimResult":
-    """Simulate ``spec``, with a progress bar over the simulated time (``bar``)."""
+def _run(spec: "Scenario", duration: float | None, *, quiet: bool) -> "SimResult":
+    """Simulate ``spec``, reporting the simulated time on stderr unless ``quiet``."""
     from plant.simulate import simulate as run
 
-    if not bar:
-        return run(spec, duration=duration)
     total = float(duration if duration is not None else spec.simulation.duration)
-    with typer.progressbar(length=1000, label=f"simulating {spec.name}") as progress_bar:
-        done = [0]
-
-        def progress(t: float) -> None:
-            step = min(1000, int(1000 * t / total))
-            progress_bar.update(step - done[0])
-            done[0] = step
-
-        return run(spec, duration=duration, progress=progress)
+    with progress(total, f"simulating {spec.name}", unit="s", quiet=quiet) as bar:
+        return run(spec, duration=duration, progress=bar.update_to)
 
 
 def _write_data(result: "SimResult", folder: Path) -> dict[str, Any]:
@@ -120,8 +113,14 @@ def simulate(
         bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")
     ] = True,
     force: Force = False,
+    quiet: Quiet = False,
 ) -> None:
-    """Simulate the RLED arm among obstacles; write data (.npz, .csv), figures and metrics.json."""
+    """Simulate the RLED arm among obstacles; write data (.npz, .csv), figures and metrics.json.
+
+    Exit status: 0 the arm reached the goal; 3 it did not (timeout, collision or divergence:
+    the status is printed); 1 an error in the input (the message names file, line and field);
+    2 a usage error.
+    """
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         fail(f"--duration: expected a positive number of seconds, got {duration}", EXIT_USAGE)
     import json
@@ -141,7 +140,7 @@ def simulate(
             typer.echo(f"warning: {message}", err=True)
         tell_compiling(spec)
         try:
-            result = _run(spec, duration, bar=stdout_is_terminal() and not as_json)
+            result = _run(spec, duration, quiet=quiet)
         except KeyboardInterrupt:
             fail("\ninterrupted: the run stopped, nothing was written", EXIT_INTERRUPTED)
         folder = out if out is not None else run_folder(spec.name)
@@ -149,16 +148,18 @@ def simulate(
         written = _write_figures(result, spec, folder, animation) if figures else []
     if as_json:
         typer.echo(json.dumps(metrics, indent=2))
-        return
-    typer.echo(f"scenario {spec.name}: {result.status}")
-    if result.status == "diverged" and result.message:
-        typer.echo(f"  {result.message}")
-    typer.echo(_format_metrics(metrics))
-    typer.echo(
-        f"results in {folder}/ (result.npz, result.csv, metrics.json"
-        + "".join(f", {p.name}" for p in written)
-        + ")"
-    )
+    else:
+        typer.echo(f"scenario {spec.name}: {result.status}")
+        if result.status in ("diverged", "stalled") and result.message:
+            typer.echo(f"  {result.message}")
+        typer.echo(_format_metrics(metrics))
+        typer.echo(
+            f"results in {folder}/ (result.npz, result.csv, metrics.json"
+            + "".join(f", {p.name}" for p in written)
+            + ")"
+        )
+    if result.status != "goal":
+        raise typer.Exit(EXIT_GOAL_NOT_REACHED)
 
 
 def _ruleset_source(ruleset: str) -> str:

@@ -9,8 +9,9 @@ import typer
 from cli._common import (
     EXIT_INTERRUPTED,
     EXIT_USAGE,
+    Quiet,
     fail,
-    stdout_is_terminal,
+    progress,
     tell_compiling,
     user_errors,
 )
@@ -183,6 +184,7 @@ def sweep(
         bool, typer.Option("--plots/--no-plots", help="Write the PNG figures.")
     ] = True,
     force: Force = False,
+    quiet: Quiet = False,
 ) -> None:
     """Monte Carlo sweep: simulate N perturbed copies of a scenario, report rates and spreads."""
     if resume and out is None:
@@ -198,8 +200,7 @@ def sweep(
         kind = plan.scenario.controller.kind
         folder = out if out is not None else run_folder("sweep", plan.scenario.name, kind)
         tell_compiling(plan.scenario)
-        bar = stdout_is_terminal() and not as_json
-        result = _run(plan, folder, workers, scheduler, resume, bar=bar)
+        result = _run(plan, folder, workers, scheduler, resume, quiet=quiet)
         for note in result.notes:
             typer.echo(note, err=True)
         written_files = write_report(result, folder, plots=plots)
@@ -224,25 +225,17 @@ def _run(
     scheduler: str | None,
     resume: bool,
     *,
-    bar: bool,
+    quiet: bool,
 ) -> "SweepResult":
-    """Run the sweep, with a progress bar (``bar``); Ctrl-C says how to resume, exit code 130."""
+    """Run the sweep, its progress per sample on stderr; Ctrl-C says how to resume, code 130."""
     from plant.sweep import run_sweep
 
     try:
-        if not bar:
-            return run_sweep(plan, folder, workers=workers, scheduler=scheduler, resume=resume)
-        label = f"sweep {plan.scenario.name} ({plan.chunks} chunks)"
-        with typer.progressbar(length=plan.chunks, label=label) as progress_bar:
-            seen = [0]
-
-            def progress(done: int, total: int) -> None:
-                progress_bar.update(done - seen[0])
-                seen[0] = done
-
+        label = f"sweep {plan.scenario.name} ({plan.scenario.controller.kind})"
+        with progress(plan.samples, label, unit="samples", quiet=quiet) as bar:
             return run_sweep(
                 plan, folder, workers=workers, scheduler=scheduler, resume=resume,
-                progress=progress,
+                sample_progress=lambda done, _total: bar.update_to(done),
             )
     except KeyboardInterrupt:
         written = len(list((folder / "chunks").glob("chunk_*.json")))

@@ -17,6 +17,7 @@ import math
 import os
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -81,7 +82,10 @@ class _Outcome(NamedTuple):
 
 
 def run_chunk(
-    plan_json: str, chunk: int, stop: threading.Event | None = None
+    plan_json: str,
+    chunk: int,
+    stop: threading.Event | None = None,
+    on_sample: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """Run chunk ``chunk`` of a plan; the unit of work for processes and Dask workers.
 
@@ -94,6 +98,8 @@ def run_chunk(
     stop : threading.Event, optional
         Set from another thread to end the chunk's runs between two kernel calls (they raise
         :class:`plant.runner.Cancelled`; the chunk is not finished).
+    on_sample : callable, optional
+        Called (no arguments) as each sample's run ends, in this process (progress per sample).
 
     Returns
     -------
@@ -106,7 +112,11 @@ def run_chunk(
     columns = plan.columns()
     indices = list(plan.chunk_range(chunk))
     scenarios = [plan.sample_scenario(i, values[i]) for i in indices]
-    outcome = [_simulate_alone(s, plan, planner, stop) for s in scenarios]
+    outcome = []
+    for scenario in scenarios:
+        outcome.append(_simulate_alone(scenario, plan, planner, stop))
+        if on_sample is not None:
+            on_sample()
     rows = []
     for j, i in enumerate(indices):
         drawn = {c: float(v) for c, v in zip(columns, values[i], strict=True)}
