@@ -134,8 +134,8 @@ class Monitor:
         return (
             f"stalled at rest from t = {since:.2f} s, short of the goal: e = ({e[0]:.2f}, "
             f"{e[1]:.2f}) deg, d = ({dist[0]:.3g}, {dist[1]:.3g}) m, {near}, F_art = "
-            f"({f[0]:.3g}, {f[1]:.3g}) N m (the planner's force balances the rest: a local "
-            "minimum)"
+            f"({f[0]:.3g}, {f[1]:.3g}) N m (at rest where the planner's force balances the model "
+            "error or an obstacle's push: a local minimum)"
         )
 
     def recorded(self) -> tuple[FloatArray, ...]:
