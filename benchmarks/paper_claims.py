@@ -139,7 +139,14 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=256)
     parser.add_argument("--figures", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/claims.json"))
+    parser.add_argument(
+        "--figures-only", action="store_true", help="only redraw the figures into docs/"
+    )
     args = parser.parse_args()
+    if args.figures_only:
+        for path in figures(Path(__file__).resolve().parents[1] / "docs"):
+            print("wrote", path)
+        return
     report: dict[str, Any] = {"vary": VARY, "sweeps": [], "scenarios": []}
     for controller in CONTROLLERS:
         row = robustness(args.samples, controller)

@@ -55,6 +55,8 @@ SIMULATION = {
     "time_series.png": "paper_case1_time_series.png",
     "energy.png": "paper_case1_energy.png",
 }
+#: The paper's claims' figures (``benchmarks/paper_claims.py --figures docs``).
+CLAIMS = ("paper_case1_d_force.png", "paper_case1_coupling.png")
 
 
 def fuzzyrled(args: list[str]) -> None:
@@ -80,7 +82,10 @@ def main() -> None:
         fuzzyrled(["simulate", "paper_case1", "--out", folder, "--no-animation"])
         for made, name in SIMULATION.items():
             shutil.copyfile(Path(folder) / made, DOCS / name)
-    written = [name for _, name in COMMANDS] + list(SIMULATION.values())
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)}
+    claims = [sys.executable, str(ROOT / "benchmarks" / "paper_claims.py"), "--figures-only"]
+    subprocess.run(claims, cwd=ROOT, env=env, check=True)
+    written = [name for _, name in COMMANDS] + list(SIMULATION.values()) + list(CLAIMS)
     missing = [name for name in written if not (DOCS / name).is_file()]
     if missing:
         sys.exit(f"not written: {', '.join(missing)}")
