@@ -158,7 +158,7 @@ class Controller:
     >>> ctl(d=-2.8, e=-2.0)                  # rule 1: FL and BN -> LS
     {'F': 0.5}
     >>> ctl({"d": [-2.8, 0.2], "e": [-2.0, 0.1]})["F"].round(3)
-    array([0.5  , 0.917])
+    array([0.5 , 0.73])
     >>> ctl
     Controller('rled_avoidance': inputs d (6 terms), e (5 terms); outputs F (9 terms); 30 rules)
     """

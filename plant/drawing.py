@@ -116,7 +116,7 @@ def run_outcome(result: SimResult) -> str:
     """How a run ended, for its figures' titles, with ``time_to_goal_s`` when it got there.
 
     E.g. ``"goal reached at 16.28 s"``, ``"goal not reached (collision at 3.41 s)"``, ``"goal not
-    reached (run ended at 3.0 s)"`` (a run stopped short of the goal: status ``"timeout"``).
+    reached (run ended at 3.0 s)"`` (a run still moving at its end: status ``"timeout"``).
     """
     from plant.results import status_words
 

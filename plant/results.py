@@ -46,7 +46,8 @@ STATUS_WORDS = {
     "goal": "goal reached",
     "collision": "collision",
     "diverged": "diverged",
-    "timeout": "stopped short of the goal",
+    "stalled": "stalled",
+    "timeout": "still moving at the end",
 }
 
 
@@ -56,7 +57,7 @@ def status_words(status: str) -> str:
     Examples
     --------
     >>> status_words("timeout"), status_words("stalled"), status_words("input_limit")
-    ('stopped short of the goal', 'stalled', 'input limit')
+    ('still moving at the end', 'stalled', 'input limit')
     """
     return STATUS_WORDS.get(status, status.replace("_", " "))
 

@@ -299,7 +299,7 @@ def test_titles_say_how_a_run_that_missed_the_goal_ended(
 
 
 def test_status_words_read_timeout_as_stopped_short_of_the_goal() -> None:
-    assert status_words("timeout") == "stopped short of the goal"
+    assert status_words("timeout") == "still moving at the end"
     assert status_words("goal") == "goal reached"
     assert status_words("actuator_saturated") == "actuator saturated"
 

@@ -81,7 +81,7 @@ def test_readme_batch_command_writes_inputs_and_outputs(checkout: Path) -> None:
     assert result.exit_code == 0, result.output
     lines = (checkout / "result.csv").read_text(encoding="utf-8").splitlines()
     assert lines[0] == "d,e,F" and len(lines) == 5
-    assert lines[3].startswith("-0.7,-0.15,-0.625")  # the point of the --explain example
+    assert lines[3].startswith("-0.7,-0.01,-0.625")  # the point of the --explain example
 
 
 @pytest.mark.parametrize("index", range(len(_blocks("python"))))

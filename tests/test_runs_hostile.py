@@ -196,7 +196,7 @@ def test_a_scenario_name_cannot_lead_the_run_folder_out_of_runs(
         result = RUNNER.invoke(
             app, ["simulate", str(spec), "--duration", "0.02", "--no-figures", "--json"]
         )
-        assert result.exit_code == 0, result.output
+        assert result.exit_code == 3, result.output  # 3: ran and wrote, the goal not reached
     runs = tmp_path / "work" / "runs"
     made = sorted(p.name for p in runs.iterdir())
     assert len(made) == 5 and all(not n.startswith(".") and "/" not in n for n in made)
@@ -224,7 +224,7 @@ def test_simulate_does_not_replace_files_in_an_existing_folder_without_force(
     assert (tmp_path / "result.csv").read_text(encoding="utf-8") == "mine\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result.csv"]
     forced = RUNNER.invoke(app, [*args, "--force"])
-    assert forced.exit_code == 0, forced.output
+    assert forced.exit_code == 3, forced.output  # 3: written, the goal not reached in 0.02 s
     assert (tmp_path / "result.csv").read_text(encoding="utf-8").startswith("t,q1,q2")
 
 

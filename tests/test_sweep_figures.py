@@ -66,7 +66,9 @@ def test_clearance_figure_goes_against_the_drawn_value_that_matters_when_speed_i
     ax = plot_clearance_vs_speed(result)
     assert ax.get_xlabel() == "R[1] [ohm] (drawn)"
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert labels == ["goal reached (6)", "stopped short of the goal (1)", "stalled (1)", "contact"]
+    assert labels == [
+        "goal reached (6)", "still moving at the end (1)", "stalled (1)", "contact"
+    ]  # fmt: skip
     x, y = ax.collections[0].get_offsets().T
     np.testing.assert_allclose(x, r2[:6])
     np.testing.assert_allclose(y, clearance[:6])
@@ -107,7 +109,9 @@ def test_histograms_name_statuses_in_words(smoke: Scenario) -> None:
     result = SweepResult(plan, rows_of(plan, np.linspace(0.1, 0.6, 6), statuses))
     clearance_panel = plot_distributions(result)[0]
     labels = [t.get_text() for t in clearance_panel.get_legend().get_texts()]
-    assert labels[:4] == ["goal reached", "collision", "stopped short of the goal", "stalled"]
+    assert labels[:4] == [
+        "goal reached", "collision", "still moving at the end", "stalled"
+    ]  # fmt: skip
     assert "timeout" not in labels
 
 
@@ -118,6 +122,6 @@ def test_cli_summary_says_statuses_in_words_and_what_the_clearance_figure_shows(
             "--workers", "1", "--out", str(tmp_path / "s")]  # fmt: skip
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
-    assert "stopped short of the goal 3" in result.stdout and "timeout" not in result.stdout
+    assert "still moving at the end 3" in result.stdout and "timeout" not in result.stdout
     assert "clearance figure     against payload" in result.stdout
     assert (tmp_path / "s" / "clearance_vs_payload.png").exists()

@@ -16,7 +16,7 @@ drawn values, obstacle speed, status, metrics), ``samples.json`` (the same rows)
 :func:`plot_clearance_vs_speed` (``clearance_vs_speed.png`` when the obstacles' speed varies,
 else ``clearance_vs_<drawn value>.png`` against the drawn value that goes most with the clearance,
 or none: :func:`clearance_axis`; its reason is in ``summary.json``). Statuses keep their values
-in the files; the figures say them in words ("timeout": stopped short of the goal).
+in the files; the figures say them in words ("timeout": still moving at the end).
 """
 
 from __future__ import annotations
@@ -225,8 +225,8 @@ def statuses_of(rows: Sequence[dict[str, Any]]) -> list[str]:
 
     Examples
     --------
-    >>> statuses_of([{"status": "stalled"}, {"status": "goal"}])[-1]
-    'stalled'
+    >>> statuses_of([{"status": "input_limit"}, {"status": "goal"}])[-1]
+    'input_limit'
     """
     extra = sorted({str(r["status"]) for r in rows} - set(STATUSES))
     return [*STATUSES, *extra]

@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 __all__ = ["STATUSES", "SweepResult", "rows_digest", "run_chunk"]
 
 
-STATUSES = ("goal", "collision", "stalled", "timeout", "diverged", "error")
+STATUSES = ("goal", "collision", "timeout", "stalled", "diverged", "error")
 """Statuses a sample can end with (``"error"``: its run raised)."""
 
 
