@@ -47,6 +47,7 @@ COMMANDS: Final[dict[str, str]] = {
     "schema": "cli.schema_cmds",
     "new": "cli.new_cmds",
     "edit": "cli.edit_cmds",
+    "studio": "cli.studio_cmds",
     "bench": "cli.bench_cmds",
 }
 """Command name -> the module whose ``register(app)`` adds it; in the order of ``--help``."""
