@@ -88,5 +88,10 @@ def studio(
     server = uvicorn.Server(config)
     if not no_browser:
         threading.Timer(0.5, webbrowser.open, args=(url,)).start()
-    server.run(sockets=[sock])
+    try:
+        server.run(sockets=[sock])
+    except KeyboardInterrupt:  # uvicorn re-raises the Ctrl-C it handled, once it has shut down
+        pass
+    finally:
+        sock.close()
     typer.echo("fuzzyrled studio: stopped")

@@ -250,8 +250,6 @@ def scalar_text(value: Any, *, flow: bool) -> str:
     """
     if value is None:
         return "~"
-    if isinstance(value, float) and math.isfinite(value) and value.is_integer():
-        return f"{value:.1f}" if abs(value) < 1e15 else repr(value)
     if isinstance(value, str) and ("\n" in value or (flow and set(value) & _FLOW_INDICATORS)):
         return json.dumps(value, ensure_ascii=False)  # a JSON string is a double-quoted scalar
     text = yaml.dump(value, Dumper=_Dumper, width=10**9, allow_unicode=True)
