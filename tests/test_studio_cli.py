@@ -44,7 +44,13 @@ def test_a_builtin_whose_copy_exists_is_not_overwritten(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize(
     ("host", "loopback"),
-    [("127.0.0.1", True), ("localhost", True), ("::1", True), ("0.0.0.0", False), ("10.1.2.3", False)],
+    [
+        ("127.0.0.1", True),
+        ("localhost", True),
+        ("::1", True),
+        ("0.0.0.0", False),
+        ("10.1.2.3", False),
+    ],
 )
 def test_only_loopback_addresses_count_as_this_machine(host, loopback):
     assert _is_loopback(host) is loopback
