@@ -128,7 +128,11 @@ def test_the_session_holds_the_files_data_with_infinities_as_yaml_spells_them(cl
     assert body["format"] == "yaml"
     assert body["target"] == str((folder / "rled_avoidance.yaml").resolve())
     assert body["data"]["inputs"]["d"]["terms"]["FL"] == {
-        "type": "trapezoid", "a": "-.inf", "b": "-.inf", "c": -1.8, "d": -1.0
+        "type": "trapezoid",
+        "a": "-.inf",
+        "b": "-.inf",
+        "c": -1.8,
+        "d": -1.0,
     }
     assert body["scenarios"][0] == "paper_case1"
 
@@ -263,7 +267,7 @@ def test_saving_a_dragged_breakpoint_changes_that_number_only(client, folder):
     original = PAPER.read_text(encoding="utf-8")
     opcodes = difflib.SequenceMatcher(None, original, saved).get_opcodes()
     ops = [op for op in opcodes if op[0] != "equal"]
-    assert [(op[0], original[op[1]:op[2]], saved[op[3]:op[4]]) for op in ops] == [
+    assert [(op[0], original[op[1] : op[2]], saved[op[3] : op[4]]) for op in ops] == [
         ("insert", "", "5")
     ]
     result = CliRunner().invoke(cli, ["validate", str(folder / "rled_avoidance.yaml")])

@@ -95,8 +95,11 @@ def test_structural_edits_keep_every_other_entry_and_its_comment(order, drop, ad
     for name in terms:
         if name in old_terms:  # the entry's own line, comment included, is still there
             original = next(
-                line for line in PAPER.splitlines() if line.strip().startswith(f"{name}:")
-                and "type: t" in line and line.startswith("      ")
+                line
+                for line in PAPER.splitlines()
+                if line.strip().startswith(f"{name}:")
+                and "type: t" in line
+                and line.startswith("      ")
                 and line in PAPER.split("  e:")[0]
             )
             assert original in edit.text.splitlines()

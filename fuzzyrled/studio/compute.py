@@ -224,9 +224,7 @@ def rule_viewer(ctl: Controller, point: Mapping[str, float]) -> dict[str, Any]:
         ``n_rules``; ``aggregate``: per Mamdani output ``x`` and ``mu`` (lists).
     """
     rs = ctl.ruleset
-    values = {
-        name: float(point.get(name, 0.5 * sum(var.range))) for name, var in rs.inputs.items()
-    }
+    values = {name: float(point.get(name, 0.5 * sum(var.range))) for name, var in rs.inputs.items()}
     inputs = {name: np.array([v]) for name, v in values.items()}
     strengths = ctl.firing_strengths(inputs)[0]
     aggregates = ctl.aggregate(inputs)

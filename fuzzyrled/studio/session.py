@@ -298,9 +298,7 @@ def open_session(source: str, cwd: Path) -> Session:
         stem = "untitled" if source == "new" else source
         target = cwd / f"{stem}.yaml"
         if target.exists():
-            raise FuzzyError(
-                f"{target} exists already: open it with `fuzzyrled studio {target}`"
-            )
+            raise FuzzyError(f"{target} exists already: open it with `fuzzyrled studio {target}`")
         return Session(text, "yaml", target, str(target))
     names = ", ".join(["new", *builtin_names()])
     raise FuzzyError(f"{source}: no such file, and no built-in ruleset of that name ({names})")

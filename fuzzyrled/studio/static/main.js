@@ -5,7 +5,7 @@ import { installReplay } from './replay.js';
 import { addRule, renderRules } from './rules.js';
 import { commit, evaluate, idle, on, redo, state, undo } from './store.js';
 import { drawSurface, drawViewer, installPick } from './surface.js';
-import { addTerm, drawTerms, installDrag, renderVariables } from './terms.js';
+import { addTerm, drawTerms, handles, installDrag, renderVariables } from './terms.js';
 
 function fillSelect(id, names, value, onchange) {
   const select = document.getElementById(id);
@@ -110,5 +110,5 @@ async function start() {
 }
 
 // For tests and the benchmark (tests/test_studio_browser.py, benchmarks/bench_studio.py).
-window.studio = { state, commit, idle, undo, redo };
+window.studio = { state, commit, idle, undo, redo, handles };
 start();

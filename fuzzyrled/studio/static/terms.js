@@ -266,6 +266,9 @@ export function drawTerms() {
   });
 }
 
+// The handles drawn last, in CSS pixels of the canvas (for tests and the benchmark).
+export function handles() { return layout ? layout.handles.map((h) => ({ ...h })) : []; }
+
 // Drag a handle: the parameter follows the pointer, snapped, kept inside its neighbours.
 let drag = null;
 export function installDrag() {
