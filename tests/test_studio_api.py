@@ -183,7 +183,7 @@ def test_the_surface_is_the_controller_on_the_grid_and_rule_one_gives_its_corner
     assert z[0, 0] == 0.5  # d far left and e big negative: rule 1 alone, LS = 0.5
     assert z[-1, -1] == -0.5  # the mirror image (antisymmetric table): FR and BP -> RS
     np.testing.assert_allclose(z, -z[::-1, ::-1], atol=1e-6)  # antisymmetry everywhere
-    assert s["nofire_count"] == 0
+    assert s["nofire_count"] == 0 and s["nofire"] == ""
     assert s["policy"] == {"no_fire": "default", "default": 0.0}
 
 

@@ -117,8 +117,8 @@ def surface(
     dict
         ``n`` (the grid side used), ``x``, ``y`` (lists of the grid lines), ``z`` (base64
         float32, shape (ny, n), row-major, row ``i`` at ``y[i]``), ``zmin``, ``zmax``, ``nofire``
-        (base64 uint8, 1 where no rule assigning the output fired), ``nofire_count``, ``policy``
-        (the output's no-fire policy and its value).
+        (base64 uint8, 1 where no rule assigning the output fired; empty when some rule fires
+        everywhere), ``nofire_count``, ``policy`` (the output's no-fire policy and its value).
     """
     rs = ctl.ruleset
     for name in (x_name, y_name):
@@ -157,7 +157,7 @@ def surface(
         "z": b64(np.nan_to_num(z, nan=0.0)),
         "zmin": float(finite.min()) if finite.size else 0.0,
         "zmax": float(finite.max()) if finite.size else 0.0,
-        "nofire": b64(nofire, "u1"),
+        "nofire": b64(nofire, "u1") if nofire.any() else "",
         "nofire_count": int(nofire.sum()),
         "policy": {"no_fire": out_var.no_fire, "default": _finite(out_var.default)},
     }

@@ -210,11 +210,10 @@ class Api:
         from fuzzyrled.studio.compute import rule_viewer, surface, term_curves
 
         start = time.perf_counter()
-        candidate = self.session.candidate(data)
+        candidate = self.session.check(data)
         result: dict[str, Any] = {
             "valid": candidate.ruleset is not None,
             "issues": _issues(candidate),
-            "preserved": candidate.preserved,
         }
         rs = candidate.ruleset
         if rs is None:

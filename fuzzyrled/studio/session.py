@@ -169,8 +169,10 @@ class Session:
         self.text = text
         if self.fmt == "yaml":
             from fuzzyrled.io.yamlreader import read_yaml
+            from fuzzyrled.studio.yamledit import spans
 
             self.data: Any = read_yaml(text, self.display).data
+            self.spans = spans(text)
         else:
             self.data = loads(text, self.fmt, self.display).to_data()
 
@@ -205,7 +207,7 @@ class Session:
         if self.fmt == "yaml":
             from fuzzyrled.studio.yamledit import apply_edits
 
-            edit = apply_edits(self.text, self.data, data)
+            edit = apply_edits(self.text, self.data, data, self.spans)
             return self._read_back(edit.text, "yaml", edit.preserved)
         from fuzzyrled.io.formats import dumps
         from fuzzyrled.studio.yamledit import dump_block
@@ -217,6 +219,22 @@ class Session:
             )
             return Candidate(self.text, None, unplaced, False)
         return self._read_back(dumps(as_yaml.ruleset, self.fmt), self.fmt, False)
+
+    def check(self, data: Any) -> Candidate:
+        """The ruleset ``data`` describes, validated; the same verdict as :meth:`candidate`.
+
+        Quicker when ``data`` is valid (no text is written or read back: the text
+        :meth:`candidate` writes reads back as ``data``); an invalid ``data`` takes
+        :meth:`candidate`, for its located messages. :attr:`Candidate.text` is then empty.
+        """
+        import pydantic
+
+        if isinstance(data, dict):
+            try:
+                return Candidate("", Ruleset.model_validate(data), (), True)
+            except (pydantic.ValidationError, RulesetError):
+                pass
+        return self.candidate(data)
 
     def _read_back(self, text: str, fmt: str, preserved: bool) -> Candidate:
         from fuzzyrled.io.formats import loads

@@ -310,9 +310,9 @@ class _Opaque(Exception):
 class _Writer:
     """Rewrites the nodes of one text recursively; :meth:`node` returns a node's new text."""
 
-    def __init__(self, text: str) -> None:
+    def __init__(self, text: str, located: Spans | None) -> None:
         self.text = text
-        self.found, self.keys, self.opaque = spans(text)
+        self.found, self.keys, self.opaque = located if located is not None else spans(text)
         self.changed: list[Path] = []
 
     def span(self, path: Path) -> Span:
@@ -328,8 +328,6 @@ class _Writer:
         """
         span = self.span(path)
         end = self.end(span)
-        if _same(old, new):
-            return self.text[span.start : end], end
         same_keys = (
             isinstance(old, dict)
             and isinstance(new, dict)
@@ -448,7 +446,7 @@ def _unindent(piece: str, column: int) -> str:
     return "\n".join([first, *lines[1:]])
 
 
-def apply_edits(text: str, old: Any, new: Any) -> Edit:
+def apply_edits(text: str, old: Any, new: Any, located: Spans | None = None) -> Edit:
     """Write ``new`` into ``text`` (which holds ``old``), changing only what differs.
 
     Parameters
@@ -459,6 +457,8 @@ def apply_edits(text: str, old: Any, new: Any) -> Edit:
         Its data, as :func:`fuzzyrled.io.yamlreader.read_yaml` read it.
     new : Any
         The edited data (plain dicts, lists and scalars).
+    located : Spans, optional
+        ``spans(text)``, when the caller keeps it for many edits of one text.
 
     Returns
     -------
@@ -466,7 +466,7 @@ def apply_edits(text: str, old: Any, new: Any) -> Edit:
     """
     if _same(old, new):
         return Edit(text, True, ())
-    writer = _Writer(text)
+    writer = _Writer(text, located)
     try:
         root = writer.span(())
         body, end = writer.node((), old, new)

@@ -44,10 +44,9 @@ on('data', ({ rebuild }) => {
   document.getElementById('redo').disabled = !state.redo.length;
 });
 on('result', () => {
-  drawSurface();
-  drawViewer();
-  drawTerms();
-  showIssues();
+  const t = [performance.now()];
+  for (const draw of [drawSurface, drawViewer, drawTerms, showIssues]) { draw(); t.push(performance.now()); }
+  state.phases.push(t.slice(1).map((v, k) => v - t[k]));  // ms: surface, viewer, terms, issues
 });
 
 async function openDiff() {

@@ -8,7 +8,8 @@ export const state = {
   view: { x: null, y: null, output: null, n: 201, point: {} },
   selected: null,      // the variable shown in the variables pane
   undo: [], redo: [],
-  latencies: [],       // ms from an edit to the redraw of the surface and the rule viewer
+  phases: [],         // per answer: ms drawing the surface, the viewer, the terms, the issues
+  latencies: [],       // per answer: ms from the edit to the frame after the redraw; server ms
 };
 
 const listeners = { result: [], data: [] };
@@ -63,7 +64,8 @@ async function send(started) {
   if (answer.ok) {
     state.result = answer.body;
     emit('result', answer.body);
-    state.latencies.push(performance.now() - started);
+    const server = answer.body.server_ms;
+    requestAnimationFrame(() => state.latencies.push({ ms: performance.now() - started, server }));
   }
   if (pending !== null) { const next = pending; pending = null; send(next); }
 }

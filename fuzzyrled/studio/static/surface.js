@@ -10,7 +10,7 @@ export function drawSurface() {
   const canvas = document.getElementById('surface-canvas');
   const { ctx, width, height } = context(canvas);
   if (!s) { layout = null; return; }
-  const nx = s.x.length, ny = s.y.length, z = floats(s.z), nofire = bytesOf(s.nofire);
+  const nx = s.x.length, ny = s.y.length, z = floats(s.z), nofire = s.nofire ? bytesOf(s.nofire) : null;
   const out = state.data.outputs[s.output];
   const label = `${s.output}${out && out.units ? ` [${out.units}]` : ''}`;
   if (document.getElementById('surf-3d').checked) {
@@ -22,7 +22,7 @@ export function drawSurface() {
   } else {
     const sx = scale(s.x[0], s.x[nx - 1], 52, width - 78), sy = scale(s.y[0], s.y[ny - 1], height - 40, 12);
     const rect = [sx(s.x[0]), sy(s.y[ny - 1]), sx(s.x[nx - 1]) - sx(s.x[0]), sy(s.y[0]) - sy(s.y[ny - 1])];
-    heatmap(ctx, z, nx, ny, s.zmin, s.zmax, rect, s.nofire_count ? nofire : null);
+    heatmap(ctx, z, nx, ny, s.zmin, s.zmax, rect, nofire);
     const stride = nx > 101 ? 2 : 1, [cz, cnx, cny] = subsample(z, nx, ny, stride);
     const gx = scale(0, cnx - 1, rect[0], rect[0] + rect[2]), gy = scale(0, Math.max(1, cny - 1), rect[1] + rect[3], rect[1]);
     if (ny > 1) contours(ctx, cz, cnx, cny, ticks(s.zmin, s.zmax, 8), gx, gy);
