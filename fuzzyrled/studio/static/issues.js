@@ -16,7 +16,7 @@ export function showIssues() {
   for (const el of document.querySelectorAll('.msgs')) el.replaceChildren();
   const result = state.result, issues = (result && result.issues) || [];
   const status = document.getElementById('status');
-  status.className = `status ${issues.length ? 'bad' : 'ok'}`;
+  status.className = `status ${issues.length ? 'invalid' : 'valid'}`;
   status.textContent = issues.length ? `${issues.length} problem${issues.length > 1 ? 's' : ''}: not saveable` : 'valid';
   document.getElementById('save').disabled = issues.length > 0;
   const unplaced = [];

@@ -109,5 +109,5 @@ async function start() {
 }
 
 // For tests and the benchmark (tests/test_studio_browser.py, benchmarks/bench_studio.py).
-window.studio = { state, commit, idle, undo, redo, handles };
+window.studio = { state, commit, evaluate, idle, undo, redo, handles };
 start();

@@ -5,6 +5,7 @@ export const state = {
   data: null,          // the ruleset being edited (JSON; infinities as ".inf" strings)
   session: null,       // what GET /api/session said
   result: null,        // the last answer of /api/evaluate
+  good: null,          // the last answer for a valid ruleset (what the plots show)
   view: { x: null, y: null, output: null, n: 201, point: {} },
   selected: null,      // the variable shown in the variables pane
   undo: [], redo: [],
@@ -63,6 +64,7 @@ async function send(started) {
   inflight = false;
   if (answer.ok) {
     state.result = answer.body;
+    if (answer.body.valid) state.good = answer.body;
     emit('result', answer.body);
     const server = answer.body.server_ms;
     requestAnimationFrame(() => state.latencies.push({ ms: performance.now() - started, server }));

@@ -6,7 +6,7 @@ import { evaluate, state } from './store.js';
 let layout = null;
 
 export function drawSurface() {
-  const s = state.result && state.result.surface;
+  const s = state.good && state.good.surface;
   const canvas = document.getElementById('surface-canvas');
   const { ctx, width, height } = context(canvas);
   if (!s) { layout = null; return; }
@@ -28,7 +28,7 @@ export function drawSurface() {
     if (ny > 1) contours(ctx, cz, cnx, cny, ticks(s.zmin, s.zmax, 8), gx, gy);
     axes(ctx, sx, sy, { xlabel: s.x_name, ylabel: s.y_name });
     colorbar(ctx, width - 56, 24, 14, height - 80, s.zmin, s.zmax, label);
-    const p = state.result.viewer && state.result.viewer.point;
+    const p = state.good.viewer && state.good.viewer.point;
     if (p) {
       ctx.strokeStyle = '#111'; ctx.lineWidth = 1.5;
       const px = sx(p[s.x_name]), py = s.x_name === s.y_name ? rect[1] + rect[3] / 2 : sy(p[s.y_name]);
@@ -41,7 +41,8 @@ export function drawSurface() {
   const policy = s.policy.no_fire === 'default' ? `${s.output} = default ${s.policy.default}` : `policy ${s.policy.no_fire}`;
   note.textContent = `${nx} × ${ny} grid` + (nx < state.view.n ? ' (reference path: a coarser grid)' : '') +
     (s.nofire_count ? `; no rule fires at ${s.nofire_count} points (grey hatching): ${policy}` : '; some rule fires everywhere') +
-    (Object.keys(state.data.inputs).length > 2 ? '; other inputs held at the picked point' : '');
+    (Object.keys(state.data.inputs).length > 2 ? '; other inputs held at the picked point' : '') +
+    (state.result.valid ? '' : '. The ruleset is invalid: showing the last valid one.');
 }
 
 function subsample(z, nx, ny, stride) {
@@ -67,7 +68,7 @@ export function installPick() {
 // -- the rule viewer --------------------------------------------------------------------------
 
 function curve(variable, term) {
-  const c = state.result.curves[variable];
+  const c = state.good.curves[variable];
   if (!c || !c.terms[term] || !c.terms[term].y) return null;
   return { x: floats(c.x), y: floats(c.terms[term].y) };
 }
@@ -87,7 +88,7 @@ function fuzzySet(ctx, sx, sy, c, degree, colour) {
 }
 
 export function drawViewer() {
-  const v = state.result && state.result.viewer;
+  const v = state.good && state.good.viewer;
   const canvas = document.getElementById('viewer-canvas');
   const head = document.getElementById('viewer-head');
   if (!v) { context(canvas); return; }
@@ -107,7 +108,7 @@ export function drawViewer() {
     ctx.fillStyle = '#4a525c'; ctx.textAlign = 'right'; ctx.textBaseline = 'middle';
     ctx.fillText(String(rule.index + 1), left - 6, y + rowH / 2);
     inputs.forEach((name, k) => {
-      const x = left + k * (w + gap), range = state.result.curves[name].range;
+      const x = left + k * (w + gap), range = state.good.curves[name].range;
       const { sx, sy } = cellAxes(ctx, x, y, w, rowH, num(range[0]), num(range[1]));
       for (const prop of rule.props.filter((p) => p.variable === name)) {
         const c = curve(name, prop.term);
@@ -119,9 +120,11 @@ export function drawViewer() {
     outputs.forEach((name, k) => {
       const x = left + (inputs.length + k) * (w + gap);
       const { sx, sy } = outputAxes(ctx, name, x, y, w, rowH);
-      for (const cq of rule.consequents.filter((c) => c.output === name)) drawConsequent(ctx, sx, sy, name, cq);
+      const mine = rule.consequents.filter((c) => c.output === name);
+      for (const cq of mine) drawConsequent(ctx, sx, sy, name, cq);
+      ctx.fillStyle = '#4a525c'; ctx.textAlign = 'left'; ctx.textBaseline = 'top'; ctx.font = '10px system-ui';
+      ctx.fillText(`${mine.map((c) => c.term).join(', ')}  w = ${rule.strength.toFixed(3)}`, x + 3, y + 2);
     });
-    ctx.fillStyle = '#4a525c'; ctx.textAlign = 'left'; ctx.textBaseline = 'top';
   });
   const y = top + rows * (rowH + 6);
   ctx.fillStyle = '#4a525c'; ctx.textAlign = 'right'; ctx.textBaseline = 'middle'; ctx.fillText('Σ', left - 6, y + rowH / 2);
@@ -143,7 +146,7 @@ export function drawViewer() {
 }
 
 function outputAxes(ctx, name, x, y, w, h) {
-  const range = state.result.curves[name].range;
+  const range = state.good.curves[name].range;
   return cellAxes(ctx, x, y, w, h, num(range[0]), num(range[1]));
 }
 

@@ -227,7 +227,7 @@ export function drawTerms() {
   const sx = scale(lo, hi, 44, width - 12), sy = scale(0, 1.05, height - 30, 10);
   layout = { sx, sy, handles: [] };
   axes(ctx, sx, sy, { xlabel: `${state.selected}${v.units ? ` [${v.units}]` : ''}` });
-  const served = state.result && state.result.curves && state.result.curves[state.selected];
+  const served = state.good && state.good.curves && state.good.curves[state.selected];
   const xsServed = served ? floats(served.x) : null;
   Object.entries(v.terms).forEach(([termName, term], index) => {
     const colour = PALETTE[index % PALETTE.length];
