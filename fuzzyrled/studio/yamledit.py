@@ -7,11 +7,13 @@ changes the text only where they differ:
 - a changed scalar (a breakpoint, a term type, a rule cell) is replaced in place, at the
   character span PyYAML's event stream gives for it: the comments, the layout and every other
   byte stay as they were;
-- a structural change (a term added, removed, renamed or moved; a rule added to the list) re-emits
-  only the collection that changed: a flow collection (``{type: triangle, a: 0, ...}``,
-  ``[LS, Z, RS]``) on its one line, a block collection at its own indentation, with mappings
-  and lists of scalars in flow style as the built-in rulesets write them. Comments inside that
-  block are lost; the comment after its last line stays;
+- a block mapping whose keys changed (a term added, removed, renamed or moved) is reassembled
+  from its entries: each kept entry keeps its lines and comments (a renamed one at the same
+  place gets its new key), a new entry is written at the mapping's indentation;
+- any other structural change (a list that grew or shrank, a value of another kind) re-emits only
+  the node that changed: a flow collection (``{type: triangle, a: 0, ...}``, ``[LS, Z, RS]``) on
+  its one line, a block collection at its own indentation, with mappings and lists of scalars in
+  flow style as the built-in rulesets write them (comments inside that node are lost);
 - where a change falls inside an alias or a merge key (``*anchor``, ``<<:``) there is no text of
   its own to change: the whole document is written again (:attr:`Edit.preserved` is False).
 
@@ -42,6 +44,9 @@ __all__ = ["Edit", "Span", "Spans", "apply_edits", "dump_block", "scalar_text", 
 
 _LOADER: type[Any] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _FLOW_INDICATORS = frozenset(",[]{}#&*!|>'\"%@`:")
+_RESOLVER = yaml.resolver.Resolver()
+_CONSTRUCTOR = yaml.constructor.SafeConstructor()
+_TYPED = frozenset(f"tag:yaml.org,2002:{t}" for t in ("int", "float", "bool", "null"))
 
 
 class Span(NamedTuple):
@@ -186,13 +191,12 @@ def _take_node(
 
 def _key_value(event: yaml.ScalarEvent) -> Any:
     """A mapping key as the located reader keys it (a plain ``1`` is the int 1)."""
-    if event.style is not None or event.value == "<<":
+    if event.style is not None:
         return event.value
-    try:
-        value = yaml.safe_load(event.value)
-    except yaml.YAMLError:
+    tag = _RESOLVER.resolve(yaml.ScalarNode, event.value, (True, False))
+    if tag not in _TYPED:  # strings, and what the reader keeps as text (dates, ``=``, ``<<``)
         return event.value
-    return value if isinstance(value, (bool, int, float, type(None))) else event.value
+    return _CONSTRUCTOR.construct_object(yaml.ScalarNode(tag, event.value))
 
 
 def _child_path(top: _Open | None) -> Path:
