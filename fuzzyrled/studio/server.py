@@ -30,6 +30,7 @@ from __future__ import annotations
 import hmac
 import json
 import time
+from collections import OrderedDict
 from collections.abc import Awaitable, Callable, MutableMapping
 from http.cookies import SimpleCookie
 from pathlib import Path
@@ -43,6 +44,7 @@ from starlette.responses import HTMLResponse, JSONResponse, Response
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
+from fuzzyrled.engine import Controller
 from fuzzyrled.errors import FuzzyError
 from fuzzyrled.studio.session import Candidate, PathRefused, Session, from_json, to_json
 
@@ -52,6 +54,9 @@ MAX_BODY = 1_000_000
 """Largest request body accepted [bytes]."""
 
 TOKEN_COOKIE = "fuzzyrled_studio_token"
+
+RECENT = 8
+"""States of the ruleset whose compiled controller the server keeps."""
 STATIC = Path(__file__).with_name("static")
 
 Scope = MutableMapping[str, Any]
@@ -171,6 +176,23 @@ class Api:
 
     def __init__(self, session: Session, token: str) -> None:
         self.session, self.token = session, token
+        # the last few states evaluated: picking a point, or dragging back, recompiles nothing
+        self._recent: OrderedDict[str, tuple[Candidate, Controller | None]] = OrderedDict()
+
+    def _compiled(self, data: Any) -> tuple[Candidate, Controller | None]:
+        """``data`` checked and compiled (remembered for the last :data:`RECENT` states)."""
+        import fuzzyrled
+
+        key = json.dumps(data, default=str)
+        if key in self._recent:
+            self._recent.move_to_end(key)
+            return self._recent[key]
+        candidate = self.session.check(data)
+        ctl = None if candidate.ruleset is None else fuzzyrled.compile(candidate.ruleset)
+        self._recent[key] = (candidate, ctl)
+        while len(self._recent) > RECENT:
+            self._recent.popitem(last=False)
+        return candidate, ctl
 
     async def index(self, request: Request) -> Response:
         html = (STATIC / "index.html").read_text(encoding="utf-8")
@@ -206,19 +228,17 @@ class Api:
         return reply(await run_in_threadpool(self._evaluate, data, view))
 
     def _evaluate(self, data: Any, view: dict[str, Any]) -> dict[str, Any]:
-        import fuzzyrled
         from fuzzyrled.studio.compute import rule_viewer, surface, term_curves
 
         start = time.perf_counter()
-        candidate = self.session.check(data)
+        candidate, ctl = self._compiled(data)
         result: dict[str, Any] = {
             "valid": candidate.ruleset is not None,
             "issues": _issues(candidate),
         }
         rs = candidate.ruleset
-        if rs is None:
+        if rs is None or ctl is None:
             return result
-        ctl = fuzzyrled.compile(rs)
         inputs, outputs = list(rs.inputs), list(rs.outputs)
         x = _choice(view.get("x"), inputs, 0)
         y = _choice(view.get("y"), inputs, min(1, len(inputs) - 1))
@@ -259,6 +279,7 @@ class Api:
                 return reply({"error": message}, 409)
             diff = session.diff(candidate.text)
             session.save(candidate.text)
+            self._recent.clear()  # messages name lines of the saved text
             return reply({"saved": str(session.target), "diff": diff, "data": session.data})
 
     async def replay(self, request: Request) -> Response:
