@@ -367,3 +367,17 @@ def test_the_quick_sweep_reports_a_rate_over_its_samples(client):
     assert [r["status"] for r in s["rows"]] == ["timeout", "timeout"]
     too_many = client.post("/api/sweep", json={"data": data(client), "samples": 10_000})
     assert too_many.status_code == 400
+
+
+def test_picking_another_point_reuses_the_compiled_state(client, monkeypatch):
+    import fuzzyrled
+
+    calls = []
+    real = fuzzyrled.compile
+    monkeypatch.setattr(fuzzyrled, "compile", lambda rs: calls.append(rs) or real(rs))
+    edited = data(client)
+    edited["inputs"]["e"]["terms"]["Z"]["c"] = 0.4
+    for point in ({"d": 0.1, "e": 0.1}, {"d": -1.0, "e": 0.2}):
+        viewer = client.post("/api/evaluate", json={"data": edited, "view": {"point": point}})
+        assert viewer.json()["viewer"]["point"] == point
+    assert len(calls) == 1
