@@ -381,3 +381,17 @@ def test_picking_another_point_reuses_the_compiled_state(client, monkeypatch):
         viewer = client.post("/api/evaluate", json={"data": edited, "view": {"point": point}})
         assert viewer.json()["viewer"]["point"] == point
     assert len(calls) == 1
+
+
+def test_data_that_is_no_ruleset_is_answered_with_messages_not_a_crash(client):
+    answer = client.post("/api/validate", json={"data": "just a string"}).json()
+    assert answer["valid"] is False
+    assert "expected a mapping with name, inputs, outputs and rules" in answer["issues"][0]["text"]
+    deep: list = []
+    for _ in range(100):
+        deep = [deep]
+    refused = client.post("/api/validate", json={"data": deep})
+    assert refused.status_code == 400 and "nested deeper than 64" in refused.json()["error"]
+    nested = "[" * 100_000 + "]" * 100_000
+    response = client.post("/api/validate", content=nested.encode())
+    assert response.status_code == 400

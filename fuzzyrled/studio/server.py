@@ -145,8 +145,8 @@ async def _refuse(send: Send, status: int, message: str) -> None:
 async def _body(request: Request) -> dict[str, Any]:
     try:
         body = json.loads(await request.body())
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise BadRequest(f"expected a JSON body ({exc})") from exc
+    except (ValueError, UnicodeDecodeError, RecursionError) as exc:
+        raise BadRequest(f"expected a JSON body ({type(exc).__name__})") from exc
     if not isinstance(body, dict):
         raise BadRequest("expected a JSON object")
     return body
@@ -155,7 +155,23 @@ async def _body(request: Request) -> dict[str, Any]:
 def _data(body: dict[str, Any]) -> Any:
     if "data" not in body:
         raise BadRequest("expected the ruleset as 'data'")
+    _check_depth(body["data"])
     return from_json(body["data"])
+
+
+def _check_depth(value: Any) -> None:
+    """Refuse data nested deeper than a ruleset ever is (the YAML reader's limit)."""
+    from fuzzyrled.io.located import DEFAULT_LIMITS
+
+    stack = [(value, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > DEFAULT_LIMITS.max_depth:
+            raise BadRequest(f"data nested deeper than {DEFAULT_LIMITS.max_depth} levels")
+        children = (
+            node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
+        )
+        stack.extend((child, depth + 1) for child in children)
 
 
 def _issues(candidate: Candidate) -> list[dict[str, Any]]:
