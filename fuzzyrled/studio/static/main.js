@@ -38,8 +38,12 @@ function renderAll() {
   document.getElementById('redo').disabled = !state.redo.length;
 }
 
+// A change made in a field is committed when the field loses focus: rebuild the forms once the
+// focus has moved on (to the field the user tabbed to, which the rebuild focuses again).
+let rebuilding = null;
 on('data', ({ rebuild }) => {
-  if (rebuild) renderAll(); else drawTerms();
+  if (rebuild) rebuilding = rebuilding ?? setTimeout(() => { rebuilding = null; renderAll(); }, 0);
+  else drawTerms();
   document.getElementById('undo').disabled = !state.undo.length;
   document.getElementById('redo').disabled = !state.redo.length;
 });
