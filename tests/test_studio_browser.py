@@ -192,3 +192,28 @@ def test_the_replay_runs_the_paper_case_and_the_quick_sweep_reports_its_rate(pag
     at(driver, "#replay-sweep").click()
     wait_for(lambda: at(driver, "#replay-status").get_attribute("data-success"), timeout=300)
     assert "quick sweep (16 samples" in at(driver, "#replay-status").text
+
+
+def test_a_gaussians_width_and_peak_are_dragged_apart(driver, tmp_path):
+    shutil.copy(ROOT / "rulesets" / "tipper.yaml", tmp_path / "tipper.yaml")
+    session = open_session(str(tmp_path / "tipper.yaml"), tmp_path)
+    with serve(session) as url:
+        driver.get(url)
+        wait_idle(driver)
+        canvas = at(driver, "#terms-canvas")
+        size = canvas.size
+
+        def drag(param: str, pixels: int) -> dict:
+            handles = driver.execute_script("return window.studio.handles()")
+            h = next(h for h in handles if h["termName"] == "good" and h["param"] == param)
+            start = (round(h["px"] - size["width"] / 2), round(h["py"] - size["height"] / 2))
+            chain = ActionChains(driver).move_to_element_with_offset(canvas, *start)
+            chain.click_and_hold().move_by_offset(pixels, 0).release().perform()
+            wait_idle(driver)
+            return driver.execute_script("return window.studio.state.data.inputs.service.terms.good")
+
+        widened = drag("sigma", 30)  # the width handle sits at mean + sigma
+        assert widened["mean"] == 5.0 and widened["sigma"] > 1.5
+        moved = drag("mean", -30)
+        assert moved["mean"] < 5.0 and moved["sigma"] == widened["sigma"]
+        assert driver.execute_script("return window.studio.state.result.valid")
