@@ -210,7 +210,9 @@ def test_a_gaussians_width_and_peak_are_dragged_apart(driver, tmp_path):
             chain = ActionChains(driver).move_to_element_with_offset(canvas, *start)
             chain.click_and_hold().move_by_offset(pixels, 0).release().perform()
             wait_idle(driver)
-            return driver.execute_script("return window.studio.state.data.inputs.service.terms.good")
+            return driver.execute_script(
+                "return window.studio.state.data.inputs.service.terms.good"
+            )
 
         widened = drag("sigma", 30)  # the width handle sits at mean + sigma
         assert widened["mean"] == 5.0 and widened["sigma"] > 1.5
