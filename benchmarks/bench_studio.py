@@ -43,6 +43,8 @@ HERE = Path(__file__).resolve().parent
 PAPER = HERE.parent / "rulesets" / "rled_avoidance.yaml"
 GOAL_MS = 50.0
 PHASES = ("surface", "viewer", "terms", "issues")
+PARTS = ("queued", "request", "draw", "frame")  # waiting to be sent, the HTTP request (server
+# work, transfer, JSON decoding), drawing everything, waiting for the next animation frame
 
 # Runs in the page: press on Z's right breakpoint, move it `count` times, report latencies.
 DRAG = """
@@ -100,9 +102,11 @@ def measure(drags: int) -> dict[str, Any]:
             for name, interval in (("settled", 0), ("continuous", 16)):
                 samples = driver.execute_async_script(DRAG, drags, interval)
                 phases = np.median([s["phases"] for s in samples], axis=0).round(2).tolist()
+                parts = {k: round(float(np.median([s[k] for s in samples])), 2) for k in PARTS}
                 results[name] = {
                     **percentiles([s["ms"] for s in samples]),
                     "server_median_ms": round(float(np.median([s["server"] for s in samples])), 2),
+                    "parts_median_ms": parts,
                     "draw_median_ms": dict(zip(PHASES, phases, strict=True)),
                 }
             grid = driver.execute_script("return window.studio.state.result.surface.n")
@@ -138,7 +142,7 @@ def main() -> None:
         print(
             f"{name:>10}: median {r['median_ms']:.1f} ms, p95 {r['p95_ms']:.1f} ms, "
             f"max {r['max_ms']:.1f} ms over {r['n']} redraws (server median "
-            f"{r['server_median_ms']:.1f} ms; drawing {r['draw_median_ms']})"
+            f"{r['server_median_ms']:.1f} ms; parts {r['parts_median_ms']})"
         )
     print(
         f"goal: p95 of settled <= {GOAL_MS:.0f} ms: {'met' if report['meets_goal'] else 'NOT met'}"

@@ -241,7 +241,10 @@ class Api:
     async def evaluate(self, request: Request) -> Response:
         body = await _body(request)
         data, view = _data(body), body.get("view") or {}
-        return reply(await run_in_threadpool(self._evaluate, data, view))
+        # on the event loop itself: a drag's evaluation takes milliseconds, and handing it to a
+        # worker thread and back costs two wake-ups, tens of ms on a busy machine (measured by
+        # benchmarks/bench_studio.py); replays and sweeps, which take seconds, go to threads
+        return reply(self._evaluate(data, view))
 
     def _evaluate(self, data: Any, view: dict[str, Any]) -> dict[str, Any]:
         from fuzzyrled.studio.compute import rule_viewer, surface, term_curves

@@ -60,14 +60,19 @@ export function evaluate() {
 }
 async function send(started) {
   inflight = true;
+  const sent = performance.now();
   const answer = await post('/api/evaluate', { data: state.data, view: state.view });
+  const received = performance.now();
   inflight = false;
   if (answer.ok) {
     state.result = answer.body;
     if (answer.body.valid) state.good = answer.body;
     emit('result', answer.body);
-    const server = answer.body.server_ms;
-    requestAnimationFrame(() => state.latencies.push({ ms: performance.now() - started, server }));
+    const drawn = performance.now(), server = answer.body.server_ms;
+    requestAnimationFrame(() => state.latencies.push({
+      ms: performance.now() - started, server, queued: sent - started,
+      request: received - sent, draw: drawn - received, frame: performance.now() - drawn,
+    }));
   }
   if (pending !== null) { const next = pending; pending = null; send(next); }
 }
