@@ -13,7 +13,19 @@ export function drawSurface() {
   const nx = s.x.length, ny = s.y.length, z = floats(s.z), nofire = s.nofire ? bytesOf(s.nofire) : null;
   const out = state.data.outputs[s.output];
   const label = `${s.output}${out && out.units ? ` [${out.units}]` : ''}`;
-  if (document.getElementById('surf-3d').checked) {
+  if (ny === 1) {  // one input: the output as a curve over it
+    const lo = s.zmin, hi = s.zmax > s.zmin ? s.zmax : s.zmin + 1;
+    const sx = scale(s.x[0], s.x[nx - 1], 52, width - 20), sy = scale(lo, hi, height - 40, 12);
+    axes(ctx, sx, sy, { xlabel: s.x_name, ylabel: label });
+    ctx.strokeStyle = '#1f5fbf'; ctx.lineWidth = 2; ctx.beginPath();
+    s.x.forEach((x, j) => (j ? ctx.lineTo(sx(x), sy(z[j])) : ctx.moveTo(sx(x), sy(z[j]))));
+    ctx.stroke();
+    ctx.fillStyle = 'rgba(120,120,120,.35)';
+    if (nofire) s.x.forEach((x, j) => { if (nofire[j]) ctx.fillRect(sx(x) - 1, 12, 2, height - 52); });
+    const p = state.good.viewer && state.good.viewer.point;
+    if (p) { ctx.strokeStyle = '#111'; ctx.beginPath(); ctx.moveTo(sx(p[s.x_name]), 12); ctx.lineTo(sx(p[s.x_name]), height - 40); ctx.stroke(); }
+    layout = { sx, sy, s };
+  } else if (document.getElementById('surf-3d').checked) {
     mesh(ctx, z, nx, ny, s.zmin, s.zmax, width - 70, height);
     colorbar(ctx, width - 56, 40, 14, height - 110, s.zmin, s.zmax, label);
     ctx.fillStyle = '#4a525c'; ctx.font = '11px system-ui';
