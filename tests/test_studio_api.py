@@ -395,3 +395,10 @@ def test_data_that_is_no_ruleset_is_answered_with_messages_not_a_crash(client):
     nested = "[" * 100_000 + "]" * 100_000
     response = client.post("/api/validate", content=nested.encode())
     assert response.status_code == 400
+
+
+@pytest.mark.parametrize("duration", [-1.0, 0.0, 1e9])
+def test_a_replay_of_no_time_or_of_ages_is_refused(client, duration):
+    body = {"data": data(client), "duration": duration}
+    answer = client.post("/api/replay", json=body)
+    assert answer.status_code == 400 and "duration: expected seconds in (0, 600]" in answer.text

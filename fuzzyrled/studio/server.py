@@ -55,6 +55,9 @@ MAX_BODY = 1_000_000
 
 TOKEN_COOKIE = "fuzzyrled_studio_token"
 
+MAX_DURATION = 600.0
+"""Longest replay the page may ask for [s of simulated time]."""
+
 RECENT = 8
 """States of the ruleset whose compiled controller the server keeps."""
 STATIC = Path(__file__).with_name("static")
@@ -317,6 +320,8 @@ class Api:
             return reply({"error": "the ruleset is invalid", "issues": _issues(candidate)}, 422)
         scenario = self._scenario(str(body.get("scenario") or "paper_case1"))
         duration = None if body.get("duration") is None else float(body["duration"])
+        if duration is not None and not 0 < duration <= MAX_DURATION:
+            raise BadRequest(f"duration: expected seconds in (0, {MAX_DURATION:g}], got {duration}")
         if sweep:
             samples = int(body.get("samples", replay.SWEEP_SAMPLES))
             if not 1 <= samples <= replay.MAX_SWEEP_SAMPLES:
