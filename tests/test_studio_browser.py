@@ -219,3 +219,50 @@ def test_a_gaussians_width_and_peak_are_dragged_apart(driver, tmp_path):
         moved = drag("mean", -30)
         assert moved["mean"] < 5.0 and moved["sigma"] == widened["sigma"]
         assert driver.execute_script("return window.studio.state.result.valid")
+
+
+def test_renaming_and_moving_terms_carries_the_rule_table_along(page):
+    driver, _ = page
+    before, _ = surface(driver)
+
+    def term_row(variable: str, term: str):
+        return at(
+            driver,
+            "tr" + path_css(["inputs" if variable in "de" else "outputs", variable, "terms", term]),
+        )
+
+    # move d's L (a column of the table) down, e's SN (a row) up: the same rules, another order
+    at(driver, "[data-variable='d']").click()
+    term_row("d", "L").find_element(By.CSS_SELECTOR, "button[title='move down']").click()
+    wait_idle(driver)
+    at(driver, "[data-variable='e']").click()
+    term_row("e", "SN").find_element(By.CSS_SELECTOR, "button[title='move up']").click()
+    wait_idle(driver)
+    # rename F's Z (an output term used in cells) and e's Z (a row)
+    at(driver, "[data-variable='F']").click()
+    name = at(driver, path_css(["outputs", "F", "terms", "Z", "@name"]))
+    name.send_keys(Keys.CONTROL, "a")
+    name.send_keys("ZERO\n")
+    wait_idle(driver)
+    at(driver, "[data-variable='e']").click()
+    name = at(driver, path_css(["inputs", "e", "terms", "Z", "@name"]))
+    name.send_keys(Keys.CONTROL, "a")
+    name.send_keys("ZE\n")
+    wait_idle(driver)
+    # (key order read in the page: the driver's JSON sorts the keys of an object)
+    order = "return Object.keys(window.studio.state.data.%s)"
+    assert driver.execute_script(order % "inputs.d.terms")[:3] == ["FL", "CL", "L"]
+    assert driver.execute_script(order % "rules.table.cells") == ["SN", "BN", "ZE", "SP", "BP"]
+    cells = driver.execute_script("return window.studio.state.data.rules.table.cells")
+    assert cells["BN"] == ["LS", "RS", "ZERO", "LVB", "LVB", "LS"]
+    assert driver.execute_script("return window.studio.state.result.valid")
+    after, _ = surface(driver)
+    np.testing.assert_array_equal(before, after)  # the same rule base, the same surface
+    # deleting a column term drops its column; undo brings everything back
+    at(driver, "[data-variable='d']").click()
+    term_row("d", "CR").find_element(By.CSS_SELECTOR, "button[title='delete']").click()
+    wait_idle(driver)
+    assert len(driver.execute_script("return window.studio.state.data.rules.table.cells.BN")) == 5
+    at(driver, "#undo").click()
+    wait_idle(driver)
+    np.testing.assert_array_equal(before, surface(driver)[0])
