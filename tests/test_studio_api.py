@@ -308,11 +308,15 @@ def test_renaming_and_adding_terms_keeps_the_comments_of_the_other_entries(clien
     assert "      ZERO:   {type: constant, value: 0.0}     # zero" in saved
 
 
-def test_a_foreign_format_is_saved_in_its_own_format(tmp_path):
+@pytest.mark.parametrize(
+    ("suffix", "head"), [("fll", "Engine:"), ("fis", "[System]"), ("fcl", "FUNCTION_BLOCK")]
+)
+def test_a_foreign_format_is_saved_in_its_own_format(tmp_path, suffix, head):
     from fuzzyrled.io.formats import convert, load
 
-    convert(ROOT / "rulesets" / "tipper.yaml", tmp_path / "tipper.fll")
-    session = open_session(str(tmp_path / "tipper.fll"), tmp_path)
+    file = tmp_path / f"tipper.{suffix}"
+    convert(ROOT / "rulesets" / "tipper.yaml", file)
+    session = open_session(str(file), tmp_path)
     client = TestClient(create_app(session, TOKEN), headers={"X-Studio-Token": TOKEN})
     edited = data(client)
     first = next(iter(edited["inputs"]["service"]["terms"]))
@@ -320,9 +324,9 @@ def test_a_foreign_format_is_saved_in_its_own_format(tmp_path):
     key = next(k for k in term if k != "type")
     term[key] = round(term[key] + 0.25, 6)
     assert client.post("/api/save", json={"data": edited}).status_code == 200
-    reloaded = load(tmp_path / "tipper.fll").inputs["service"].terms[first]
+    reloaded = load(file).inputs["service"].terms[first]
     assert getattr(reloaded, key) == pytest.approx(term[key])
-    assert (tmp_path / "tipper.fll").read_text(encoding="utf-8").startswith("Engine:")
+    assert head in file.read_text(encoding="utf-8")
 
 
 def test_a_builtin_is_saved_to_the_working_directory_and_new_starts_a_table(tmp_path):
