@@ -46,6 +46,7 @@ COMMANDS: Final[dict[str, str]] = {
     "surface": "cli.view_cmds",
     "schema": "cli.schema_cmds",
     "new": "cli.new_cmds",
+    "fit": "cli.fit_cmds",
     "edit": "cli.edit_cmds",
     "bench": "cli.bench_cmds",
 }

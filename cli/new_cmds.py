@@ -248,11 +248,11 @@ def starter_text(
 def new(
     file: Annotated[Path, typer.Argument(help="The ruleset file to write.")],
     inputs: Annotated[
-        str, typer.Option("--inputs", help="Inputs and their term counts, e.g. d:6,e:5.")
-    ],
+        str | None, typer.Option("--inputs", help="Inputs and their term counts, e.g. d:6,e:5.")
+    ] = None,
     outputs: Annotated[
-        str, typer.Option("--outputs", help="Outputs and their term counts, e.g. F:9.")
-    ],
+        str | None, typer.Option("--outputs", help="Outputs and their term counts, e.g. F:9.")
+    ] = None,
     sugeno: Annotated[
         bool,
         typer.Option(
@@ -268,10 +268,27 @@ def new(
         ),
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+    from_data: Annotated[
+        Path | None,
+        typer.Option(
+            "--from-data",
+            help="A CSV file (header row; the last column is the output): write a first-order "
+            "Sugeno grid partition of its columns instead (as MATLAB's genfis), to fit with "
+            "'fuzzyrled fit'.",
+        ),
+    ] = None,
+    grid: Annotated[
+        int, typer.Option("--grid", min=1, help="With --from-data: bell terms per input.")
+    ] = 2,
 ) -> None:
     """Write a commented starter ruleset: evenly spaced terms and an empty rule table."""
     from fuzzyrled.io.yaml import loads
 
+    if from_data is not None:
+        _new_from_data(file, from_data, grid, force)
+        return
+    if inputs is None or outputs is None:
+        fail("expected --inputs and --outputs (or --from-data DATA.csv)", EXIT_USAGE)
     ins = _parse_counts(inputs, "--inputs")
     outs = _parse_counts(outputs, "--outputs")
     every = [n for n, _ in ins + outs]
@@ -286,4 +303,19 @@ def new(
     with user_errors():
         rs = loads(text, filename=str(file))
         file.write_text(text, encoding="utf-8")
+    typer.echo(f"{file}: written, {summary(rs)}")
+
+
+def _new_from_data(file: Path, data_file: Path, grid: int, force: bool) -> None:
+    """``new --from-data``: the grid partition of a CSV file's columns."""
+    from fuzzyrled.fitting.data import read_csv
+    from fuzzyrled.fitting.genfis import grid_partition
+    from fuzzyrled.io.yaml import dumps
+
+    if file.exists() and not force:
+        fail(f"{file}: already exists (use --force to overwrite it)")
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", file.stem) or "ruleset"
+    with user_errors():
+        rs = grid_partition(read_csv(data_file), terms=grid, name=name)
+        file.write_text(dumps(rs), encoding="utf-8")
     typer.echo(f"{file}: written, {summary(rs)}")

@@ -10,9 +10,9 @@ Takagi–Sugeno ruleset with the product t-norm and the weighted average. Its ou
 is linear in the consequent parameters ``c`` (the coefficients and constants of the output
 terms) and smooth in the premise parameters ``θ`` (the centres, widths and slopes of the input
 terms). The hybrid rule alternates, per epoch: ``c`` by linear least squares for the current
-``θ``, then one Levenberg–Marquardt step on ``θ`` with ``c`` held (the Jacobian is analytic);
-a step that does not lower the training error after the next least-squares solve is refused and
-the damping raised.
+``θ``, then one Levenberg–Marquardt step on ``θ`` computed from the joint system of ``θ`` and
+``c`` (the analytic Jacobian; the consequents' step is then replaced by the next least-squares
+solve). A step that does not lower the training error is refused and the damping raised.
 
 Premise parameters are optimised in a space where every value is valid: widths, sigmas and
 slopes by their logarithm, so no candidate ever has a non-positive width. Supported terms: input
@@ -266,12 +266,16 @@ class AnfisModel:
             f[:, k] += value * (x[:, i] if i >= 0 else 1.0)
         return f[:, self.rule_output]
 
-    def solve(self, x: FloatArray, y: FloatArray, theta: FloatArray) -> tuple[FloatArray, float]:
-        """Consequents by linear least squares for premise ``theta``, and the training RMSE."""
+    def wbar(self, x: FloatArray, theta: FloatArray) -> FloatArray:
+        """Normalised rule strengths (N, R) for premise ``theta``."""
         mu, _ = self.memberships(x, theta)
         w, _ = self.strengths(mu)
-        wbar = w / np.maximum(w.sum(axis=1, keepdims=True), np.finfo(float).tiny)
-        a = self.design(x, wbar)
+        out: FloatArray = w / np.maximum(w.sum(axis=1, keepdims=True), np.finfo(float).tiny)
+        return out
+
+    def solve(self, x: FloatArray, y: FloatArray, theta: FloatArray) -> tuple[FloatArray, float]:
+        """Consequents by linear least squares for premise ``theta``, and the training RMSE."""
+        a = self.design(x, self.wbar(x, theta))
         c = least_squares(a, y)
         return c, _rmse(a @ c - y)
 
@@ -378,12 +382,17 @@ def hybrid_fit(
         on_epoch(0, theta, c)
     epoch = 0
     for epoch in range(1, epochs + 1):  # noqa: B007 - the count is returned
-        jac = model.premise_jacobian(x, theta, c)
+        design = model.design(x, model.wbar(x, theta))
+        jac = np.hstack([model.premise_jacobian(x, theta, c), design])
         residual = model.predict(x, theta, c) - y
         jtj, jtr = jac.T @ jac, jac.T @ residual
+        n = len(theta)
         accepted = False
         while damping < 1e10:
-            step = np.linalg.solve(jtj + damping * np.diag(np.diag(jtj) + 1e-12), -jtr)
+            full = cho_solve(
+                cho_factor(jtj + damping * np.diag(np.diag(jtj) + 1e-12)), -jtr
+            )
+            step = full[:n]
             c_new, err_new = model.solve(x, y, theta + step)
             if np.isfinite(err_new) and err_new < err:
                 accepted, damping = True, max(damping / 10.0, 1e-12)

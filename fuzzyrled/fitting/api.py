@@ -139,8 +139,10 @@ def fit(
     from threadpoolctl import threadpool_limits
 
     started = time.perf_counter()
+    if len(ruleset.outputs) != 1:
+        raise ValueError(f"expected a ruleset with one output, got {list(ruleset.outputs)}")
     (out,) = ruleset.outputs
-    y = data.matrix((out,))[:, 0]
+    y = data.matrix((*ruleset.inputs, out))[:, -1]  # every missing column named at once
     with threadpool_limits(1):  # small matrices: one BLAS thread is faster, and far steadier
         if folds is not None:
             fold_records = []

@@ -18,12 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from fuzzyrled.errors import FuzzyError
 from fuzzyrled.types import FloatArray, IntArray
 
 __all__ = ["DataError", "Dataset", "holdout", "k_folds", "read_csv"]
 
 
-class DataError(ValueError):
+class DataError(FuzzyError, ValueError):
     """A data file or split that cannot be used (the message names the file and the field)."""
 
 

@@ -1,0 +1,251 @@
+"""Fitting rulesets to data: recovery of known rulesets, analytic derivatives, valid candidates."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+import fuzzyrled
+from cli.main import app
+from fuzzyrled.fitting.anfis import AnfisModel, anfis_issue
+from fuzzyrled.fitting.api import fit, predict
+from fuzzyrled.fitting.data import DataError, Dataset, holdout, k_folds, read_csv
+from fuzzyrled.fitting.genfis import grid_partition
+from fuzzyrled.fitting.params import parameterise
+from fuzzyrled.fitting.search import minimise
+from fuzzyrled.fitting.series import mackey_glass
+
+RUNNER = CliRunner()
+
+
+def _sugeno(centres: tuple[float, float], c: list[float], kind: str = "bell") -> fuzzyrled.Ruleset:
+    """Two inputs, two terms each, four first-order rules (the 'true' ruleset of the tests)."""
+
+    def term(m: float) -> dict[str, Any]:
+        if kind == "bell":
+            return {"type": "bell", "center": m, "width": 0.6, "slope": 1.5}
+        return {"type": "gaussian", "mean": m, "sigma": 0.5}
+
+    outs = {
+        f"r{k}": {"type": "linear", "coefficients": {"u": c[3 * k], "v": c[3 * k + 1]},
+                  "constant": c[3 * k + 2]}
+        for k in range(4)
+    }
+    rules = [
+        f"if u is {a} and v is {b} then y is r{2 * i + j}"
+        for i, a in enumerate(("lo", "hi")) for j, b in enumerate(("lo", "hi"))
+    ]
+    return fuzzyrled.Ruleset.model_validate({
+        "name": "truth",
+        "inputs": {
+            "u": {"range": [-1, 1], "terms": {"lo": term(centres[0]), "hi": term(centres[1])}},
+            "v": {"range": [-1, 1], "terms": {"lo": term(-0.4), "hi": term(0.5)}},
+        },
+        "outputs": {"y": {"range": [-5, 5], "terms": outs}},
+        "operators": {"and": "product"},
+        "defuzzifier": "weighted_average",
+        "rules": {"list": rules},
+    })
+
+
+TRUE_C = [1.0, -0.5, 0.2, 0.3, 0.8, -1.0, -1.2, 0.1, 0.5, 0.0, 2.0, -0.3]
+
+
+def _data_of(rs: fuzzyrled.Ruleset, n: int = 400, seed: int = 0) -> Dataset:
+    rng = np.random.default_rng(seed)
+    cols = {"u": rng.uniform(-1, 1, n), "v": rng.uniform(-1, 1, n)}
+    ds = Dataset(cols)
+    cols["y"] = predict(rs, ds)
+    return Dataset(cols)
+
+
+def test_consequents_of_a_known_ruleset_are_recovered_exactly_from_its_premise() -> None:
+    truth = _sugeno((-0.5, 0.4), TRUE_C)
+    start = _sugeno((-0.5, 0.4), [0.0] * 12)  # true premise, zero consequents
+    data = _data_of(truth)
+    result = fit(start, data, epochs=1)
+    got = AnfisModel.of(result.ruleset).consequent_vector()
+    assert np.allclose(got, TRUE_C, atol=1e-8)
+    assert result.train_rmse < 1e-10
+
+
+@pytest.mark.parametrize("kind", ["bell", "gaussian"])
+def test_a_known_ruleset_is_recovered_from_shifted_premises(kind: str) -> None:
+    truth = _sugeno((-0.5, 0.4), TRUE_C, kind)
+    start = _sugeno((-0.3, 0.2), [0.0] * 12, kind)
+    data = _data_of(truth)
+    result = fit(start, data, holdout_fraction=0.25, epochs=300)
+    assert result.method == "hybrid"
+    assert result.train_rmse < 1e-10 and result.check_rmse < 1e-10
+    lo, hi = result.ruleset.inputs["u"].terms.values()
+    if kind == "bell":
+        assert (lo.center, hi.center, lo.width) == pytest.approx((-0.5, 0.4, 0.6))  # type: ignore[union-attr]
+    else:
+        # two gaussians of one sigma: the normalised strengths depend on x only through
+        # exp(x (m1 - m2) / s^2 - (m1^2 - m2^2) / (2 s^2)), so only these two are identifiable
+        m1, m2, s2 = lo.mean, hi.mean, lo.sigma**2  # type: ignore[union-attr]
+        assert (m1 - m2) / s2 == pytest.approx(-0.9 / 0.25)
+        assert (m1**2 - m2**2) / (2 * s2) == pytest.approx((0.25 - 0.16) / 0.5)
+
+
+def test_premise_jacobian_matches_central_differences() -> None:
+    model = AnfisModel.of(_sugeno((-0.5, 0.4), TRUE_C))
+    x = np.random.default_rng(1).uniform(-1, 1, (50, 2))
+    theta, c = model.premise_vector(), model.consequent_vector()
+    jac = model.premise_jacobian(x, theta, c)
+    h = 1e-6
+    for p in range(len(theta)):
+        d = np.zeros_like(theta)
+        d[p] = h
+        numeric = (model.predict(x, theta + d, c) - model.predict(x, theta - d, c)) / (2 * h)
+        assert np.allclose(jac[:, p], numeric, rtol=1e-5, atol=1e-7), p
+
+
+def test_reported_rmse_is_the_engine_rmse_of_the_written_ruleset(tmp_path: Path) -> None:
+    data = _data_of(_sugeno((-0.5, 0.4), TRUE_C))
+    csv = tmp_path / "d.csv"
+    rows = zip(*data.columns.values(), strict=True)
+    lines = ["u,v,y"] + [",".join(repr(float(v)) for v in row) for row in rows]
+    csv.write_text("\n".join(lines) + "\n")
+    start = tmp_path / "start.yaml"
+    res = RUNNER.invoke(app, ["new", str(start), "--from-data", str(csv), "--grid", "2"])
+    assert res.exit_code == 0, res.output
+    out = tmp_path / "out"
+    res = RUNNER.invoke(app, ["fit", str(start), str(csv), "--out", str(out), "--holdout", "0.5",
+                              "--epochs", "20"])
+    assert res.exit_code == 0, res.output
+    report = json.loads((out / "report.json").read_text())
+    fitted = fuzzyrled.load(out / "ruleset.yaml")
+    err = predict(fitted, data) - data.columns["y"]
+    assert report["train_rmse"] == pytest.approx(float(np.sqrt(np.mean(err[:200] ** 2))))
+    assert report["check_rmse"] == pytest.approx(float(np.sqrt(np.mean(err[200:] ** 2))))
+    assert (out / "predicted.png").stat().st_size > 0 and (out / "error.png").exists()
+    assert f"checking RMSE {report['check_rmse']:.4g}" in res.output
+
+
+def test_fit_command_names_a_missing_column_and_refuses_two_splits(tmp_path: Path) -> None:
+    csv = tmp_path / "d.csv"
+    csv.write_text("a,b\n1,2\n3,4\n")
+    res = RUNNER.invoke(app, ["fit", "tipper", str(csv), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 1 and "no column 'service', 'food', 'tip'" in res.output
+    res = RUNNER.invoke(app, ["fit", "tipper", str(csv), "--out", str(tmp_path / "o"),
+                              "--holdout", "0.5", "--k-fold", "2"])
+    assert res.exit_code == 2 and "got both" in res.output
+
+
+def test_a_bad_cell_is_reported_with_file_line_and_column(tmp_path: Path) -> None:
+    csv = tmp_path / "d.csv"
+    csv.write_text("x,y\n1,2\n3,oops\n")
+    with pytest.raises(DataError, match=r"d.csv:3: column y: expected a number, got 'oops'"):
+        read_csv(csv)
+
+
+def test_splits_keep_file_order() -> None:
+    train, check = holdout(10, 0.3)
+    assert train.tolist() == list(range(7)) and check.tolist() == [7, 8, 9]
+    folds = k_folds(7, 3)
+    assert [c.tolist() for _, c in folds] == [[0, 1, 2], [3, 4], [5, 6]]
+    assert all(sorted(t.tolist() + c.tolist()) == list(range(7)) for t, c in folds)
+
+
+def test_grid_partition_matches_genfis_layout() -> None:
+    ds = Dataset({"a": np.array([0.0, 4.0]), "b": np.array([-1.0, 1.0]), "y": np.zeros(2)})
+    rs = grid_partition(ds, terms=3)
+    bells = list(rs.inputs["a"].terms.values())
+    assert [t.center for t in bells] == [0.0, 2.0, 4.0]  # type: ignore[union-attr]
+    assert {t.width for t in bells} == {1.0}  # type: ignore[union-attr]
+    assert len(rs.parsed_rules) == 9 and anfis_issue(rs) is None
+
+
+def test_mackey_glass_series_obeys_its_delay_equation() -> None:
+    # an independent check: the series at integer times satisfies the integral form of the
+    # equation to the accuracy of trapezoidal quadrature on the fine step
+    x = mackey_glass(300.0, step=0.01)
+    t = np.arange(150, 290)
+    xd = x[t - 17]
+    rhs = 0.2 * xd / (1 + xd**10) - 0.1 * x[t]
+    slope = (x[t + 1] - x[t - 1]) / 2  # central difference over 1 time unit
+    assert np.max(np.abs(slope - rhs)) < 0.02
+    assert x[0] == 1.2 and 0.2 < x.min() and x.max() < 1.5
+
+
+def _mamdani() -> fuzzyrled.Ruleset:
+    return fuzzyrled.Ruleset.model_validate({
+        "name": "m",
+        "inputs": {"x": {"range": [0, 10], "terms": {
+            "lo": {"type": "trapezoid", "a": "-inf", "b": "-inf", "c": 2, "d": 5},
+            "mid": {"type": "triangle", "a": 2, "b": 5, "c": 8},
+            "hi": {"type": "trapezoid", "a": 5, "b": 8, "c": "inf", "d": "inf"}}}},
+        "outputs": {"y": {"range": [0, 1], "terms": {
+            "small": {"type": "triangle", "a": 0, "b": 0, "c": 0.5},
+            "big": {"type": "triangle", "a": 0.5, "b": 1, "c": 1}}}},
+        "defuzzifier": "centroid",
+        "rules": {"list": ["if x is lo then y is small", "if x is mid then y is big",
+                           "if x is hi then y is small"]},
+    })
+
+
+def test_derivative_free_fit_is_deterministic_and_lowers_the_error() -> None:
+    truth = _mamdani()
+    xs = np.linspace(0, 10, 80)
+    shifted = parameterise(truth, ["inputs.x.terms"]).ruleset([0.6, -0.4, 0.0, 0.3])
+    data = Dataset({"x": xs, "y": predict(shifted, Dataset({"x": xs}))})
+    start_rmse = float(np.sqrt(np.mean((predict(truth, data) - data.columns["y"]) ** 2)))
+    runs = [fit(truth, data, method="cmaes", generations=25, seed=3) for _ in range(2)]
+    assert runs[0].method == "cmaes"
+    assert runs[0].train_rmse < 0.2 * start_rmse
+    assert runs[0].ruleset == runs[1].ruleset and runs[0].curve_train == runs[1].curve_train
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-8, 8), min_size=11, max_size=11), st.booleans())
+def test_every_candidate_is_a_valid_ordered_covering_ruleset(z: list[float], sym: bool) -> None:
+    base = fuzzyrled.load_builtin("rled_avoidance")
+    specs = ["inputs.d.terms", "inputs.e.terms", "outputs.F.terms"]
+    p = parameterise(base, specs, symmetric=True)
+    if not sym:
+        p = parameterise(base, specs, freeze=["inputs.d.terms.CL"])
+        z = (z * 2)[: p.size]
+    rs = p.ruleset(z)  # validates
+    for name in ("d", "e"):
+        var = rs.inputs[name]
+        grid = np.linspace(*var.range, 2001)
+        total = sum(t.membership(grid) for t in var.terms.values())
+        assert np.all(total > 0.0), name  # still covering
+        peaks = [float(grid[np.argmax(t.membership(grid))]) for t in var.terms.values()]
+        assert peaks == sorted(peaks)  # still ordered
+    levels = [t.value for t in rs.outputs["F"].terms.values()]  # type: ignore[union-attr]
+    assert levels == sorted(levels, reverse=True)
+    if sym:
+        assert np.allclose(levels, -np.array(levels[::-1]))
+    else:
+        cl = rs.inputs["d"].terms["CL"]
+        assert (cl.a, cl.b, cl.c, cl.d) == (-1.0, -0.4, 0.0, 0.0)  # type: ignore[union-attr]
+
+
+def test_parameterisation_start_is_the_base_ruleset() -> None:
+    base = fuzzyrled.load_builtin("rled_avoidance")
+    p = parameterise(base, ["inputs.d.terms", "outputs.F.terms"], symmetric=True)
+    assert p.ruleset(p.start) == base
+    with pytest.raises(ValueError, match="did you mean 'e'"):
+        parameterise(base, ["inputs.ee.terms"])
+
+
+@pytest.mark.parametrize("method", ["cmaes", "de"])
+def test_search_finds_a_known_optimum_and_repeats_itself(method: str) -> None:
+    def f(zs: np.ndarray) -> np.ndarray:
+        return np.sum((zs - np.array([0.3, -0.7, 0.5])) ** 2, axis=1)
+
+    runs = [
+        minimise(f, np.zeros(3), method=method, seed=5, generations=80)  # type: ignore[arg-type]
+        for _ in range(2)
+    ]
+    assert np.allclose(runs[0].best_z, [0.3, -0.7, 0.5], atol=1e-2)
+    assert runs[0].values == runs[1].values
