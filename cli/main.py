@@ -47,6 +47,7 @@ COMMANDS: Final[dict[str, str]] = {
     "schema": "cli.schema_cmds",
     "new": "cli.new_cmds",
     "fit": "cli.fit_cmds",
+    "tune": "cli.tune_cmds",
     "edit": "cli.edit_cmds",
     "bench": "cli.bench_cmds",
 }
