@@ -28,6 +28,8 @@ _EXPORTS = {
     "NoRuleFiredError": "fuzzyrled.errors",
     "RuleSyntaxError": "fuzzyrled.errors",
     "RulesetError": "fuzzyrled.errors",
+    "FitResult": "fuzzyrled.fitting.api",
+    "fit": "fuzzyrled.fitting.api",
     "builtin_names": "fuzzyrled.io.yaml",
     "dump": "fuzzyrled.io.yaml",
     "dumps": "fuzzyrled.io.yaml",
@@ -43,6 +45,7 @@ _EXPORTS = {
 __all__ = [
     "Controller",
     "Evaluation",
+    "FitResult",
     "FuzzyError",
     "InputError",
     "InputVariable",
@@ -57,6 +60,7 @@ __all__ = [
     "compile",
     "dump",
     "dumps",
+    "fit",
     "load",
     "load_builtin",
     "loads",
@@ -72,6 +76,7 @@ if TYPE_CHECKING:
         RulesetError,
         RuleSyntaxError,
     )
+    from fuzzyrled.fitting.api import FitResult, fit
     from fuzzyrled.io.yaml import builtin_names, dump, dumps, load, load_builtin, loads
     from fuzzyrled.model import InputVariable, Operators, OutputVariable, Ruleset
 

@@ -181,7 +181,8 @@ def write_tune(
     files = [folder / f"{stem}.tuned.yaml", folder / "report.json"]
     files[0].write_text(result.text, encoding="utf-8")
     report = {
-        "settings": result.settings.to_dict() | {"budget_s": result.settings.budget_s},
+        "settings": result.settings.to_dict()
+        | {"budget_s": result.settings.budget_s, "generations": result.settings.generations},
         "start": result.start.to_dict(),
         "best": result.best.to_dict(),
         "evaluations": len(result.trace.values),

@@ -102,9 +102,10 @@ class TuneSettings:
     duration: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready (what ``--resume`` compares)."""
+        """JSON-ready: what ``--resume`` compares (not the budgets, which a resume may extend)."""
+        budgets = ("workers", "budget_s", "generations")
         return {k: (list(v) if isinstance(v, tuple) else v)
-                for k, v in self.__dict__.items() if k not in ("workers", "budget_s")}
+                for k, v in self.__dict__.items() if k not in budgets}
 
 
 @dataclass(frozen=True)
@@ -227,6 +228,8 @@ def tune(
     if unknown:
         raise TuneError(f"--weights: unknown metric {unknown[0]!r} (expected one of "
                         f"{', '.join(METRICS)})")
+    if settings.method == "cmaes" and settings.population is not None and settings.population < 4:
+        raise TuneError(f"--population: expected at least 4 for cmaes, got {settings.population}")
     if not (isinstance(settings.race, int) and 1 <= settings.race):
         raise TuneError(f"--race: expected a whole number >= 1, got {settings.race!r}")
     plan = SweepPlan.create(
