@@ -44,9 +44,15 @@ def test_patched_text_is_the_candidate_and_keeps_every_other_character(z: list[f
                                  want.inputs[name].terms.values(), strict=True):
             a, b = t_got.to_params(), t_want.to_params()
             assert all(np.isclose(a[k], b[k], rtol=1e-5, atol=1e-9) for k in a if k != "type")
-    # outside the numbers, nothing moved: same comments, keys and line count
-    strip = re.compile(r"-?\d+\.\d+(e-?\d+)?")
-    assert strip.sub("N", patched) == strip.sub("N", text)
+    # outside the numbers and the spaces before a comment, nothing moved
+    number = re.compile(r"-?\d+\.\d+(e-?\d+)?")
+    assert re.sub(r" +", " ", number.sub("N", patched)) == re.sub(r" +", " ", number.sub("N", text))
+    for old, new in zip(text.splitlines(), patched.splitlines(), strict=True):
+        if "#" in old:  # the comment is kept, at its column unless the code grew past it
+            at = old.index("#")
+            assert new[new.index("#"):] == old[at:]
+            code = new[: new.index("#")].rstrip()
+            assert new.index("#") == (max(at, len(code) + 1) if code else at)
 
 
 def test_patch_refuses_missing_and_non_numeric_values() -> None:

@@ -3,8 +3,9 @@ r"""Change numbers of a YAML text in place, keeping every comment, key order and
 :func:`patch_numbers` finds each number by its field path with the located reader
 (:func:`fuzzyrled.io.yamlreader.read_yaml` records where every value starts) and replaces the
 characters of that plain scalar only, so a tuned ruleset differs from its original exactly in the
-numbers that changed. A number is written in the shortest form that reads back within a relative
-``1e-6`` of the value (``repr`` of the float rounded to ``digits`` significant digits).
+numbers that changed (a trailing comment keeps its column where it can). A number is written in
+the shortest form that reads back within a relative ``1e-6`` of the value (``repr`` of the float
+rounded to ``digits`` significant digits).
 
 Examples
 --------
@@ -78,6 +79,19 @@ def patch_numbers(
         except ValueError:
             raise ValueError(f"{where}: expected a plain number, got {token!r}") from None
         edits.append((mark.line - 1, start, end, format_number(value, digits)))
+    original = list(lines)
     for row, start, end, new in sorted(edits, reverse=True):
         lines[row] = lines[row][:start] + new + lines[row][end:]
+    for row in {e[0] for e in edits}:
+        lines[row] = _align_comment(original[row], lines[row])
     return "".join(lines)
+
+
+def _align_comment(before: str, after: str) -> str:
+    """Move a trailing ``  # comment`` of ``after`` back to its column in ``before``."""
+    old, new = before.find(" #"), after.find(" #")
+    if old < 0 or new < 0:
+        return after
+    code = after[: new + 1].rstrip()
+    pad = max(old + 1 - len(code), 1)
+    return code + " " * pad + after[new + 1 :]

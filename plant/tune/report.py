@@ -138,12 +138,13 @@ def _draw_variable(ax: Axes, old: Any, new: Any, name: str) -> None:
         if term.type == "constant":
             ax.vlines(term.value, 0, 0.9, color=color, ls="--", lw=1)
             ax.vlines(after.value, 0, 1, color=color, lw=2)
-            ax.text(after.value, 1.02, term_name, ha="center", fontsize=7, color=color)
+            ax.text(after.value, 1.02, term_name, ha="center", va="bottom", fontsize=7,
+                    color=color, rotation=90)
             continue
         ax.plot(xs, term.membership(xs), color=color, ls="--", lw=1)
         ax.plot(xs, after.membership(xs), color=color, lw=2, label=term_name)
     ax.set_xlim(lo, hi)
-    ax.set_ylim(0, 1.1)
+    ax.set_ylim(0, 1.1 if any(t.type != "constant" for t in old.terms.values()) else 1.3)
     ax.set_ylabel(name)
     ax.set_title(f"{name}: before (dashed) and after (solid)", fontsize=9)
     if any(t.type != "constant" for t in old.terms.values()):
