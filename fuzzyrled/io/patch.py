@@ -11,7 +11,7 @@ Examples
 --------
 >>> text = "a: {b: 1.0, c: 2}   # keep me\nd: [3, 4]\n"
 >>> print(patch_numbers(text, {("a", "c"): 2.5, ("d", 1): -0.125}), end="")
-a: {b: 1.0, c: 2.5}   # keep me
+a: {b: 1.0, c: 2.5} # keep me
 d: [3, -0.125]
 """
 
