@@ -69,8 +69,8 @@ def tune(
         str | None,
         typer.Option(
             "--tune",
-            help="What changes, e.g. 'inputs.e.terms,outputs.F.terms' (default: every "
-            "variable's terms).",
+            help="What changes, e.g. 'inputs.e.terms,outputs.F.terms,rules.weights' (default: "
+            "every variable's terms; rules.weights: sentences ending in 'with W').",
         ),
     ] = None,
     freeze: Annotated[

@@ -249,3 +249,23 @@ def test_search_finds_a_known_optimum_and_repeats_itself(method: str) -> None:
     ]
     assert np.allclose(runs[0].best_z, [0.3, -0.7, 0.5], atol=1e-2)
     assert runs[0].values == runs[1].values
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-30, 30))
+def test_rule_weights_stay_in_0_1_and_are_patched_inside_their_sentence(zw: float) -> None:
+    from fuzzyrled.io.patch import patch_numbers
+    from fuzzyrled.io.yaml import builtin_path
+
+    text = builtin_path("sugeno_linear").read_text()
+    p = parameterise(fuzzyrled.loads(text), ["rules.weights"])
+    assert p.size == 1  # only "... then y is brake with 0.5" carries a weight
+    values = p.values([zw])
+    (path,) = values
+    assert 0.0 <= values[path] <= 1.0
+    back = fuzzyrled.loads(patch_numbers(text, values))
+    weights = [r.rule.weight for r in back.parsed_rules]
+    assert weights[2] == pytest.approx(values[path], rel=1e-5, abs=1e-12)
+    assert weights[:2] + weights[3:] == [1.0, 1.0, 1.0]
+    with pytest.raises(ValueError, match="no rule sentence ends in 'with WEIGHT'"):
+        parameterise(fuzzyrled.load_builtin("rled_avoidance"), ["rules.weights"])

@@ -17,6 +17,8 @@ a ruleset that validates and keeps its shape:
   of a symmetric range) only the upper half is free and the lower half mirrors it, which keeps
   an antisymmetric rule table antisymmetric.
 - Widths are free by their logarithm (always > 0).
+- Rule weights (``rules.weights``: every rule sentence ending in ``with WEIGHT``) are free
+  through a logistic function (always in (0, 1)); their path ends in :data:`WEIGHT`.
 
 Examples
 --------
@@ -39,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from fuzzyrled.errors import Path, expected_one_of
+from fuzzyrled.io.patch import WEIGHT, sentence_weight
 from fuzzyrled.model import Ruleset
 from fuzzyrled.types import FloatArray
 
@@ -98,6 +101,7 @@ class Parameterisation:
     segments: tuple[_Segment, ...]
     widths: tuple[Path, ...]
     start: FloatArray
+    weights: tuple[tuple[Path, float], ...] = ()  # (path, start weight)
 
     @property
     def size(self) -> int:
@@ -116,8 +120,12 @@ class Parameterisation:
             for value, slots, mirrored in zip(values, seg.slots, seg.mirror, strict=True):
                 out.update(dict.fromkeys(slots, float(value)))
                 out.update(dict.fromkeys(mirrored, float(2 * seg.centre - value)))
-        for path, value in zip(self.widths, z[pos:], strict=True):
+        for path, value in zip(self.widths, z[pos : pos + len(self.widths)], strict=True):
             out[path] = float(np.exp(value))
+        pos += len(self.widths)
+        for (path, base), value in zip(self.weights, z[pos:], strict=True):
+            w = float(1.0 / (1.0 + np.exp(-value)))
+            out[path] = base if abs(w - _clip_weight(base)) <= 1e-12 else w
         return out
 
     def ruleset(self, z: Sequence[float] | FloatArray) -> Ruleset:
@@ -158,7 +166,11 @@ def parameterise(
     segments: list[_Segment] = []
     widths: list[Path] = []
     starts: list[FloatArray] = []
+    weights: list[tuple[Path, float]] = []
     for spec in tune:
+        if spec.strip() == "rules.weights":
+            weights += _sentence_weights(ruleset)
+            continue
         group, name = _variable_of(ruleset, spec)
         var = ruleset.variable(name)
         free, fixed = _positions(group, name, var, frozen)
@@ -172,15 +184,40 @@ def parameterise(
             for f in _WIDTHS.get(term.type, ()):
                 widths.append((group, name, "terms", term_name, f))
                 starts.append(np.array([math.log(getattr(term, f))]))
+    starts += [np.array([_logit(_clip_weight(w))]) for _, w in weights]
     if not starts:
         raise ValueError(f"nothing to tune in {list(tune)} (no free term numbers)")
-    return Parameterisation(ruleset, tuple(segments), tuple(widths), np.concatenate(starts))
+    return Parameterisation(
+        ruleset, tuple(segments), tuple(widths), np.concatenate(starts), tuple(weights)
+    )
+
+
+def _sentence_weights(ruleset: Ruleset) -> list[tuple[Path, float]]:
+    found: list[tuple[Path, float]] = []
+    for i, sentence in enumerate(ruleset.rules.sentences):
+        match = sentence_weight(sentence)
+        if match is not None:
+            found.append((("rules", "list", i, WEIGHT), float(match.group(1))))
+    if not found:
+        raise ValueError("--tune rules.weights: no rule sentence ends in 'with WEIGHT'")
+    return found
+
+
+def _clip_weight(w: float) -> float:
+    return min(max(w, 1e-3), 1.0 - 1e-3)
+
+
+def _logit(w: float) -> float:
+    return math.log(w / (1.0 - w))
 
 
 def _variable_of(ruleset: Ruleset, spec: str) -> tuple[str, str]:
     parts = spec.strip().split(".")
     if len(parts) != 3 or parts[0] not in ("inputs", "outputs") or parts[2] != "terms":
-        raise ValueError(f"--tune: expected inputs.NAME.terms or outputs.NAME.terms, got {spec!r}")
+        raise ValueError(
+            "--tune: expected inputs.NAME.terms, outputs.NAME.terms or rules.weights, "
+            f"got {spec!r}"
+        )
     names = list(getattr(ruleset, parts[0]))
     if parts[1] not in names:
         raise ValueError(expected_one_of(f"--tune {spec}: {parts[0][:-1]}", parts[1], names))
@@ -276,6 +313,13 @@ def _get(ruleset: Ruleset, path: Path) -> float:
 
 
 def _set(data: Any, path: Path, value: float) -> None:
+    if path[-1] == WEIGHT:
+        sentences = data["rules"]["list"]
+        match = sentence_weight(sentences[path[2]])
+        assert match is not None  # found by _sentence_weights
+        text = sentences[path[2]]
+        sentences[path[2]] = text[: match.start(1)] + repr(value) + text[match.end(1) :]
+        return
     node = data
     for part in path[:-1]:
         node = node[part]

@@ -17,14 +17,27 @@ d: [3, -0.125]
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 
 from fuzzyrled.errors import Path
+from fuzzyrled.io.located import Mark, YamlDocument
 from fuzzyrled.io.yamlreader import read_yaml
 
-__all__ = ["format_number", "patch_numbers"]
+__all__ = ["WEIGHT", "format_number", "patch_numbers", "sentence_weight"]
 
-_ENDS = frozenset(",]}#\n\r\t ")
+WEIGHT = "with"
+"""Last part of the path of a rule sentence's trailing weight: ``("rules", "list", 3, WEIGHT)``
+(the number after the sentence's final ``with``)."""
+
+_TRAILING_WEIGHT = re.compile(r"\bwith\s+([-+0-9.eE]+)\s*$")
+
+
+def sentence_weight(sentence: str) -> re.Match[str] | None:
+    """Where the trailing ``with WEIGHT`` of a rule sentence is (group 1: the number)."""
+    return _TRAILING_WEIGHT.search(sentence)
+
+_ENDS = frozenset(",]}#\n\r\t \"'")
 
 
 def format_number(value: float, digits: int = 6) -> str:
@@ -64,10 +77,8 @@ def patch_numbers(
     lines = text.splitlines(keepends=True)
     edits: list[tuple[int, int, int, str]] = []  # (line, start column, end column, new text)
     for path, value in values.items():
-        mark = doc.marks.get(tuple(path))
         where = f"{filename or '<text>'}: {'.'.join(map(str, path))}"
-        if mark is None:
-            raise ValueError(f"{where}: no such value in the document")
+        mark = _mark(doc, tuple(path), where)
         line = lines[mark.line - 1]
         start = mark.column - 1
         end = start
@@ -85,6 +96,21 @@ def patch_numbers(
     for row in {e[0] for e in edits}:
         lines[row] = _align_comment(original[row], lines[row])
     return "".join(lines)
+
+
+def _mark(doc: YamlDocument, path: Path, where: str) -> Mark:
+    """Where the number at ``path`` starts (a path ending in ``"with"``: a sentence's weight)."""
+    if path and path[-1] == WEIGHT:
+        sentence = doc.data
+        for part in path[:-1]:
+            sentence = sentence[part]
+        match = sentence_weight(sentence) if isinstance(sentence, str) else None
+        mark = None if match is None else doc.scalar_offset_mark(path[:-1], match.start(1))
+    else:
+        mark = doc.marks.get(path)
+    if mark is None:
+        raise ValueError(f"{where}: no such value in the document")
+    return mark
 
 
 def _align_comment(before: str, after: str) -> str:

@@ -236,6 +236,7 @@ def tune(
         scenario, vary=vary, samples=settings.samples, seed=settings.seed,
         chunk_size=min(settings.race, settings.samples), duration=settings.duration,
     )
+    plan.check()  # every sample builds (and a digital loop is stable) before anything runs
     plan = replace(plan, ruleset=original)
     objective = Objective(plan, settings.weights, workers=settings.workers)
     folder = Path(out) if out is not None else None
