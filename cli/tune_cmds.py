@@ -156,6 +156,8 @@ def tune(
         except KeyboardInterrupt:
             typer.echo(f"\ninterrupted: continue with --resume --out {out}", err=True)
             raise typer.Exit(EXIT_INTERRUPTED) from None
+        if not quiet and sys.stderr.isatty():
+            typer.echo("", err=True)  # end the progress line
         summaries = None
         if holdout_samples:
             summaries = holdout(
