@@ -24,7 +24,7 @@ fitting then falls back to the derivative-free optimisers).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -431,7 +431,3 @@ def least_squares(a: FloatArray, y: FloatArray) -> FloatArray:
 def _rmse(residual: FloatArray) -> float:
     return float(np.sqrt(np.mean(residual * residual)))
 
-
-def column_matrix(columns: Mapping[str, FloatArray], names: tuple[str, ...]) -> FloatArray:
-    """Stack named columns into (N, len(names))."""
-    return np.stack([np.asarray(columns[n], float) for n in names], axis=1)

@@ -125,16 +125,19 @@ class Objective:
         Threads running chunks.
     cache : dict of str to Evaluation
         By :func:`ruleset_key`.
-    incumbent_failures : int or None
-        Failures of the best fully evaluated candidate so far.
+    incumbent : (float, int) or None
+        Value and failures of the best fully evaluated candidate so far (what racing compares
+        with).
+    simulated : int
+        Samples this object simulated (cached candidates cost none).
     """
 
     plan: SweepPlan
     weights: Mapping[str, float]
     workers: int = 1
     cache: dict[str, Evaluation] = field(default_factory=dict)
-    incumbent: tuple[float, int] | None = None  # (value, failures) of the best full evaluation
-    simulated: int = 0  # samples simulated by this process (not from the cache)
+    incumbent: tuple[float, int] | None = None
+    simulated: int = 0
 
     @property
     def duration(self) -> float:
