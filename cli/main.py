@@ -46,6 +46,8 @@ COMMANDS: Final[dict[str, str]] = {
     "surface": "cli.view_cmds",
     "schema": "cli.schema_cmds",
     "new": "cli.new_cmds",
+    "fit": "cli.fit_cmds",
+    "tune": "cli.tune_cmds",
     "edit": "cli.edit_cmds",
     "studio": "cli.studio_cmds",
     "bench": "cli.bench_cmds",

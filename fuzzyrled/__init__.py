@@ -29,6 +29,8 @@ _EXPORTS = {
     "RangeWarning": "fuzzyrled.errors",
     "RuleSyntaxError": "fuzzyrled.errors",
     "RulesetError": "fuzzyrled.errors",
+    "FitResult": "fuzzyrled.fitting.api",
+    "fit": "fuzzyrled.fitting.api",
     "builtin_names": "fuzzyrled.io.yaml",
     "dump": "fuzzyrled.files",
     "dumps": "fuzzyrled.io.yaml",
@@ -44,6 +46,7 @@ _EXPORTS = {
 __all__ = [
     "Controller",
     "Evaluation",
+    "FitResult",
     "FuzzyError",
     "InputError",
     "InputVariable",
@@ -59,6 +62,7 @@ __all__ = [
     "compile",
     "dump",
     "dumps",
+    "fit",
     "load",
     "load_builtin",
     "loads",
@@ -76,6 +80,7 @@ if TYPE_CHECKING:
         RuleSyntaxError,
     )
     from fuzzyrled.files import dump, load
+    from fuzzyrled.fitting.api import FitResult, fit
     from fuzzyrled.io.yaml import builtin_names, dumps, load_builtin, loads
     from fuzzyrled.model import InputVariable, Operators, OutputVariable, Ruleset
 

@@ -97,7 +97,8 @@ def run(
         ``scenario``, ``status``, ``message``, ``metrics`` (:meth:`plant.results.Metrics.to_dict`),
         ``workspace`` (PNG, base64), ``animation`` (GIF, base64, or None), ``series``.
     """
-    from plant.figures import plot_workspace, write_animation
+    from plant.animation import write_animation
+    from plant.figures import plot_workspace
     from plant.simulate import simulate
 
     with tempfile.TemporaryDirectory(prefix="fuzzyrled-studio-") as tmp:
