@@ -44,6 +44,7 @@ from typing import Any
 from fuzzyrled.errors import Issue, RulesetError, expected_one_of
 from fuzzyrled.io.fll_names import FAMILIES
 from fuzzyrled.io.foreign import ConversionWarning, Locations, number_text, validate_located
+from fuzzyrled.io.reading import check_text_size, read_text_file
 from fuzzyrled.model import Ruleset
 from fuzzyrled.rules import format_rule
 
@@ -431,6 +432,7 @@ def loads(text: str, filename: str | None = None) -> Ruleset:
     fuzzyrled.errors.RulesetError
         Every problem found, each with ``file:line:column``.
     """
+    check_text_size(text, filename)
     reader = _Reader(text, filename)
     loc = reader.loc
     data: dict[str, Any] = {"name": FilePath(filename or "fcl").stem, "inputs": {}, "outputs": {}}
@@ -483,7 +485,7 @@ def _settle_outputs(data: dict[str, Any], loc: Locations) -> None:
 
 def load(path: str | os.PathLike[str]) -> Ruleset:
     """Read a ruleset from an FCL file (see :func:`loads`)."""
-    return loads(FilePath(path).read_text(encoding="utf-8"), os.fspath(path))
+    return loads(read_text_file(path), os.fspath(path))
 
 
 # ------------------------------------------------------------------------------------ writing

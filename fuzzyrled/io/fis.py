@@ -41,6 +41,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import warnings
@@ -48,8 +49,16 @@ from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any
 
-from fuzzyrled.errors import Issue, RulesetError, expected_one_of
-from fuzzyrled.io.foreign import ConversionWarning, Locations, number_text, validate_located
+from fuzzyrled.errors import Issue, RulesetError, expected_one_of, short_repr
+from fuzzyrled.io.foreign import (
+    ConversionWarning,
+    Locations,
+    number_text,
+    parse_number,
+    validate_located,
+    whole_number,
+)
+from fuzzyrled.io.reading import check_text_size, read_text_file
 from fuzzyrled.model import Ruleset
 from fuzzyrled.rules import And, Not, Or, Proposition, Rule
 
@@ -95,6 +104,9 @@ _DEFUZZ = {
     "wtsum": "weighted_sum",
 }
 MATLAB_RESOLUTION = 101
+MAX_COUNT = 1_000_000
+"""Largest count (``NumMFs``, a resolution) or rule index read; larger ones are refused unread."""
+_MF_KEY = re.compile(r"^MF\d+$")
 _META = re.compile(r"^\s*%\s*fuzzyrled\s+([a-z_]+):\s?(.*?)\s*$")
 _MF = re.compile(r"^'(?P<name>[^']*)'\s*:\s*'(?P<type>[^']*)'\s*,\s*\[(?P<params>[^\]]*)\]\s*$")
 _RULE = re.compile(
@@ -107,7 +119,7 @@ class _Section:
     name: str
     line: int
     values: dict[str, tuple[str, int]] = field(default_factory=dict)  # key -> (value, line)
-    meta: dict[str, str] = field(default_factory=dict)
+    meta: dict[str, tuple[str, int]] = field(default_factory=dict)  # key -> (value, line)
     rules: list[tuple[str, int]] = field(default_factory=list)
 
 
@@ -116,7 +128,7 @@ def _sections(text: str, loc: Locations) -> list[_Section]:
     for number, raw in enumerate(text.splitlines(), start=1):
         meta = _META.match(raw)
         if meta and sections:
-            sections[-1].meta[meta.group(1)] = meta.group(2)
+            sections[-1].meta[meta.group(1)] = (meta.group(2), number)
             continue
         line = raw.split("%", 1)[0].split("#", 1)[0].strip()
         if not line:
@@ -218,38 +230,110 @@ def _variable(section: _Section, group: str, inputs: list[str], loc: Locations) 
         loc.mark((group, name, "range"), line)
     else:
         loc.problem(f"[{section.name}] has no Range", section.line)
-    count = int(_text(section, "NumMFs", loc, "0") or 0)
     terms: dict[str, Any] = {}
-    for k in range(1, count + 1):
-        if f"MF{k}" not in section.values:
-            loc.problem(f"[{section.name}] has NumMFs={count} but no MF{k}", section.line)
-            continue
+    for k in range(1, _mf_count(section, loc) + 1):
         text, line = section.values[f"MF{k}"]
         parsed = _mf(text, line, inputs, loc)
         if parsed is not None:
             terms[parsed[0]] = parsed[1]
             loc.mark((group, name, "terms", parsed[0]), line)
     data["terms"] = terms
-    for key, value in section.meta.items():
-        data[key] = _meta_value(key, value)
+    for key, (value, line) in section.meta.items():
+        data[key] = _meta_value(key, value, line, loc)
+        loc.mark((group, name, key), line)
     return name, data
 
 
-def _meta_value(key: str, value: str) -> Any:
-    if key in ("default", "resolution"):
-        return float(value) if key == "default" else int(value)
+def _mf_count(section: _Section, loc: Locations) -> int:
+    """``NumMFs``, checked against the ``MFk`` lines present before any is read (0 when bad)."""
+    if "NumMFs" not in section.values:
+        return 0
+    text, line = section.values["NumMFs"]
+    try:
+        count = whole_number(text, "NumMFs", MAX_COUNT)
+    except ValueError as exc:
+        loc.problem(str(exc), line)
+        return 0
+    missing = []
+    k = 1
+    while k <= count and len(missing) < 3:  # stops after 3 gaps: at most len(values) + 3 steps
+        if f"MF{k}" not in section.values:
+            missing.append(f"MF{k}")
+        k += 1
+    if count < 0 or missing:
+        present = sum(1 for key in section.values if _MF_KEY.match(key))
+        gaps = f"; no {', '.join(missing)}" if missing else ""
+        loc.problem(f"NumMFs={count} but [{section.name}] has {present} MF lines{gaps}", line)
+        return 0
+    return count
+
+
+def _meta_value(key: str, value: str, line: int, loc: Locations) -> Any:
+    if key == "default":
+        try:
+            return parse_number(value)
+        except ValueError:
+            loc.problem(f"% fuzzyrled default: expected a number, got {short_repr(value)}", line)
+            return None
+    if key == "resolution":
+        try:
+            return whole_number(value, "% fuzzyrled resolution", MAX_COUNT)
+        except ValueError as exc:
+            loc.problem(str(exc), line)
+            return None
     if key == "clip":
         return value == "true"
     return value
 
 
-def _rule(
-    text: str,
-    line: int,
-    ins: list[tuple[str, list[str]]],
-    outs: list[tuple[str, list[str]]],
-    loc: Locations,
-) -> str | None:
+_Names = list[tuple[str, list[str] | None]]  # variable -> its MF names; None when unreadable
+
+
+def _indices(words: list[str], line: int, loc: Locations) -> list[int] | None:
+    """MF indices of a rule row (``1``, ``-2``, ``0``; ``1.0`` too, as MATLAB may write it)."""
+    out = []
+    for word in words:
+        try:
+            value = float(word)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value.is_integer() and abs(value) <= MAX_COUNT):
+            loc.problem(
+                f"expected MF indices (whole numbers of at most {MAX_COUNT:,}), got "
+                f"{short_repr(word, 24)}",
+                line,
+            )
+            return None
+        out.append(int(value))
+    return out
+
+
+def _propositions(
+    variables: _Names, indices: list[int], line: int, loc: Locations, *, output: bool
+) -> list[str] | None:
+    """``name is [not ]term`` for each non-zero index; ``None`` after a problem.
+
+    A variable whose MFs could not be read (``None``) was reported already: no second error.
+    """
+    kind = "output" if output else "input"
+    out = []
+    for (name, terms), index in zip(variables, indices, strict=True):
+        if output and index < 0:
+            loc.problem(
+                f"a negated consequent (output '{name}' index {index}) is not supported", line
+            )
+            return None
+        if index and terms is None:
+            return None
+        if index and terms is not None and abs(index) > len(terms):
+            loc.problem(f"{kind} '{name}' has {len(terms)} MFs, got index {index}", line)
+            return None
+        if index and terms is not None:
+            out.append(f"{name} is {'not ' if index < 0 else ''}{terms[abs(index) - 1]}")
+    return out
+
+
+def _rule(text: str, line: int, ins: _Names, outs: _Names, loc: Locations) -> str | None:
     match = _RULE.match(text)
     if match is None:
         loc.problem(
@@ -264,41 +348,54 @@ def _rule(
             line,
         )
         return None
+    indices = _indices(ante + cons, line, loc)
     try:
-        indices = [int(float(v)) for v in ante + cons]
         weight = float(match.group("weight"))
     except ValueError:
-        loc.problem(f"malformed rule {text!r}", line)
+        loc.problem(f"expected a rule weight, got {short_repr(match.group('weight'))}", line)
         return None
     conn = {"1": " and ", "2": " or "}.get(match.group("conn"))
     if conn is None:
         loc.problem(f"expected connective 1 (and) or 2 (or), got {match.group('conn')}", line)
         return None
-    props = []
-    for (name, terms), index in zip(ins, indices[: len(ins)], strict=True):
-        if index and abs(index) > len(terms):
-            loc.problem(f"input '{name}' has {len(terms)} MFs, got index {index}", line)
-            return None
-        if index:
-            props.append(f"{name} is {'not ' if index < 0 else ''}{terms[abs(index) - 1]}")
-    assigns = []
-    for (name, terms), index in zip(outs, indices[len(ins) :], strict=True):
-        if index < 0:
-            loc.problem(
-                f"a negated consequent (output '{name}' index {index}) is not supported", line
-            )
-            return None
-        if index > len(terms):
-            loc.problem(f"output '{name}' has {len(terms)} MFs, got index {index}", line)
-            return None
-        if index:
-            assigns.append(f"{name} is {terms[index - 1]}")
+    if indices is None:
+        return None
+    props = _propositions(ins, indices[: len(ins)], line, loc, output=False)
+    assigns = _propositions(outs, indices[len(ins) :], line, loc, output=True)
+    if props is None or assigns is None:
+        return None
     if not assigns:
         loc.problem("a rule without consequents (every output index is 0)", line)
         return None
     antecedent = conn.join(props) if props else f"{ins[0][0]} is any"
     suffix = "" if weight == 1.0 else f" with {number_text(weight)}"
     return f"if {antecedent} then {' and '.join(assigns)}{suffix}"
+
+
+def _variables(
+    sections: list[_Section], group: str, input_names: list[str], loc: Locations
+) -> tuple[dict[str, Any], _Names]:
+    """The variables of ``sections``, and their MF names (``None`` for one read with problems)."""
+    variables: dict[str, Any] = {}
+    names: _Names = []
+    for section in sections:
+        before = len(loc.issues)
+        name, data = _variable(section, group, input_names, loc)
+        variables[name] = data
+        names.append((name, list(data["terms"]) if len(loc.issues) == before else None))
+    return variables, names
+
+
+def _rules(sections: list[_Section], ins: _Names, outs: _Names, loc: Locations) -> list[str]:
+    """The rule sentences of the ``[Rules]`` section, each located at its row."""
+    rules_section = next((s for s in sections if s.name == "Rules"), None)
+    sentences: list[str] = []
+    for text_line, number in rules_section.rules if rules_section else []:
+        sentence = _rule(text_line, number, ins, outs, loc)
+        if sentence is not None:
+            loc.mark(("rules", "list", len(sentences)), number)
+            sentences.append(sentence)
+    return sentences
 
 
 def loads(text: str, filename: str | None = None) -> Ruleset:
@@ -309,6 +406,7 @@ def loads(text: str, filename: str | None = None) -> Ruleset:
     fuzzyrled.errors.RulesetError
         Every problem found, each with ``file:line``.
     """
+    check_text_size(text, filename)
     loc = Locations(filename, offsets=False)
     sections = _sections(text, loc)
     system = next((s for s in sections if s.name == "System"), None)
@@ -319,16 +417,19 @@ def loads(text: str, filename: str | None = None) -> Ruleset:
     in_sections = [s for s in sections if s.name.startswith("Input")]
     # a missing name is reported once, by _variable
     input_names = [_text(s, "Name", loc, "") for s in in_sections]
-    inputs = dict(_variable(s, "inputs", input_names, loc) for s in in_sections)
-    outputs = dict(
-        _variable(s, "outputs", input_names, loc) for s in sections if s.name.startswith("Output")
-    )
+    inputs, ins = _variables(in_sections, "inputs", input_names, loc)
+    out_sections = [s for s in sections if s.name.startswith("Output")]
+    outputs, outs = _variables(out_sections, "outputs", input_names, loc)
     for var in outputs.values():
         lo, hi = var.get("range", (0.0, 0.0))
         var.setdefault("no_fire", "default")
         var.setdefault("default", 0.5 * (lo + hi))  # MATLAB: the middle of the range
     defuzz = _method(system, "DefuzzMethod", _DEFUZZ, loc, "wtaver" if sugeno else "centroid")
-    resolution = system.meta.get("resolution", None if sugeno else str(MATLAB_RESOLUTION))
+    resolution = (
+        _meta_value("resolution", *system.meta["resolution"], loc)
+        if ("resolution" in system.meta)
+        else (None if sugeno else MATLAB_RESOLUTION)
+    )
     data: dict[str, Any] = {
         "name": _text(system, "Name", loc, FilePath(filename or "fis").stem),
         "inputs": inputs,
@@ -340,30 +441,21 @@ def loads(text: str, filename: str | None = None) -> Ruleset:
         "defuzzifier": {"type": defuzz},
     }
     if resolution is not None:
-        data["defuzzifier"]["resolution"] = int(resolution)
+        data["defuzzifier"]["resolution"] = resolution
     if "description" in system.meta:
-        data["description"] = system.meta["description"]
+        data["description"] = system.meta["description"][0]
     if not sugeno:
         data["operators"]["implication"] = _method(system, "ImpMethod", _AND, loc, "min")
         data["operators"]["aggregation"] = _method(system, "AggMethod", _AGG, loc, "max")
     loc.mark(("name",), system.line)
     loc.mark(("defuzzifier",), system.values.get("DefuzzMethod", ("", system.line))[1])
-    rules_section = next((s for s in sections if s.name == "Rules"), None)
-    sentences: list[str] = []
-    ins = [(n, list(v.get("terms", {}))) for n, v in inputs.items()]
-    outs = [(n, list(v.get("terms", {}))) for n, v in outputs.items()]
-    for text_line, number in rules_section.rules if rules_section else []:
-        sentence = _rule(text_line, number, ins, outs, loc)
-        if sentence is not None:
-            loc.mark(("rules", "list", len(sentences)), number)
-            sentences.append(sentence)
-    data["rules"] = {"list": sentences}
+    data["rules"] = {"list": _rules(sections, ins, outs, loc)}
     return validate_located(data, loc)
 
 
 def load(path: str | os.PathLike[str]) -> Ruleset:
     """Read a ruleset from a FIS file (see :func:`loads`)."""
-    return loads(FilePath(path).read_text(encoding="utf-8"), os.fspath(path))
+    return loads(read_text_file(path), os.fspath(path))
 
 
 # ------------------------------------------------------------------------------------ writing

@@ -30,6 +30,7 @@ import numpy as np
 from fuzzyrled.engine import Controller
 from fuzzyrled.errors import InputError, Issue, RulesetError, expected_one_of
 from fuzzyrled.io.foreign import number_text
+from fuzzyrled.io.reading import read_text_file
 from fuzzyrled.types import FloatArray
 
 __all__ = ["Dataset", "compare", "dump", "dumps", "evaluate", "load", "loads"]
@@ -128,7 +129,7 @@ def _is_number(word: str) -> bool:
 
 def load(path: str | os.PathLike[str]) -> Dataset:
     """Read a dataset from an FLD file (see :func:`loads`)."""
-    return loads(FilePath(path).read_text(encoding="utf-8"), os.fspath(path))
+    return loads(read_text_file(path), os.fspath(path))
 
 
 def dumps(dataset: Dataset, *, decimals: int | None = None) -> str:

@@ -65,6 +65,7 @@ from fuzzyrled.io.foreign import (
     Locations,
     validate_located,
 )
+from fuzzyrled.io.reading import check_text_size, read_text_file
 from fuzzyrled.model import Ruleset
 from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import And, Assignment, Expr, Not, Or, Rule, format_rule
@@ -542,6 +543,7 @@ def loads(text: str, filename: str | None = None) -> Ruleset:
     fuzzyrled.errors.RulesetError
         Every problem found, each with ``file:line:column``.
     """
+    check_text_size(text, filename)
     loc = Locations(filename)
     blocks = _blocks(text, loc)
     for block in blocks:
@@ -582,7 +584,7 @@ def _defuzz_of(data: dict[str, Any], name: str) -> Any:
 
 def load(path: str | os.PathLike[str]) -> Ruleset:
     """Read a ruleset from an FLL file (see :func:`loads`)."""
-    return loads(FilePath(path).read_text(encoding="utf-8"), os.fspath(path))
+    return loads(read_text_file(path), os.fspath(path))
 
 
 # ------------------------------------------------------------------------------------ writing

@@ -16,7 +16,7 @@ from typing import Any
 
 import pydantic
 
-from fuzzyrled.errors import Issue, Path, RulesetError, TextOffset
+from fuzzyrled.errors import Issue, Path, RulesetError, TextOffset, short_repr
 from fuzzyrled.model import Ruleset, Variable
 
 __all__ = [
@@ -27,6 +27,7 @@ __all__ = [
     "number_text",
     "parse_number",
     "validate_located",
+    "whole_number",
 ]
 
 
@@ -126,6 +127,44 @@ def parse_number(text: str) -> float:
     (-inf, 0.5)
     """
     return float(text.strip())
+
+
+def whole_number(text: str, what: str, largest: int) -> int:
+    """Read a count or an index as foreign formats write it (digits, an optional sign).
+
+    The text is checked before it is converted, so a count of 5,000 digits costs nothing and a
+    count above ``largest`` is refused before anything is allocated for it.
+
+    Raises
+    ------
+    ValueError
+        With a message that names ``what`` and the text (cut short when long).
+
+    Examples
+    --------
+    >>> whole_number("12", "NumMFs", 100)
+    12
+    >>> whole_number("3.5", "NumMFs", 100)
+    Traceback (most recent call last):
+    ...
+    ValueError: NumMFs: expected a whole number, got '3.5'
+    >>> whole_number("9" * 400, "NumMFs", 100)
+    Traceback (most recent call last):
+    ...
+    ValueError: NumMFs: expected a whole number of at most 100, got a 400-digit number
+    """
+    body = text.strip()
+    digits = body[1:] if body[:1] in "+-" else body
+    if not (digits.isascii() and digits.isdigit()):
+        raise ValueError(f"{what}: expected a whole number, got {short_repr(body, 40)}")
+    significant = len(digits.lstrip("0"))
+    if significant > len(str(largest)):
+        shown = f"a {significant}-digit number" if significant > 30 else f"{int(body):,}"
+        raise ValueError(f"{what}: expected a whole number of at most {largest:,}, got {shown}")
+    value = int(body)
+    if abs(value) > largest:
+        raise ValueError(f"{what}: expected a whole number of at most {largest:,}, got {value:,}")
+    return value
 
 
 def number_text(value: float) -> str:

@@ -83,7 +83,7 @@ def dumps(ruleset: Ruleset, fmt: str) -> str:
 
 
 def load(path: str | os.PathLike[str]) -> Ruleset:
-    """Read a ruleset file, in the format its extension names.
+    r"""Read a ruleset file, in the format its extension names.
 
     Raises
     ------
@@ -91,16 +91,12 @@ def load(path: str | os.PathLike[str]) -> Ruleset:
         Every problem in the file, with ``file:line:column``.
     fuzzyrled.errors.FuzzyError
         For an unknown extension.
-    OSError, UnicodeDecodeError
-        For an unreadable file.
+        An unreadable file, a FIFO or a device, a file over the size bound or bytes that are
+        not UTF-8 are :class:`~fuzzyrled.errors.RulesetError`\ s too, naming the file (see
+        :func:`fuzzyrled.io.reading.read_text_file`).
     """
-    fmt = format_of(path)
-    if fmt == "yaml":
-        from fuzzyrled.io import yaml
-
-        return yaml.load(path)
-    text = Path(path).read_text(encoding="utf-8")
-    return loads(text, fmt, os.fspath(path))
+    ruleset: Ruleset = _module(format_of(path)).load(path)
+    return ruleset
 
 
 def dump(ruleset: Ruleset, path: str | os.PathLike[str]) -> None:

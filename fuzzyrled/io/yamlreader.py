@@ -32,7 +32,6 @@ Conventions
 
 from __future__ import annotations
 
-import codecs
 import os
 import re
 import typing
@@ -59,6 +58,7 @@ from fuzzyrled.io.located import (
     copy_tree,
     path_part,
 )
+from fuzzyrled.io.reading import check_text_size, read_text_file
 
 __all__ = ["read_yaml", "read_yaml_file"]
 
@@ -469,25 +469,9 @@ def _line_column(text: str, index: int) -> tuple[int, int]:
     return line, index - start + 1
 
 
-def _too_big(size: int, limits: Limits, what: str, filename: str | None) -> RulesetError:
-    return RulesetError(
-        [
-            Issue(
-                f"{what} is {size:,} bytes, more than the limit of {limits.max_bytes:,} bytes "
-                "(Limits.max_bytes)",
-                file=filename,
-            )
-        ]
-    )
-
-
 def _check_text(text: str, filename: str | None, limits: Limits) -> None:
     """Refuse an over-long text and characters YAML does not allow."""
-    size = len(text)
-    if limits.max_bytes // 4 < size <= limits.max_bytes:  # only then can the UTF-8 size matter
-        size = len(text.encode("utf-8", "surrogatepass"))
-    if size > limits.max_bytes:
-        raise _too_big(size, limits, "document", filename)
+    check_text_size(text, filename, limits)
     bad = Reader.NON_PRINTABLE.search(text)
     if bad is not None:
         line, column = _line_column(text, bad.start())
@@ -559,25 +543,6 @@ def read_yaml(
     return builder.document()
 
 
-def _decode(raw: bytes, filename: str) -> str:
-    """UTF-8 (optionally with a BOM) or BOM-marked UTF-16 text; a located error otherwise."""
-    if raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
-        try:
-            return raw.decode("utf-16")
-        except UnicodeDecodeError as exc:
-            message = f"invalid UTF-16 text ({exc.reason})"
-            raise RulesetError([Issue(message, file=filename)]) from exc
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        before = raw[: exc.start]
-        line_start = before.rfind(b"\n") + 1
-        column = len(before[line_start:].decode("utf-8-sig", "replace")) + 1
-        message = f"invalid UTF-8 byte 0x{raw[exc.start]:02x} (save the file as UTF-8)"
-        issue = Issue(message, (), filename, before.count(b"\n") + 1, column, value=raw[exc.start])
-        raise RulesetError([issue]) from exc
-
-
 def read_yaml_file(
     path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS
 ) -> YamlDocument:
@@ -597,8 +562,9 @@ def read_yaml_file(
     Raises
     ------
     RulesetError
-        If the file cannot be read, is too large, is not UTF-8 (the issue names line and
-        column of the first bad byte), or its YAML is invalid.
+        If the file cannot be read, is not a regular file (a FIFO, a device), is too large, is
+        not UTF-8 (the issue names line and column of the first bad byte), or its YAML is
+        invalid (see :func:`fuzzyrled.io.reading.read_text_file`).
 
     Examples
     --------
@@ -610,15 +576,4 @@ def read_yaml_file(
     {'name': 'r'}
     """
     filename = os.fspath(path)
-    try:
-        size = os.stat(filename).st_size
-        if size > limits.max_bytes:
-            raise _too_big(size, limits, "file", filename)
-        with open(filename, "rb") as handle:
-            raw = handle.read(limits.max_bytes + 1)
-    except OSError as exc:
-        message = f"cannot read the file: {exc.strerror or exc}"
-        raise RulesetError([Issue(message, file=filename)]) from exc
-    if len(raw) > limits.max_bytes:
-        raise _too_big(len(raw), limits, "file", filename)
-    return read_yaml(_decode(raw, filename), filename, limits=limits)
+    return read_yaml(read_text_file(filename, limits=limits), filename, limits=limits)
