@@ -41,9 +41,17 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
 
-from fuzzyrled.errors import Issue, RulesetError, expected_one_of
+from fuzzyrled.errors import Issue, RulesetError, expected_one_of, short_repr
 from fuzzyrled.io.fll_names import FAMILIES
-from fuzzyrled.io.foreign import ConversionWarning, Locations, number_text, validate_located
+from fuzzyrled.io.foreign import (
+    MAX_COUNT,
+    ConversionWarning,
+    Locations,
+    number_text,
+    parse_number,
+    validate_located,
+    whole_number,
+)
 from fuzzyrled.io.reading import check_text_size, read_text_file
 from fuzzyrled.model import Ruleset
 from fuzzyrled.rules import format_rule
@@ -88,8 +96,9 @@ _JFUZZY = {
     "sigm": ("sigmoid", ("slope", "center")),
 }
 _TOKEN = re.compile(
-    r"(?P<meta>\(\*\s*fuzzyrled\s+(?P<key>[a-z_]+):\s?(?P<value>.*?)\s*\*\))"
-    r"|(?P<comment>\(\*.*?\*\)|//[^\n]*)"
+    r"(?P<meta>\(\*[ \t]*fuzzyrled[ \t]+(?P<key>[a-z_]+):[ \t]?(?P<value>[^\n]*?)[ \t]*\*\))"
+    r"|(?P<comment>\(\*(?:(?!\(\*).)*?\*\)|//[^\n]*)"
+    r"|(?P<unclosed>\(\*[^\n]*)"
     r"|(?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:inf|nan)(?![\w.]))"
     r"|(?P<word>[A-Za-z_][A-Za-z0-9_.]*)"
     r"|(?P<symbol>:=|\.\.|[:;(),])"
@@ -119,6 +128,9 @@ def _tokens(text: str, loc: Locations) -> list[_Tok]:
         column = m.start() - line_starts[line - 1] + 1
         if kind == "bad":
             loc.problem(f"unexpected character {m.group()!r}", line, column)
+            continue
+        if kind == "unclosed":
+            loc.problem("a comment '(*' without its '*)' (comments do not nest)", line, column)
             continue
         if kind == "meta":
             out.append(
@@ -308,13 +320,31 @@ def _variable(reader: _Reader, kind: str, inputs: list[str], data: dict[str, Any
         _variable_statement(st, group, head.text, var, inputs, loc)
     for meta in metas:
         key, _, value = meta.text.partition("=")
-        var[key] = float(value) if key == "default" else value
+        var[key] = _meta_value(key, value, meta, loc)
     if "range" not in var:
         var["range"] = _span(var["terms"])
     if group == "inputs":
         var.setdefault("out_of_range", "ignore")
     else:
         var.setdefault("no_fire", "nan")
+
+
+def _meta_value(key: str, value: str, tok: _Tok, loc: Locations) -> Any:
+    """The value of a ``(* fuzzyrled key: value *)`` comment; numbers checked where they are."""
+    if key == "default":
+        try:
+            return parse_number(value)
+        except ValueError:
+            message = f"(* fuzzyrled default *): expected a number, got {short_repr(value)}"
+            loc.problem(message, tok.line, tok.column)
+            return None
+    if key == "resolution":
+        try:
+            return whole_number(value, "(* fuzzyrled resolution *)", MAX_COUNT)
+        except ValueError as exc:
+            loc.problem(str(exc), tok.line, tok.column)
+            return None
+    return value
 
 
 def _variable_statement(
@@ -442,7 +472,7 @@ def loads(text: str, filename: str | None = None) -> Ruleset:
         word = tok.text.upper()
         if tok.kind == "meta":
             key, _, value = tok.text.partition("=")
-            data[key] = value
+            data[key] = _meta_value(key, value, tok, loc)
         elif word == "FUNCTION_BLOCK":
             name = reader.peek()
             if name is not None and name.kind == "word":
@@ -476,7 +506,7 @@ def _settle_outputs(data: dict[str, Any], loc: Locations) -> None:
             continue
         defuzz: dict[str, Any] = {"type": method}
         if resolution is not None and method not in ("weighted_average", "weighted_sum"):
-            defuzz["resolution"] = int(resolution)
+            defuzz["resolution"] = resolution
         if first is None:
             first = data["defuzzifier"] = defuzz
         elif defuzz != first:

@@ -51,6 +51,7 @@ from typing import Any
 
 from fuzzyrled.errors import Issue, RulesetError, expected_one_of, short_repr
 from fuzzyrled.io.foreign import (
+    MAX_COUNT,
     ConversionWarning,
     Locations,
     number_text,
@@ -104,8 +105,6 @@ _DEFUZZ = {
     "wtsum": "weighted_sum",
 }
 MATLAB_RESOLUTION = 101
-MAX_COUNT = 1_000_000
-"""Largest count (``NumMFs``, a resolution) or rule index read; larger ones are refused unread."""
 _MF_KEY = re.compile(r"^MF\d+$")
 _META = re.compile(r"^\s*%\s*fuzzyrled\s+([a-z_]+):\s?(.*?)\s*$")
 _MF = re.compile(r"^'(?P<name>[^']*)'\s*:\s*'(?P<type>[^']*)'\s*,\s*\[(?P<params>[^\]]*)\]\s*$")

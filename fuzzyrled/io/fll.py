@@ -58,12 +58,14 @@ from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any
 
-from fuzzyrled.errors import RuleSyntaxError, expected_one_of
+from fuzzyrled.errors import RuleSyntaxError, expected_one_of, short_repr
 from fuzzyrled.io.fll_names import ACTIVATIONS, DEFUZZIFIERS, FAMILIES, SNORMS, TNORMS
 from fuzzyrled.io.foreign import (
+    MAX_COUNT,
     ConversionWarning,
     Locations,
     validate_located,
+    whole_number,
 )
 from fuzzyrled.io.reading import check_text_size, read_text_file
 from fuzzyrled.model import Ruleset
@@ -344,7 +346,12 @@ def _defuzzifier(block: _Block, data: dict[str, Any], loc: Locations) -> tuple[A
         return {"type": kind}, aggregation
     if aggregation is None:
         loc.problem(f"Mamdani output '{block.name}' needs an aggregation", block.line)
-    resolution = int(param) if param.isdigit() else INTEGRAL_RESOLUTION
+    resolution = INTEGRAL_RESOLUTION
+    if param:
+        try:
+            resolution = whole_number(param, "resolution", MAX_COUNT)
+        except ValueError as exc:
+            loc.problem(f"defuzzifier {exc}", entry.line, entry.column)
     return {"type": kind, "resolution": resolution}, aggregation
 
 
@@ -514,13 +521,17 @@ def _activation(entry: _Entry, loc: Locations) -> Any:
     result: dict[str, Any] = {"type": kind}
     try:
         if kind in ("first", "last"):
-            result["rules"], result["threshold"] = int(words[1]), float(words[2])
+            result["rules"] = whole_number(words[1], "rules", MAX_COUNT)
+            result["threshold"] = float(words[2])
         elif kind in ("highest", "lowest"):
-            result["rules"] = int(words[1])
+            result["rules"] = whole_number(words[1], "rules", MAX_COUNT)
         elif kind == "threshold":
             result["comparator"], result["threshold"] = words[1], float(words[2])
-    except (IndexError, ValueError):
-        loc.problem(f"malformed parameters of activation {entry.value!r}", entry.line)
+    except (IndexError, ValueError) as exc:
+        reason = f" ({exc})" if isinstance(exc, ValueError) and ": expected" in str(exc) else ""
+        loc.problem(
+            f"malformed parameters of activation {short_repr(entry.value)}{reason}", entry.line
+        )
     return result
 
 

@@ -20,6 +20,7 @@ from fuzzyrled.errors import Issue, Path, RulesetError, TextOffset, short_repr
 from fuzzyrled.model import Ruleset, Variable
 
 __all__ = [
+    "MAX_COUNT",
     "ConversionWarning",
     "Locations",
     "canonical",
@@ -29,6 +30,11 @@ __all__ = [
     "validate_located",
     "whole_number",
 ]
+
+
+MAX_COUNT = 1_000_000
+"""Largest count (FIS ``NumMFs``, a defuzzifier's resolution) or index a reader accepts; a larger
+one is refused, unread, naming the number, before anything is allocated for it."""
 
 
 class ConversionWarning(UserWarning):

@@ -34,6 +34,7 @@ __all__ = [
     "value_at",
 ]
 
+
 class Missing:
     """Sentinel type: no value here."""
 
