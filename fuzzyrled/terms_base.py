@@ -53,7 +53,13 @@ def _number(value: object) -> object:
         return _INFINITY_WORDS[value.strip().lower()]
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"expected a number, got {value!r}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # an integer beyond the largest float (1.8e308)
+        digits = len(str(abs(int(value))))
+        raise ValueError(
+            f"expected a number within ±1.8e308, got an integer of {digits} digits"
+        ) from None
 
 
 def _finite(value: float) -> float:

@@ -136,7 +136,8 @@ def test_scalar_types_follow_pyyaml_safe_loader(loader: type) -> None:
           b
         """
     )
-    assert read_yaml(text).data == yaml.safe_load(text)
+    # one deliberate difference: 1e3 is text in YAML 1.1 (PyYAML) but a float in YAML 1.2
+    assert read_yaml(text).data == yaml.safe_load(text) | {"e": 1000.0}
     nan = read_yaml("x: .NaN\n").data["x"]
     assert isinstance(nan, float) and math.isnan(nan)
 

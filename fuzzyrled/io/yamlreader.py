@@ -17,9 +17,10 @@ Conventions
   list index. Two keys of one mapping that are equal in Python (``1`` and ``1.0``) or have the same
   path part (``1`` and ``"1"``) are duplicates.
 - Plain scalars are typed by PyYAML's YAML 1.1 resolver and ``SafeConstructor``: ``yes``/``on``
-  are booleans, ``.inf``/``.nan`` floats, ``~``/empty null; note that ``1e-3`` (no dot, YAML 1.1)
-  stays the *string* ``'1e-3'`` (pydantic's lax mode still turns it into a float). Plain dates and
-  the ``=`` value indicator stay strings. Quoted scalars are always strings.
+  are booleans, ``.inf``/``.nan`` floats, ``~``/empty null. A plain scalar that is a float in
+  YAML 1.2 but text in YAML 1.1 (``1e-3``, ``2E5``: no dot or no exponent sign) is a float too, as
+  every user means it. Plain dates and the ``=`` value indicator stay strings. Quoted scalars are
+  always strings.
 - Explicit tags: ``!!str``, ``!!int``, ``!!float``, ``!!bool``, ``!!null``, ``!!map``, ``!!seq``
   and the non-specific ``!``; anything else (``!!python/object``, ``!!binary``, ``!!set``, local
   ``!tags``) is an ``unsupported tag`` error. Nothing is ever executed or imported.
@@ -68,6 +69,8 @@ _STR, _MAP, _SEQ, _MERGE = _Y + "str", _Y + "map", _Y + "seq", _Y + "merge"
 _SCALAR_TAGS = frozenset(_Y + t for t in ("str", "int", "float", "bool", "null"))
 _KEEP_AS_TEXT = frozenset({_Y + "timestamp", _Y + "value", _MERGE})  # implicit, stays a string
 _MERGE_PART = "\x00<<"  # path part of a merge value while it is built (NUL never occurs in YAML)
+_FLOAT_12 = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?")
+"""YAML 1.2's float, for plain scalars YAML 1.1 leaves as text (``1e-3``, ``2E5``, ``1.0e3``)."""
 _MAX_ISSUES = 100
 _BREAK = re.compile("\r\n|[\r\n\x85\u2028\u2029]")
 _NO_KEY: Any = Missing()  # a mapping frame waits for a key
@@ -244,6 +247,8 @@ class _Builder:
             self.bad_tag(tag, "scalar", path, mark)
             return event.value, _STR
         if tag == _STR:
+            if not event.style and event.implicit[0] and _FLOAT_12.fullmatch(event.value):
+                return float(event.value), _Y + "float"  # 1e-3: a float in YAML 1.2
             return event.value, tag
         node = yaml.ScalarNode(tag, event.value, style=event.style)
         try:
@@ -480,10 +485,25 @@ def _check_text(text: str, filename: str | None, limits: Limits) -> None:
         raise RulesetError([Issue(message, (), filename, line, column, value=bad.group())])
 
 
-def _marked_issue(exc: yaml.MarkedYAMLError, filename: str | None) -> Issue:
+def _char_at(text: str, mark: Any) -> str:
+    """The character at a PyYAML mark (``""`` past the end)."""
+    lines = _BREAK.split(text, maxsplit=mark.line + 1)
+    line = lines[mark.line] if mark.line < len(lines) else ""
+    return line[mark.column : mark.column + 1]
+
+
+def _marked_issue(exc: yaml.MarkedYAMLError, text: str, filename: str | None) -> Issue:
     """Issue from a PyYAML scanner/parser error, at the problem's position."""
     mark = exc.problem_mark or exc.context_mark
     message = exc.problem or exc.context or "invalid YAML"
+    if mark is not None and _char_at(text, mark) == "\t":
+        return Issue(
+            "a tab character here: YAML indents with spaces only (replace the tab by spaces)",
+            (),
+            filename,
+            mark.line + 1,
+            mark.column + 1,
+        )
     if exc.problem and exc.context and exc.context_mark is not None:
         where = _mark(exc.context_mark)
         message += f" ({exc.context} at {where})"
@@ -535,7 +555,7 @@ def read_yaml(
         for event in events:
             builder.feed(event)
     except yaml.MarkedYAMLError as exc:
-        raise builder.failure(_marked_issue(exc, filename)) from exc
+        raise builder.failure(_marked_issue(exc, text, filename)) from exc
     except yaml.YAMLError as exc:
         raise builder.failure(Issue(f"invalid YAML: {exc}", file=filename)) from exc
     finally:
