@@ -12,7 +12,11 @@ table of ``--terms`` rows by 4 columns and ``--rules`` rule sentences spread ove
 - ``model_validate``: :meth:`fuzzyrled.model.Ruleset.model_validate` on the plain data (pydantic
   fields, the name and table checks, parsing every sentence);
 - ``loads``: :func:`fuzzyrled.loads` on the YAML text (located reading, then the same);
-- the same two at half the size, and their ratio (about 2 for linear work, 4 for quadratic).
+- ``fll_loads``, ``fis_loads``, ``fcl_loads``: the same ruleset read from each foreign format
+  (:func:`fuzzyrled.io.formats.loads`), and ``fis_dumps``, writing it as FIS;
+- ``compile``: :func:`fuzzyrled.compile` of the validated model (index look-ups by name, the
+  piecewise-linear tables bounded by :data:`fuzzyrled.piecewise.MAX_CELLS`);
+- all of these at half the size, and their ratios (about 2 for linear work, 4 for quadratic).
 
 Prints seconds and writes ``benchmarks/results/validate.json`` (with the path of the fuzzyrled it
 measured: run it with the checkout's root on ``PYTHONPATH`` to measure a work tree rather than the
@@ -33,10 +37,13 @@ from typing import Any
 import yaml
 
 import fuzzyrled
+from fuzzyrled.io import formats
 from fuzzyrled.model import Ruleset
 
 HERE = Path(__file__).resolve().parent
 COLUMNS = 4
+FOREIGN = ("fll", "fis", "fcl")
+TIMED = ("model_validate", "loads", "compile", "fis_dumps", *(f"{f}_loads" for f in FOREIGN))
 
 
 def large_ruleset_data(terms: int, rules: int) -> dict[str, Any]:
@@ -102,13 +109,19 @@ def measure(terms: int, rules: int, repeat: int) -> dict[str, Any]:
     text = yaml.safe_dump(data, sort_keys=False)
     rs = Ruleset.model_validate(data)
     assert len(rs.parsed_rules) == rules + terms * COLUMNS
-    return {
+    case: dict[str, Any] = {
         "terms": terms,
         "rules": rules,
         "yaml_bytes": len(text.encode("utf-8")),
         "model_validate_s": best_of(repeat, lambda: Ruleset.model_validate(data)),
         "loads_s": best_of(repeat, lambda: fuzzyrled.loads(text, "large.yaml")),
+        "compile_s": best_of(repeat, lambda: fuzzyrled.compile(rs)),
+        "fis_dumps_s": best_of(repeat, lambda: formats.dumps(rs, "fis")),
     }
+    for fmt in FOREIGN:
+        foreign = formats.dumps(rs, fmt)
+        case[f"{fmt}_loads_s"] = best_of(repeat, lambda t=foreign, f=fmt: formats.loads(t, f))
+    return case
 
 
 def _where(package: Path) -> str:
@@ -134,18 +147,17 @@ def main() -> None:
         "repeat": args.repeat,
         "half": half,
         "full": full,
-        "growth_model_validate": full["model_validate_s"] / half["model_validate_s"],
-        "growth_loads": full["loads_s"] / half["loads_s"],
     }
+    for name in TIMED:
+        report[f"growth_{name}"] = full[f"{name}_s"] / half[f"{name}_s"]
     for case in (half, full):
+        times = "  ".join(f"{name} {case[f'{name}_s']:.3f} s" for name in TIMED)
         print(
             f"{case['terms']:>7} terms {case['rules']:>7} rules {case['yaml_bytes'] / 1e6:5.1f} MB:"
-            f"  model_validate {case['model_validate_s']:7.3f} s   loads {case['loads_s']:7.3f} s"
+            f"  {times}"
         )
-    print(
-        f"growth for twice the size: model_validate x{report['growth_model_validate']:.2f}, "
-        f"loads x{report['growth_loads']:.2f} (2 is linear, 4 quadratic)"
-    )
+    growth = ", ".join(f"{name} x{report[f'growth_{name}']:.2f}" for name in TIMED)
+    print(f"growth for twice the size: {growth} (2 is linear, 4 quadratic)")
     print(f"measured {report['fuzzyrled']}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

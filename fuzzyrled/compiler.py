@@ -26,13 +26,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Final, Literal, NamedTuple
 
 import numpy as np
 
 from fuzzyrled.defuzzify import universe
 from fuzzyrled.model import Activation, InputVariable, OutputVariable, Ruleset
-from fuzzyrled.piecewise import PiecewiseLinearTable
+from fuzzyrled.piecewise import MAX_CELLS, PiecewiseLinearTable
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, Rule, simple_conjunction
 from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm
 from fuzzyrled.types import FloatArray, IntArray
@@ -55,6 +55,9 @@ __all__ = [
 Program = tuple[Any, ...]
 OutputKind = Literal["sugeno", "tsukamoto", "mamdani"]
 PropKey = tuple[int, int, int, tuple[str, ...]]  # (source 0 input / 1 output, var, term, hedges)
+MAX_TABLE_CELLS: Final[int] = 1_000_000
+"""Most cells (row terms x column terms) of an output table: 8 MB per array. A larger ruleset
+takes the reference path, whose memory grows with its rules, not with the product of its terms."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,7 +150,8 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
     """
     rules = [s.rule for s in ruleset.parsed_rules]
     props: dict[PropKey, int] = {}
-    programs = [_program(ruleset, rule.antecedent, props) for rule in rules]
+    lookup = _Lookup.of(ruleset)
+    programs = [_program(lookup, rule.antecedent, props) for rule in rules]
     keys = tuple(props)
     flat, others, chained = _sort_programs(programs, keys)
     groups = tuple(
@@ -180,20 +184,35 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
     )
 
 
-def _program(ruleset: Ruleset, e: Expr, props: dict[PropKey, int]) -> Program:
+class _Lookup(NamedTuple):
+    """Positions by name, so that compiling is linear in rules + terms (no list searches)."""
+
+    variables: dict[str, tuple[int, int]]  # variable -> (0 input / 1 output, its position)
+    terms: dict[str, dict[str, int]]  # variable -> term -> its position
+
+    @classmethod
+    def of(cls, ruleset: Ruleset) -> _Lookup:
+        variables: dict[str, tuple[int, int]] = {}
+        terms: dict[str, dict[str, int]] = {}
+        for source, group in enumerate((ruleset.inputs, ruleset.outputs)):
+            for position, (name, var) in enumerate(group.items()):
+                variables.setdefault(name, (source, position))
+                terms.setdefault(name, {t: i for i, t in enumerate(var.terms)})
+        return cls(variables, terms)
+
+
+def _program(lookup: _Lookup, e: Expr, props: dict[PropKey, int]) -> Program:
     """The program of an antecedent; new propositions are numbered into ``props``."""
     if isinstance(e, Proposition):
-        inputs, outputs = tuple(ruleset.inputs), tuple(ruleset.outputs)
-        source, names = (0, inputs) if e.variable in ruleset.inputs else (1, outputs)
-        var = ruleset.variable(e.variable)
-        t = -1 if "any" in e.hedges else var.term_names.index(e.term)
-        key = (source, names.index(e.variable), t, tuple(h for h in e.hedges if h != "any"))
+        source, position = lookup.variables[e.variable]
+        t = -1 if "any" in e.hedges else lookup.terms[e.variable][e.term]
+        key = (source, position, t, tuple(h for h in e.hedges if h != "any"))
         return ("p", props.setdefault(key, len(props)))
     if isinstance(e, Not):
-        return ("not", _program(ruleset, e.operand, props))
+        return ("not", _program(lookup, e.operand, props))
     assert isinstance(e, (And, Or))
     kind = "and" if isinstance(e, And) else "or"
-    return (kind, tuple(_program(ruleset, o, props) for o in e.operands))
+    return (kind, tuple(_program(lookup, o, props) for o in e.operands))
 
 
 def _sort_programs(
@@ -253,8 +272,9 @@ def _assignments(
     rules: Sequence[Rule], name: str, term_names: Sequence[str]
 ) -> tuple[IntArray, IntArray, FloatArray, tuple[tuple[str, ...], ...]]:
     """Rule index, term index, weight and hedges of every consequent on output ``name``."""
+    index = {t: i for i, t in enumerate(term_names)}
     found = [
-        (r, term_names.index(a.term), a.weight, tuple(a.hedges))
+        (r, index[a.term], a.weight, tuple(a.hedges))
         for r, rule in enumerate(rules)
         for a in rule.consequents
         if a.variable == name
@@ -275,6 +295,7 @@ def _levels(
     Also the formula terms, by term index.
     """
     n_terms = len(var.terms)
+    positions = {name: i for i, name in enumerate(inputs)}
     z_const = np.full(n_terms, np.nan)
     z_coef = np.zeros((n_terms, len(inputs)))
     z_intercept = np.zeros(n_terms)
@@ -285,7 +306,7 @@ def _levels(
         elif isinstance(term, Linear):
             z_intercept[t] = term.constant
             for input_name, coef in term.coefficients.items():
-                z_coef[t, inputs.index(input_name)] = coef
+                z_coef[t, positions[input_name]] = coef
         elif isinstance(term, Function):
             functions.append((t, term))
     return z_const, z_coef, z_intercept, functions
@@ -366,6 +387,7 @@ def table_ineligibility(ruleset: Ruleset) -> str | None:
     ops = ruleset.operators
     if len(ruleset.inputs) != 2:
         return f"expected 2 inputs, got {len(ruleset.inputs)}"
+
     if ops.and_ != "product":
         return f"operators.and is {ops.and_!r} (the table needs 'product')"
     if ops.activation.type != "general":
@@ -374,6 +396,12 @@ def table_ineligibility(ruleset: Ruleset) -> str | None:
         curved = [k for k, t in var.terms.items() if t.piecewise_linear() is None]
         if curved or not var.terms:
             return f"input {name!r} has terms that are not piecewise linear ({', '.join(curved)})"
+        points = sum(len(pl[0]) for t in var.terms.values() if (pl := t.piecewise_linear()))
+        if (1 + points) * len(var.terms) > MAX_CELLS:
+            return f"input {name!r} has too many terms for a table ({len(var.terms):,})"
+    cells = math.prod(len(var.terms) for var in ruleset.inputs.values())
+    if cells > MAX_TABLE_CELLS:
+        return f"its table would have {cells:,} cells (more than {MAX_TABLE_CELLS:,})"
     for name, out_var in ruleset.outputs.items():
         defuzzifier = ruleset.output_defuzzifier(name).type
         if defuzzifier not in ("weighted_average", "weighted_sum"):
@@ -405,12 +433,14 @@ def _rule_tables(ruleset: Ruleset, output: str) -> tuple[FloatArray, FloatArray]
     row_terms = ruleset.inputs[row_name].term_names
     col_terms = ruleset.inputs[col_name].term_names
     var = ruleset.outputs[output]
+    row_index = {t: i for i, t in enumerate(row_terms)}
+    col_index = {t: i for i, t in enumerate(col_terms)}
     w = np.zeros((len(row_terms), len(col_terms)))
     f = np.zeros_like(w)
     for sourced in ruleset.parsed_rules:
         terms = simple_conjunction(sourced.rule)
         assert terms is not None  # checked by table_ineligibility
-        i, j = row_terms.index(terms[row_name]), col_terms.index(terms[col_name])
+        i, j = row_index[terms[row_name]], col_index[terms[col_name]]
         for a in sourced.rule.consequents:
             if a.variable == output:
                 term = var.terms[a.term]

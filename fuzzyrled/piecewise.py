@@ -37,7 +37,13 @@ from fuzzyrled.types import FloatArray, IntArray
 if TYPE_CHECKING:
     from fuzzyrled.terms_base import TermBase
 
-__all__ = ["PiecewiseLinearTable"]
+__all__ = ["MAX_CELLS", "PiecewiseLinearTable"]
+
+MAX_CELLS = 2_000_000
+"""Most entries (cells x terms) of a :class:`PiecewiseLinearTable`: 16 MB per array. The table
+grows with the product of a variable's breakpoints and terms; past this, callers evaluate the
+terms one by one (memory linear in the terms)."""
+
 
 def _value_right(xs: FloatArray, ys: FloatArray, p: FloatArray) -> FloatArray:
     """Right-continuous value at ``p`` of the piecewise-linear function through ``(xs, ys)``.
@@ -133,7 +139,8 @@ class PiecewiseLinearTable:
         Returns
         -------
         PiecewiseLinearTable or None
-            None for an empty sequence or a curved / Sugeno term.
+            None for an empty sequence, a curved / Sugeno term, or a table that could exceed
+            :data:`MAX_CELLS` entries.
 
         Examples
         --------
@@ -149,7 +156,7 @@ class PiecewiseLinearTable:
             if pl is None:
                 return None
             points.append(pl)
-        if not points:
+        if not points or (1 + sum(len(x) for x, _ in points)) * len(points) > MAX_CELLS:
             return None
         return cls.from_points(points)
 

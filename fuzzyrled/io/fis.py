@@ -517,7 +517,10 @@ def _meta_lines(var: Any, group: str) -> list[str]:
     return lines
 
 
-def _rule_row(rule: Rule, rs: Ruleset, path: tuple[str | int, ...]) -> str:
+def _rule_row(
+    rule: Rule, rs: Ruleset, numbers: dict[str, dict[str, int]], path: tuple[str | int, ...]
+) -> str:
+    """The index row of a rule; ``numbers`` gives each variable's MF number (1-based) by name."""
     ante = rule.antecedent
     operands = ante.operands if isinstance(ante, (And, Or)) else (ante,)
     index = dict.fromkeys(rs.inputs, 0)
@@ -535,13 +538,13 @@ def _rule_row(rule: Rule, rs: Ruleset, path: tuple[str | int, ...]) -> str:
             raise _error(
                 "FIS can only express 'x is T' and 'x is not T', each input at most once", path
             )
-        term = rs.inputs[prop.variable].term_names.index(prop.term) + 1
+        term = numbers[prop.variable][prop.term]
         index[prop.variable] = -term if hedges else term
     outs = dict.fromkeys(rs.outputs, 0)
     for a in rule.consequents:
         if a.hedges or a.weight != 1.0:
             raise _error("FIS cannot express hedges or weights on a consequent", path)
-        outs[a.variable] = rs.outputs[a.variable].term_names.index(a.term) + 1
+        outs[a.variable] = numbers[a.variable][a.term]
     conn = 2 if isinstance(ante, Or) else 1
     return (
         f"{' '.join(map(str, index.values()))}, {' '.join(map(str, outs.values()))} "
@@ -612,7 +615,12 @@ def dumps(ruleset: Ruleset) -> str:
                 lines.append(f"MF{j}={_mf_text(term_name, term, inputs, path)}")
             lines += _meta_lines(var, group)
     lines += ["", "[Rules]"]
-    lines += [_rule_row(s.rule, rs, tuple(s.path)) for s in rs.parsed_rules]
+    numbers = {
+        name: {term: k for k, term in enumerate(var.terms, start=1)}
+        for group in (rs.outputs, rs.inputs)
+        for name, var in group.items()
+    }
+    lines += [_rule_row(s.rule, rs, numbers, tuple(s.path)) for s in rs.parsed_rules]
     return "\n".join(lines) + "\n"
 
 
