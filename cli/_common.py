@@ -50,10 +50,17 @@ def fail(message: str, code: int = EXIT_INVALID) -> NoReturn:
 @contextlib.contextmanager
 def user_errors() -> Iterator[None]:
     """Turn the package's own errors (and unreadable files) into a message and exit code 1."""
-    from fuzzyrled.errors import FuzzyError
+    import warnings
+
+    from fuzzyrled.errors import FuzzyError, NonFiniteWarning
 
     try:
-        yield
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", NonFiniteWarning)
+            try:
+                yield
+            finally:
+                _echo_warnings([w for w in caught if issubclass(w.category, NonFiniteWarning)])
     except (FuzzyError, OSError, UnicodeDecodeError) as exc:
         if _state["debug"]:
             raise
@@ -61,6 +68,48 @@ def user_errors() -> Iterator[None]:
         if isinstance(exc, OSError) and exc.filename is not None:
             message = f"{exc.filename}: {exc.strerror or exc}"
         fail(message)
+
+
+def _echo_warnings(caught: list[Any]) -> None:
+    """Print each distinct warning once on stderr, with how often it came."""
+    counts: dict[str, int] = {}
+    for w in caught:
+        counts[str(w.message)] = counts.get(str(w.message), 0) + 1
+    for message, n in counts.items():
+        typer.echo(f"warning: {message}" + (f" [{n} times]" if n > 1 else ""), err=True)
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float as ``None`` (JSON has no NaN); warns with the count.
+
+    ``json.dumps`` would write ``NaN`` and ``Infinity``, which JSON parsers refuse.
+
+    Examples
+    --------
+    >>> json_safe({"F": [1.0, float("nan")]})
+    {'F': [1.0, None]}
+    """
+    count = 0
+
+    def clean(v: Any) -> Any:
+        nonlocal count
+        if isinstance(v, float) and not math.isfinite(v):
+            count += 1
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+
+    out = clean(value)
+    if count:
+        typer.echo(
+            f"warning: {count} non-finite number{'s' * (count != 1)} (NaN or infinite) written "
+            "as null (JSON has no NaN)",
+            err=True,
+        )
+    return out
 
 
 @contextlib.contextmanager

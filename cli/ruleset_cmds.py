@@ -14,6 +14,7 @@ from cli._common import (
     EXIT_USAGE,
     Dpi,
     fail,
+    json_safe,
     load_ruleset,
     parse_point,
     summary,
@@ -250,7 +251,7 @@ def _batch_text(
     if as_json:
         import json
 
-        return json.dumps(records, indent=2) + "\n"
+        return json.dumps(json_safe(records), indent=2, allow_nan=False) + "\n"
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=[*ctl.inputs, *ctl.outputs], lineterminator="\n")
     writer.writeheader()
@@ -275,7 +276,7 @@ def _print_point(
     if as_json:
         import json
 
-        typer.echo(json.dumps(result, indent=2))
+        typer.echo(json.dumps(json_safe(result), indent=2, allow_nan=False))
         return
     for name, value in result["outputs"].items():
         typer.echo(f"{name} = {value:.6g}")

@@ -24,6 +24,7 @@ Examples
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Final, Literal, NamedTuple
@@ -31,6 +32,7 @@ from typing import TYPE_CHECKING, Any, Final, Literal, NamedTuple
 import numpy as np
 
 from fuzzyrled.defuzzify import universe
+from fuzzyrled.errors import NonFiniteWarning
 from fuzzyrled.model import Activation, InputVariable, OutputVariable, Ruleset
 from fuzzyrled.piecewise import MAX_CELLS, PiecewiseLinearTable
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, Rule, simple_conjunction
@@ -115,6 +117,8 @@ class InputPlan:
     terms: tuple[MembershipTerm | Any, ...]
     props: tuple[tuple[int, int, tuple[str, ...]], ...]
     table: PiecewiseLinearTable | None
+    name: str  # the input's name, for messages
+    term_names: tuple[str, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,8 +159,10 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
     keys = tuple(props)
     flat, others, chained = _sort_programs(programs, keys)
     groups = tuple(
-        (np.array([r for r, _ in members], dtype=np.intp),
-         np.array([i for _, i in members], dtype=np.intp))
+        (
+            np.array([r for r, _ in members], dtype=np.intp),
+            np.array([i for _, i in members], dtype=np.intp),
+        )
         for members in flat.values()
     )
     in_vars = tuple(ruleset.inputs.values())
@@ -175,7 +181,7 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
         outs=tuple(
             _compile_output(ruleset, name, rules, tuple(ruleset.inputs)) for name in ruleset.outputs
         ),
-        plans=_plans(in_vars, keys),
+        plans=_plans(ruleset, keys),
         unit_weights=bool(np.all(weights == 1.0)),
         single_group=len(groups) == 1
         and not others
@@ -246,17 +252,22 @@ def _leaves(prog: Program) -> list[int]:
     return [k for p in prog[1] for k in _leaves(p)]
 
 
-def _plans(in_vars: tuple[InputVariable, ...], keys: tuple[PropKey, ...]) -> tuple[InputPlan, ...]:
+def _plans(ruleset: Ruleset, keys: tuple[PropKey, ...]) -> tuple[InputPlan, ...]:
+    in_vars = tuple(ruleset.inputs.values())
     by_input: list[list[tuple[int, int, tuple[str, ...]]]] = [[] for _ in in_vars]
     for k, (source, i, t, hedges) in enumerate(keys):
         if source == 0:
             by_input[i].append((k, t, hedges))
     plans = []
-    for var, props in zip(in_vars, by_input, strict=True):
+    for (name, var), props in zip(ruleset.inputs.items(), by_input, strict=True):
         terms = tuple(var.terms.values())
         read = {t for _, t, _ in props if t >= 0}
         table = PiecewiseLinearTable.from_terms(terms) if len(read) >= 2 else None
-        plans.append(InputPlan(terms=terms, props=tuple(props), table=table))
+        plans.append(
+            InputPlan(
+                terms=terms, props=tuple(props), table=table, name=name, term_names=var.term_names
+            )
+        )
     return tuple(plans)
 
 
@@ -325,6 +336,7 @@ def _compile_output(
         resolution = ruleset.output_defuzzifier(name).resolution
         x = universe(var.range[0], var.range[1], resolution)
         term_mu = np.stack([term.membership(x) for term in var.terms.values()])
+        _check_output_memberships(name, var, x, term_mu)
         functions = []
     group_terms = np.unique(term_a)
     return CompiledOutput(
@@ -361,6 +373,30 @@ def _compile_output(
 
 
 # -------------------------------------------------------------------- the table path
+
+
+def _check_output_memberships(
+    name: str, var: OutputVariable, x: FloatArray, term_mu: FloatArray
+) -> None:
+    """Warn of output terms whose memberships over the universe leave [0, 1] or are not finite.
+
+    Only formula terms can: the other families are in [0, 1] by construction. The values are
+    kept (fuzzylite does not clip a ``Function`` either); the warning names the term's path.
+    """
+    with np.errstate(invalid="ignore"):
+        bad = ~((term_mu >= 0.0) & (term_mu <= 1.0))
+    for t, term_name in enumerate(var.terms):
+        if bad[t].any():
+            k = int(np.argmax(bad[t]))
+            formula = getattr(var.terms[term_name], "formula", None)
+            what = f"formula '{formula}'" if formula else "the term"
+            warnings.warn(
+                f"outputs.{name}.terms.{term_name}: {what} gives {float(term_mu[t, k])!r} at "
+                f"{name} = {float(x[k])!r} ({int(bad[t].sum())} of {x.size} points of the "
+                "universe; a membership should be a finite number in [0, 1])",
+                NonFiniteWarning,
+                stacklevel=4,
+            )
 
 
 def table_ineligibility(ruleset: Ruleset) -> str | None:
@@ -489,9 +525,7 @@ def output_tables(ruleset: Ruleset) -> tuple[Table, ...]:
                 average=ruleset.output_defuzzifier(name).type == "weighted_average",
                 row_clamp=_clamp_range(row_var),
                 col_clamp=_clamp_range(col_var),
-                fill=float(out_var.default)
-                if out_var.no_fire in ("default", "hold")
-                else math.nan,
+                fill=float(out_var.default) if out_var.no_fire in ("default", "hold") else math.nan,
                 no_fire_hold=out_var.no_fire == "hold",
                 no_fire_error=out_var.no_fire == "error",
                 clip=(float(out_var.range[0]), float(out_var.range[1]))

@@ -197,3 +197,13 @@ class InputError(FuzzyError, ValueError):
 
 class NoRuleFiredError(FuzzyError, RuntimeError):
     """No rule fired for an output whose no-fire policy is ``error``."""
+
+
+class NonFiniteWarning(UserWarning):
+    """A formula term gave a membership outside [0, 1], or a non-finite membership or level.
+
+    The value is kept, never replaced by a default: a non-finite level makes the output NaN where
+    its rule fires, as in fuzzylite. The message names the term, its variable, the formula, the
+    first input point where it happened and how many points did.
+    """
+

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import operator
+import warnings
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -40,9 +41,10 @@ from numpy.typing import ArrayLike
 
 from fuzzyrled.compiler import CompiledOutput, CompiledRules, Program
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
-from fuzzyrled.errors import NoRuleFiredError
+from fuzzyrled.errors import NonFiniteWarning, NoRuleFiredError
 from fuzzyrled.model import Activation, OutputVariable
 from fuzzyrled.norms import HEDGES, SNORMS, TNORMS, reduce_snorm, reduce_tnorm
+from fuzzyrled.terms import Function
 from fuzzyrled.types import BoolArray, FloatArray, IntArray
 
 __all__ = [
@@ -94,6 +96,9 @@ def strengths(tab: CompiledRules, x: FloatArray) -> FloatArray:
             else:
                 if t not in cache:
                     cache[t] = plan.terms[t].membership(column)
+                    if isinstance(plan.terms[t], Function):
+                        label = f"term '{plan.term_names[t]}' of input '{plan.name}'"
+                        check_memberships(cache[t], plan.terms[t], label, plan.name, column)
                 mu = cache[t]
             props[k] = _hedged(mu, hedges) if hedges else mu
     if tab.single_group:  # every rule a flat conjunction, in order: no scatter
@@ -255,7 +260,60 @@ def levels(
             bound = dict(env)
             bound["x"] = w[mask]
             z[mask] = np.broadcast_to(term.evaluate(bound), w[mask].shape)
+            _check_levels(z[mask], w[mask], out, t, env)
     return z
+
+
+def check_memberships(mu: FloatArray, term: Any, label: str, name: str, x: FloatArray) -> None:
+    """Warn of memberships of a formula term that are not finite numbers in [0, 1].
+
+    Parameters
+    ----------
+    mu : ndarray, shape (N,)
+        The term's memberships at ``x``.
+    term : Function
+        The term (its formula is quoted).
+    label : str
+        Names the term and its variable: ``"term 'X' of input 'd'"``.
+    name : str
+        The variable's name.
+    x : ndarray, shape (N,)
+        The points (NaN points, which activate nothing, are not checked).
+
+    Warns
+    -----
+    fuzzyrled.errors.NonFiniteWarning
+        Naming the term, the formula, the first bad point and value, and how many are bad.
+    """
+    with np.errstate(invalid="ignore"):
+        bad = ~((mu >= 0.0) & (mu <= 1.0)) & ~np.isnan(x)
+    if bad.any():
+        first = int(np.argmax(bad))
+        warnings.warn(
+            f"{label}: formula '{term.formula}' gives {float(mu[first])!r} at {name} = "
+            f"{float(x[first])!r} ({int(bad.sum())} of {bad.size} points; a membership should "
+            "be a finite number in [0, 1]; a non-finite one makes its rules fire with strength 0)",
+            NonFiniteWarning,
+            stacklevel=2,
+        )
+
+
+def _check_levels(
+    z: FloatArray, w: FloatArray, out: CompiledOutput, t: int, env: Mapping[str, FloatArray]
+) -> None:
+    """Warn of non-finite levels of a Sugeno formula term where its rule fires."""
+    bad = ~np.isfinite(z) & (w > 0.0)
+    if bad.any():
+        row, col = (int(i[0]) for i in np.nonzero(bad))
+        term_name = out.variable.term_names[t]
+        point = ", ".join(f"{k}={float(np.asarray(v)[col])!r}" for k, v in env.items())
+        warnings.warn(
+            f"term '{term_name}' of output '{out.name}': formula "
+            f"'{out.variable.terms[term_name].formula}' gives {float(z[row, col])!r} at {point} "
+            f"({int(bad.sum())} firing rule-points; the output is NaN there)",
+            NonFiniteWarning,
+            stacklevel=2,
+        )
 
 
 _IMPLICATIONS: dict[str, np.ufunc] = {"min": np.minimum, "product": np.multiply}
@@ -429,17 +487,26 @@ def finish_output(
     previous: Mapping[str, ArrayLike] | None,
     sequence: bool,
 ) -> FloatArray:
-    """Apply the no-fire policy (where no rule fired, or the value is NaN) and the clip.
+    """Apply the no-fire policy (where no rule fired) and the clip.
 
-    ``value`` is NaN wherever ``fired`` is False (as :func:`defuzzify` returns it), so the rows
-    to fill are the NaN ones.
+    ``value`` is NaN wherever ``fired`` is False (as :func:`defuzzify` returns it). A NaN where
+    rules fired (a formula level that is not finite) is not a no-fire: it stays NaN, and a
+    :class:`~fuzzyrled.errors.NonFiniteWarning` counts it, instead of the default hiding it.
     """
     var = out.variable
     if var.no_fire == "error" and not fired.all():
         row = int(np.flatnonzero(~fired)[0])
         raise NoRuleFiredError(f"no rule fired for output '{out.name}' at row {row}")
+    broken = fired & ~np.isfinite(value)
+    if broken.any():
+        warnings.warn(
+            f"output '{out.name}' is {float(value[np.argmax(broken)])!r} at {int(broken.sum())} "
+            f"of {value.size} points where rules fired (kept, not replaced by the default)",
+            NonFiniteWarning,
+            stacklevel=3,
+        )
     if var.no_fire != "nan":
-        dead = np.isnan(value)
+        dead = np.isnan(value) & ~fired
         if dead.any():
             value = _fill(out.name, var, value, dead, shape, previous, sequence)
     if var.clip:
@@ -469,5 +536,5 @@ def _fill(
         assert previous is not None
         before = np.broadcast_to(np.asarray(previous[name], dtype=float), shape).reshape(-1)
         value = np.where(dead, before, value)
-    filled: FloatArray = np.where(np.isnan(value), var.default, value)
+    filled: FloatArray = np.where(dead & np.isnan(value), var.default, value)
     return filled

@@ -40,6 +40,7 @@ from fuzzyrled.norms import SNormName, TNormName
 from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import And, Assignment, Proposition, Rule
 from fuzzyrled.terms import Term
+from fuzzyrled.terms_base import Real
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 """What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
@@ -166,6 +167,16 @@ class OutputVariable(Variable):
     defuzzifier: Defuzzifier | None = None
     aggregation: SNormName | None = None
 
+    @field_validator("default")
+    @classmethod
+    def _default_not_infinite(cls, value: float) -> float:
+        if math.isinf(value):
+            raise ValueError(
+                f"expected a finite number (or .nan for no value), got {value} "
+                "(an infinite output cannot be defuzzified, plotted or written as JSON)"
+            )
+        return value
+
     @field_validator("defuzzifier", mode="before")
     @classmethod
     def _defuzzifier_shorthand(cls, value: Any) -> Any:
@@ -201,7 +212,7 @@ class Activation(BaseModel):
 
     type: ActivationName = "general"
     rules: int = Field(1, ge=0)
-    threshold: float = 0.0
+    threshold: Real = 0.0
     comparator: Comparator = ">"
 
 

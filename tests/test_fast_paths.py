@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 
 import fuzzyrled
 from fuzzyrled import InputError
+from fuzzyrled.errors import NonFiniteWarning
 from fuzzyrled.piecewise import PiecewiseLinearTable
 from plant.arm import TwoLinkArm
 from plant.motor import Motors
@@ -327,7 +328,8 @@ def test_in_place_aggregation_equals_the_norm_functions(implication: str, aggreg
     data["operators"].update(implication=implication, aggregation=aggregation)
     data["outputs"]["tip"]["terms"]["wild"] = {"type": "function", "formula": "x / 15 - 0.5"}
     data["rules"]["list"].append("if service is poor then tip is wild")
-    ctl = fuzzyrled.compile(fuzzyrled.Ruleset.model_validate(data))
+    with pytest.warns(NonFiniteWarning, match=r"outputs.tip.terms.wild: formula 'x / 15 - 0.5'"):
+        ctl = fuzzyrled.compile(fuzzyrled.Ruleset.model_validate(data))
     out = ctl._outs[0]  # type: ignore[attr-defined]
     assert not out.unit_mu  # the formula term leaves [0, 1]: the accumulator starts from zeros
     rng = np.random.default_rng(1)
