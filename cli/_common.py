@@ -178,6 +178,8 @@ def parse_point(text: str, option: str = "--at") -> dict[str, float]:
             fail(f"{option}: {name}: expected a number, got '{value.strip()}'", EXIT_USAGE)
         if not math.isfinite(number):
             fail(f"{option}: {name}: expected a finite number, got '{value.strip()}'", EXIT_USAGE)
+        if name in point:
+            fail(f"{option}: {name} given twice ({point[name]:g} and {number:g})", EXIT_USAGE)
         point[name] = number
     return point
 

@@ -270,6 +270,7 @@ def new(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Write a commented starter ruleset: evenly spaced terms and an empty rule table."""
+    from fuzzyrled.io import formats
     from fuzzyrled.io.yaml import loads
 
     ins = _parse_counts(inputs, "--inputs")
@@ -285,5 +286,8 @@ def new(
     text = starter_text(name, ins, outs, sugeno=sugeno, ranges=bounds, file=str(file))
     with user_errors():
         rs = loads(text, filename=str(file))
+        fmt = formats.format_of(file)  # an extension no format has is refused, naming them
+        if fmt != "yaml":  # the starter's comments exist in YAML only
+            text = formats.dumps(rs, fmt)
         file.write_text(text, encoding="utf-8")
     typer.echo(f"{file}: written, {summary(rs)}")

@@ -140,10 +140,15 @@ def show(
 
 def read_csv(path: Path) -> dict[str, list[float]]:
     """Columns of a CSV file with a header row; every error names file and line."""
+    from fuzzyrled.errors import RulesetError
+    from fuzzyrled.io.reading import decode
+
     try:
-        text = path.read_text(encoding="utf-8")
+        text = decode(path.read_bytes(), str(path))  # a non-UTF-8 byte: file:line:column
     except OSError as exc:
         fail(f"{path}: {exc.strerror or exc}")
+    except RulesetError as exc:
+        fail(str(exc))
     reader = csv.reader(io.StringIO(text))
     header = next(reader, None)
     if not header:

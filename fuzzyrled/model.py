@@ -86,6 +86,11 @@ class Variable(BaseModel):
             raise ValueError(f"expected finite bounds, got [{lo}, {hi}]")
         if lo > hi:
             raise ValueError(f"expected low < high, got [{lo}, {hi}]")
+        if not math.isfinite(hi - lo):  # the universe's samples would all be NaN
+            raise ValueError(
+                f"expected a range whose width high - low is a finite number, got [{lo}, {hi}] "
+                "(width beyond 1.8e308)"
+            )
         return value
 
     @property

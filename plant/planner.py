@@ -247,11 +247,12 @@ class FuzzyPlanner:
         True
         """
         import fuzzyrled
+        from fuzzyrled.io import formats
 
         if isinstance(ruleset_or_path, (str, os.PathLike)):
             path = Path(ruleset_or_path)
             if path.is_file():
-                ruleset = fuzzyrled.load(path)
+                ruleset = formats.load(path)  # any format, by extension
             else:
                 ruleset = fuzzyrled.load_builtin(str(ruleset_or_path))
         else:

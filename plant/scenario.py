@@ -355,6 +355,49 @@ def resolve_ruleset(ruleset: str, scenario_file: Path | None) -> Path:
     )
 
 
+def check_ruleset_inside(ruleset: str, folder: Path) -> None:
+    """Refuse a scenario file's ``planner.ruleset`` that names a file outside its folder.
+
+    A scenario file is data a user may have been sent: its ruleset must be a built-in name or a
+    file in the scenario's folder (or below it), so that ``../../etc/passwd`` or ``/dev/zero``
+    is never opened on its say. (A ruleset given on the command line, ``--ruleset``, is the
+    user's own choice and may be anywhere.)
+
+    Raises
+    ------
+    fuzzyrled.errors.RulesetError
+        With the field path ``planner.ruleset``.
+
+    Examples
+    --------
+    >>> check_ruleset_inside("rled_avoidance", Path("/tmp"))
+    >>> check_ruleset_inside("../x.fis", Path("/tmp/s"))
+    Traceback (most recent call last):
+    ...
+    fuzzyrled.errors.RulesetError: planner.ruleset: '../x.fis' is outside the scenario's folder ...
+    """
+    import rulesets
+
+    candidate = Path(ruleset).expanduser()
+    target = (folder / candidate).resolve()
+    stem = ruleset[: -len(".yaml")] if ruleset.endswith(".yaml") else ruleset
+    if target.is_relative_to(folder.resolve()) or (
+        stem in rulesets.names() and not target.exists()
+    ):
+        return
+    raise RulesetError(
+        [
+            Issue(
+                f"{ruleset!r} is outside the scenario's folder {str(folder)!r} (a scenario's "
+                "ruleset must be a file in its folder or below it, or a built-in name: "
+                f"{', '.join(rulesets.names())}; or give the file with --ruleset)",
+                ("planner", "ruleset"),
+                value=ruleset,
+            )
+        ]
+    )
+
+
 # ---------------------------------------------------------------------- files and built-ins
 
 
@@ -443,6 +486,7 @@ def load_scenario(source: str | os.PathLike[str]) -> Scenario:
         ).located(doc.filename, 1, 1)
     scenario = validate(Scenario, doc).with_source(path.resolve())
     try:
+        check_ruleset_inside(scenario.planner.ruleset, path.resolve().parent)
         scenario.ruleset_path()
     except RulesetError as exc:
         raise RulesetError(locate_issues(exc.issues, doc)) from None

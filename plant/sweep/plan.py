@@ -122,8 +122,9 @@ class SweepPlan:
             raise SweepError("\n".join(problems))
         base = _frozen_nominal(scenario, controller)
         import fuzzyrled
+        from fuzzyrled.io import formats
 
-        ruleset = fuzzyrled.dumps(fuzzyrled.load(scenario.ruleset_path()))
+        ruleset = fuzzyrled.dumps(formats.load(scenario.ruleset_path()))  # any format
         return cls(base, ruleset, tuple(vary), samples, seed, chunk_size, duration)
 
     @property
