@@ -38,7 +38,7 @@ def convert(
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConversionWarning)
             ruleset = load_ruleset(source)
-            text = formats.dumps(ruleset, fmt)
+            text = formats.dumps_to(ruleset, target)
         for w in caught:
             typer.echo(f"warning: {w.message}", err=True)
         Path(target).write_text(text, encoding="utf-8")

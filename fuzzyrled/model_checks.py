@@ -156,11 +156,11 @@ def _term_issues(rs: RulesetParts) -> Iterator[Issue]:
         defuzzifier = rs.defuzzifiers[vname]
         weighted = _weighted(rs, vname)
         readable = (*rs.inputs, *list(rs.outputs)[:index]) if weighted else ()
+        if weighted:
+            yield from _weighted_term_issues(defuzzifier, vname, out_var)
         for tname, term in out_var.terms.items():
             path: Path = ("outputs", vname, "terms", tname)
-            if weighted:
-                yield from _weighted_term_issues(defuzzifier, term, path)
-            elif isinstance(term, Linear):
+            if not weighted and isinstance(term, Linear):
                 yield Issue(
                     f"a 'linear' term needs a weighted defuzzifier, got '{defuzzifier}'",
                     (*path, "type"),
@@ -176,15 +176,22 @@ def _is_level(term: Any) -> bool:
     return isinstance(term, (Constant, Linear, Function))
 
 
-def _weighted_term_issues(defuzzifier: str, term: Any, path: Path) -> Iterator[Issue]:
-    if not (_is_level(term) or getattr(term, "monotonic", False)):
+def _weighted_term_issues(defuzzifier: str, vname: str, var: VariableLike) -> Iterator[Issue]:
+    """One issue for every output term a weighted defuzzifier cannot read, at the first one."""
+    bad = [
+        (tname, term)
+        for tname, term in var.terms.items()
+        if not (_is_level(term) or getattr(term, "monotonic", False))
+    ]
+    if bad:
+        shown = ", ".join(f"{tname} ({term.type})" for tname, term in bad[:6])
+        shown += f" and {len(bad) - 6} more" if len(bad) > 6 else ""
         yield Issue(
             f"defuzzifier '{defuzzifier}' needs output terms of type 'constant', 'linear' or "
-            f"'function' (Takagi–Sugeno), or monotonic terms (Tsukamoto: ramp, sigmoid, "
-            f"s_shape, z_shape, concave, arc), got '{term.type}' (use an integral defuzzifier "
-            "such as 'centroid' for Mamdani terms)",
-            (*path, "type"),
-            value=term.type,
+            f"'function' (Takagi–Sugeno), or monotonic terms (Tsukamoto), got {shown} "
+            "(use an integral defuzzifier such as 'centroid' for Mamdani terms)",
+            ("outputs", vname, "terms", bad[0][0], "type"),
+            value=bad[0][1].type,
         )
 
 

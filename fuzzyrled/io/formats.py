@@ -29,10 +29,20 @@ from pathlib import Path
 from types import ModuleType
 from typing import Final
 
-from fuzzyrled.errors import FuzzyError, expected_one_of
+from fuzzyrled.errors import FuzzyError, RulesetError, expected_one_of
 from fuzzyrled.model import Ruleset
 
-__all__ = ["EXTENSIONS", "FORMATS", "convert", "dump", "dumps", "format_of", "load", "loads"]
+__all__ = [
+    "EXTENSIONS",
+    "FORMATS",
+    "convert",
+    "dump",
+    "dumps",
+    "dumps_to",
+    "format_of",
+    "load",
+    "loads",
+]
 
 EXTENSIONS: Final[dict[str, str]] = {
     ".yaml": "yaml",
@@ -82,6 +92,20 @@ def dumps(ruleset: Ruleset, fmt: str) -> str:
     return text
 
 
+def dumps_to(ruleset: Ruleset, path: str | os.PathLike[str]) -> str:
+    """The text of ``ruleset`` in the format of ``path``'s extension (nothing is written).
+
+    Raises
+    ------
+    fuzzyrled.errors.RulesetError
+        For a construct that format cannot express, each issue prefixed with ``path``.
+    """
+    try:
+        return dumps(ruleset, format_of(path))
+    except RulesetError as exc:
+        raise exc.located(os.fspath(path), None, None) from None
+
+
 def load(path: str | os.PathLike[str]) -> Ruleset:
     r"""Read a ruleset file, in the format its extension names.
 
@@ -101,7 +125,7 @@ def load(path: str | os.PathLike[str]) -> Ruleset:
 
 def dump(ruleset: Ruleset, path: str | os.PathLike[str]) -> None:
     """Write a ruleset to a file, in the format its extension names."""
-    Path(path).write_text(dumps(ruleset, format_of(path)), encoding="utf-8")
+    Path(path).write_text(dumps_to(ruleset, path), encoding="utf-8")
 
 
 def convert(source: str | os.PathLike[str], target: str | os.PathLike[str]) -> Ruleset:
@@ -110,6 +134,6 @@ def convert(source: str | os.PathLike[str], target: str | os.PathLike[str]) -> R
     The target is written only when the whole conversion succeeded.
     """
     ruleset = load(source)
-    text = dumps(ruleset, format_of(target))
+    text = dumps_to(ruleset, target)
     Path(target).write_text(text, encoding="utf-8")
     return ruleset
