@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Final, Literal, NamedTuple
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from fuzzyrled.defuzzify import universe
 from fuzzyrled.errors import NonFiniteWarning
-from fuzzyrled.model import Activation, InputVariable, OutputVariable, Ruleset
+from fuzzyrled.model import Activation, InputVariable, OutputVariable, Ruleset, Variable
 from fuzzyrled.piecewise import MAX_CELLS, PiecewiseLinearTable
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, Rule, simple_conjunction
 from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm
@@ -200,7 +200,8 @@ class _Lookup(NamedTuple):
     def of(cls, ruleset: Ruleset) -> _Lookup:
         variables: dict[str, tuple[int, int]] = {}
         terms: dict[str, dict[str, int]] = {}
-        for source, group in enumerate((ruleset.inputs, ruleset.outputs)):
+        groups: tuple[Mapping[str, Variable], ...] = (ruleset.inputs, ruleset.outputs)
+        for source, group in enumerate(groups):
             for position, (name, var) in enumerate(group.items()):
                 variables.setdefault(name, (source, position))
                 terms.setdefault(name, {t: i for i, t in enumerate(var.terms)})

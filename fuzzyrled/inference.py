@@ -306,10 +306,11 @@ def _check_levels(
     if bad.any():
         row, col = (int(i[0]) for i in np.nonzero(bad))
         term_name = out.variable.term_names[t]
+        formula = getattr(out.variable.terms[term_name], "formula", "?")
         point = ", ".join(f"{k}={float(np.asarray(v)[col])!r}" for k, v in env.items())
         warnings.warn(
             f"term '{term_name}' of output '{out.name}': formula "
-            f"'{out.variable.terms[term_name].formula}' gives {float(z[row, col])!r} at {point} "
+            f"'{formula}' gives {float(z[row, col])!r} at {point} "
             f"({int(bad.sum())} firing rule-points; the output is NaN there)",
             NonFiniteWarning,
             stacklevel=2,

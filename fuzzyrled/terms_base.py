@@ -56,7 +56,7 @@ def _number(value: object) -> object:
     try:
         return float(value)
     except OverflowError:  # an integer beyond the largest float (1.8e308)
-        digits = len(str(abs(int(value))))
+        digits = len(str(abs(int(value))))  # type: ignore[call-overload]  # an int here
         raise ValueError(
             f"expected a number within ±1.8e308, got an integer of {digits} digits"
         ) from None

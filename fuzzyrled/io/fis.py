@@ -253,7 +253,7 @@ def _mf_count(section: _Section, loc: Locations) -> int:
     except ValueError as exc:
         loc.problem(str(exc), line)
         return 0
-    missing = []
+    missing: list[str] = []
     k = 1
     while k <= count and len(missing) < 3:  # stops after 3 gaps: at most len(values) + 3 steps
         if f"MF{k}" not in section.values:
