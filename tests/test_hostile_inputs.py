@@ -319,3 +319,12 @@ def test_an_input_error_is_still_an_error() -> None:
     ctl = fuzzyrled.compile(fuzzyrled.load_builtin("tipper"))
     with pytest.raises(InputError):
         ctl({"service": float("nan"), "food": 1.0})
+
+
+def test_a_number_like_string_is_quoted_when_written_so_it_reads_back_as_text() -> None:
+    data = fuzzyrled.load_builtin("tipper").to_data()
+    data["description"] = "1e3"
+    rs = fuzzyrled.Ruleset.model_validate(data)
+    text = fuzzyrled.dumps(rs)
+    assert "description: '1e3'" in text
+    assert fuzzyrled.loads(text) == rs

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import builtins
 import math
+import re
 import textwrap
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -734,14 +735,14 @@ def all_paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
 # PyYAML's emitter writes NEL / LS / PS raw with allow_unicode=True and then reads them back as
 # line breaks (yaml.safe_load itself does not round-trip them): keep them out of the text.
 chars = st.characters(exclude_categories=("Cs",), exclude_characters="\x85\u2028\u2029")
+# PyYAML (YAML 1.1) writes '1e3' or '0E0' unquoted; the reader takes such a plain scalar as the
+# number YAML 1.2 says it is (tested in test_scalar_types_follow_pyyaml_safe_loader): leave out.
+YAML_12_FLOAT = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?")
+texts = st.text(chars, max_size=12).filter(lambda t: not YAML_12_FLOAT.fullmatch(t))
 json_like = st.recursive(
-    st.none()
-    | st.booleans()
-    | st.integers()
-    | st.floats(allow_nan=False)
-    | st.text(chars, max_size=12),
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | texts,
     lambda children: st.lists(children, max_size=4)
-    | st.dictionaries(st.text(chars, max_size=8), children, max_size=4),
+    | st.dictionaries(texts.map(lambda t: t[:8]), children, max_size=4),
     max_leaves=20,
 )
 
