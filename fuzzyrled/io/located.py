@@ -34,7 +34,6 @@ __all__ = [
     "value_at",
 ]
 
-
 class Missing:
     """Sentinel type: no value here."""
 
