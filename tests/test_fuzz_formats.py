@@ -11,7 +11,9 @@ checked is the README's "Under bad input":
   issue names the file (and, for the text formats, a line); no other exception escapes;
 - compiling and evaluating a ruleset that read raises only the package's own errors, and an
   output is NaN only where a :class:`~fuzzyrled.errors.NonFiniteWarning` said why, or where the
-  output's no-fire policy is ``nan``.
+  output's no-fire policy is ``nan``;
+- ``fuzzyrled validate`` on such a file (stray bytes added: not always UTF-8) exits 0 or 1,
+  never with a traceback, and a failure names the file.
 
 Budget: hypothesis is derandomised (the same cases on every run, so CI gives the same answer
 tomorrow) with an explicit ``max_examples`` per format and a per-case deadline; the inputs are a
@@ -24,10 +26,12 @@ from __future__ import annotations
 import re
 import resource
 import sys
+import tempfile
 import warnings
 from collections.abc import Callable
 from datetime import timedelta
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -40,7 +44,7 @@ from fuzzyrled.io import formats
 
 FORMATS = ("yaml", "fll", "fis", "fcl")
 BASES = ("tipper", "rled_avoidance", "sugeno_linear")
-EXAMPLES = 60  # per format: 4 x 60 cases, about 10-20 s on a loaded 2-core machine
+EXAMPLES = 200  # per test (and per format): about 15 s in all on a loaded 2-core machine
 FUZZ = settings(
     max_examples=EXAMPLES,
     derandomize=True,  # a fixed sequence of cases: reproducible, the same in CI every day
@@ -204,6 +208,33 @@ def test_an_enormous_count_or_resolution_is_refused_before_it_is_used(
     }
     text = re.sub(patterns[fmt], lambda m: (m.group(1) or m.group(2) or "") + count, text)
     check_case(text, fmt)
+
+
+@FUZZ
+@given(
+    fmt=st.sampled_from(FORMATS),
+    text=st.data(),
+    noise=st.binary(max_size=4),
+    where=st.integers(0, 100_000),
+)
+def test_validate_on_a_mutated_file_exits_0_or_1_with_no_traceback(
+    fmt: str, text: st.DataObject, noise: bytes, where: int
+) -> None:
+    from typer.testing import CliRunner
+
+    from cli.main import app
+
+    raw = text.draw(_mutated(fmt)).encode("utf-8")
+    k = where % (len(raw) + 1)
+    raw = raw[:k] + noise + raw[k:]  # bytes that may not be UTF-8
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder, f"fuzz.{fmt}")
+        path.write_bytes(raw)
+        result = CliRunner().invoke(app, ["validate", str(path)])
+    assert result.exit_code in (0, 1), result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit), result.output
+    if result.exit_code == 1:
+        assert str(path) in result.stderr  # the message names the file
 
 
 def test_the_fuzzing_kept_the_process_small() -> None:
