@@ -34,7 +34,7 @@ from typing import Any, Literal, NamedTuple
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
-from fuzzyrled.errors import Path, RulesetError
+from fuzzyrled.errors import Issue, Path, RulesetError
 from fuzzyrled.model_checks import NO_RULE, RulesetParts, semantic_issues
 from fuzzyrled.norms import SNormName, TNormName
 from fuzzyrled.rule_parser import parse_rule
@@ -45,6 +45,9 @@ from fuzzyrled.terms_base import Real
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 """What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
 the keywords and hedges of the rule language, :data:`fuzzyrled.rules.RESERVED`)."""
+
+MAX_SAMPLES = 20_000_000
+"""Most samples (terms x resolution) of an integral output's compiled memberships: 160 MB."""
 
 WEIGHTED = tuple(WEIGHTED_DEFUZZIFIERS)
 INTEGRAL = tuple(INTEGRAL_DEFUZZIFIERS)
@@ -361,10 +364,30 @@ class Ruleset(BaseModel):
         parts = RulesetParts(
             self.inputs, self.outputs, defuzzifiers, self.rules.table, self.rules.sentences
         )
-        issues = list(semantic_issues(parts))
+        issues = list(semantic_issues(parts)) + self._sample_issues()
         if issues:
             raise RulesetError(issues)
         return self
+
+    def _sample_issues(self) -> list[Issue]:
+        """Refuse integral outputs whose terms x resolution samples would not fit in memory."""
+        issues = []
+        for name, var in self.outputs.items():
+            defuzz = self.output_defuzzifier(name)
+            samples = len(var.terms) * defuzz.resolution
+            if not defuzz.is_weighted and samples > MAX_SAMPLES:
+                own = var.defuzzifier is not None
+                path: Path = ("outputs", name, "defuzzifier") if own else ("defuzzifier",)
+                issues.append(
+                    Issue(
+                        f"output '{name}' has {len(var.terms):,} terms sampled at "
+                        f"{defuzz.resolution:,} points: {samples:,} samples, more than "
+                        f"{MAX_SAMPLES:,} (lower the resolution)",
+                        (*path, "resolution"),
+                        value=defuzz.resolution,
+                    )
+                )
+        return issues
 
     @cached_property
     def parsed_rules(self) -> tuple[SourcedRule, ...]:

@@ -328,3 +328,17 @@ def test_a_number_like_string_is_quoted_when_written_so_it_reads_back_as_text() 
     text = fuzzyrled.dumps(rs)
     assert "description: '1e3'" in text
     assert fuzzyrled.loads(text) == rs
+
+
+def test_an_integral_output_too_big_to_sample_is_refused_at_validation() -> None:
+    data = fuzzyrled.load_builtin("tipper").to_data()
+    data["defuzzifier"] = {"type": "centroid", "resolution": 1_000_000}
+    many = {f"t{i}": {"type": "triangle", "a": 0, "b": 1, "c": 2} for i in range(30)}
+    data["outputs"]["tip"]["terms"].update(many)
+    with pytest.raises(RulesetError) as exc:
+        fuzzyrled.loads(yaml.safe_dump(data, sort_keys=False), "t.yaml")
+    assert re.search(
+        r"^t\.yaml:\d+:15: defuzzifier\.resolution: output 'tip' has 33 terms sampled at "
+        r"1,000,000 points: 33,000,000 samples, more than 20,000,000",
+        only_issue(exc),
+    )
