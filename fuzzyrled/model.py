@@ -46,6 +46,9 @@ NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 """What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
 the keywords and hedges of the rule language, :data:`fuzzyrled.rules.RESERVED`)."""
 
+MAX_BOUND = 1e300
+"""Largest magnitude of a range bound: sums of a million samples of x stay finite."""
+
 MAX_SAMPLES = 20_000_000
 """Most samples (terms x resolution) of an integral output's compiled memberships: 160 MB."""
 
@@ -89,10 +92,10 @@ class Variable(BaseModel):
             raise ValueError(f"expected finite bounds, got [{lo}, {hi}]")
         if lo > hi:
             raise ValueError(f"expected low < high, got [{lo}, {hi}]")
-        if not math.isfinite(hi - lo):  # the universe's samples would all be NaN
+        if max(abs(lo), abs(hi)) > MAX_BOUND:  # sums over the universe would overflow
             raise ValueError(
-                f"expected a range whose width high - low is a finite number, got [{lo}, {hi}] "
-                "(width beyond 1.8e308)"
+                f"expected bounds within ±{MAX_BOUND:g}, got [{lo}, {hi}] (a universe that "
+                "wide overflows its sums and its plots)"
             )
         return value
 

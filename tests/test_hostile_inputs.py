@@ -191,10 +191,11 @@ def test_a_nan_threshold_and_an_infinite_default_are_refused() -> None:
     assert "outputs.tip.default: expected a finite number (or .nan for no value), got inf" in text
 
 
-def test_a_range_whose_width_overflows_is_refused_at_validation() -> None:
+@pytest.mark.parametrize("bound", [1.7e308, 8e307])  # the width overflows; the plot's ticks do
+def test_a_range_too_wide_to_sample_is_refused_at_validation(bound: float) -> None:
     data = fuzzyrled.load_builtin("tipper").to_data()
-    data["outputs"]["tip"]["range"] = [-1.7e308, 1.7e308]
-    with pytest.raises(RulesetError, match="outputs.tip.range: expected a range whose width"):
+    data["outputs"]["tip"]["range"] = [-bound, bound]
+    with pytest.raises(RulesetError, match=r"outputs.tip.range: expected bounds within ±1e\+300"):
         fuzzyrled.loads(yaml.safe_dump(data, sort_keys=False))
 
 
