@@ -282,6 +282,7 @@ def new(
     ] = 2,
 ) -> None:
     """Write a commented starter ruleset: evenly spaced terms and an empty rule table."""
+    from fuzzyrled.io import formats
     from fuzzyrled.io.atomic import write_text
     from fuzzyrled.io.yaml import loads
 
@@ -303,6 +304,9 @@ def new(
     text = starter_text(name, ins, outs, sugeno=sugeno, ranges=bounds, file=str(file))
     with user_errors():
         rs = loads(text, filename=str(file))
+        fmt = formats.format_of(file)  # an extension no format has is refused, naming them
+        if fmt != "yaml":  # the starter's comments exist in YAML only
+            text = formats.dumps(rs, fmt)
         write_text(file, text)
     typer.echo(f"{file}: written, {summary(rs)}")
 
@@ -311,6 +315,7 @@ def _new_from_data(file: Path, data_file: Path, grid: int, force: bool) -> None:
     """``new --from-data``: the grid partition of a CSV file's columns."""
     from fuzzyrled.fitting.data import read_csv
     from fuzzyrled.fitting.genfis import grid_partition
+    from fuzzyrled.io.atomic import write_text
     from fuzzyrled.io.yaml import dumps
 
     if file.exists() and not force:
@@ -318,5 +323,5 @@ def _new_from_data(file: Path, data_file: Path, grid: int, force: bool) -> None:
     name = re.sub(r"[^A-Za-z0-9_.-]+", "_", file.stem) or "ruleset"
     with user_errors():
         rs = grid_partition(read_csv(data_file), terms=grid, name=name)
-        file.write_text(dumps(rs), encoding="utf-8")
+        write_text(file, dumps(rs))
     typer.echo(f"{file}: written, {summary(rs)}")

@@ -17,6 +17,7 @@ from cli._common import (
     EXIT_USAGE,
     Dpi,
     fail,
+    json_safe,
     load_ruleset,
     parse_point,
     summary,
@@ -304,8 +305,8 @@ def _eval_batch(
 
 
 def _json_number(value: float) -> str:
-    """``value`` as :func:`json.dumps` writes it (the shortest repr; NaN, Infinity)."""
-    return repr(value) if math.isfinite(value) else json.dumps(value)
+    """``value`` for JSON: the shortest repr, ``null`` for a non-finite number (JSON has none)."""
+    return repr(value) if math.isfinite(value) else "null"
 
 
 def _write_batch(
@@ -326,7 +327,7 @@ def _write_batch(
         stream.write("[")
     else:
         writer.writerow(fields)
-    first, row0 = True, 0
+    first, row0, nonfinite = True, 0, 0
     for columns in chunks:
         with user_errors():
             arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
@@ -337,6 +338,7 @@ def _write_batch(
             values = [columns[k][i] for k in ctl.inputs]
             values += [float(outputs[k][i]) for k in ctl.outputs]
             if as_json:
+                nonfinite += sum(not math.isfinite(v) for v in values)
                 record = template % tuple(map(_json_number, values))
                 stream.write(("\n" if first else ",\n") + record)
             else:
@@ -353,6 +355,11 @@ def _write_batch(
         row0 += n
     if as_json:
         stream.write("]\n" if first else "\n]\n")
+        if nonfinite:
+            typer.echo(
+                f"warning: {nonfinite} non-finite number(s) written as null (JSON has no NaN)",
+                err=True,
+            )
 
 
 def _print_point(
@@ -371,7 +378,7 @@ def _print_point(
     if as_json:
         import json
 
-        typer.echo(json.dumps(result, indent=2))
+        typer.echo(json.dumps(json_safe(result), indent=2, allow_nan=False))
         return
     for name, value in result["outputs"].items():
         typer.echo(f"{name} = {value:.6g}")

@@ -24,15 +24,17 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Final, Literal, NamedTuple
 
 import numpy as np
 
 from fuzzyrled.defuzzify import universe
-from fuzzyrled.model import Activation, InputVariable, OutputVariable, Ruleset
-from fuzzyrled.piecewise import PiecewiseLinearTable
+from fuzzyrled.errors import NonFiniteWarning
+from fuzzyrled.model import Activation, InputVariable, OutputVariable, Ruleset, Variable
+from fuzzyrled.piecewise import MAX_CELLS, PiecewiseLinearTable
 from fuzzyrled.rules import And, Expr, Not, Or, Proposition, Rule, simple_conjunction
 from fuzzyrled.terms import Constant, Function, Linear, MembershipTerm
 from fuzzyrled.types import FloatArray, IntArray
@@ -55,6 +57,9 @@ __all__ = [
 Program = tuple[Any, ...]
 OutputKind = Literal["sugeno", "tsukamoto", "mamdani"]
 PropKey = tuple[int, int, int, tuple[str, ...]]  # (source 0 input / 1 output, var, term, hedges)
+MAX_TABLE_CELLS: Final[int] = 1_000_000
+"""Most cells (row terms x column terms) of an output table: 8 MB per array. A larger ruleset
+takes the reference path, whose memory grows with its rules, not with the product of its terms."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,6 +117,8 @@ class InputPlan:
     terms: tuple[MembershipTerm | Any, ...]
     props: tuple[tuple[int, int, tuple[str, ...]], ...]
     table: PiecewiseLinearTable | None
+    name: str  # the input's name, for messages
+    term_names: tuple[str, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,12 +154,15 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
     """
     rules = [s.rule for s in ruleset.parsed_rules]
     props: dict[PropKey, int] = {}
-    programs = [_program(ruleset, rule.antecedent, props) for rule in rules]
+    lookup = _Lookup.of(ruleset)
+    programs = [_program(lookup, rule.antecedent, props) for rule in rules]
     keys = tuple(props)
     flat, others, chained = _sort_programs(programs, keys)
     groups = tuple(
-        (np.array([r for r, _ in members], dtype=np.intp),
-         np.array([i for _, i in members], dtype=np.intp))
+        (
+            np.array([r for r, _ in members], dtype=np.intp),
+            np.array([i for _, i in members], dtype=np.intp),
+        )
         for members in flat.values()
     )
     in_vars = tuple(ruleset.inputs.values())
@@ -171,7 +181,7 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
         outs=tuple(
             _compile_output(ruleset, name, rules, tuple(ruleset.inputs)) for name in ruleset.outputs
         ),
-        plans=_plans(in_vars, keys),
+        plans=_plans(ruleset, keys),
         unit_weights=bool(np.all(weights == 1.0)),
         single_group=len(groups) == 1
         and not others
@@ -180,20 +190,36 @@ def compile_rules(ruleset: Ruleset) -> CompiledRules:
     )
 
 
-def _program(ruleset: Ruleset, e: Expr, props: dict[PropKey, int]) -> Program:
+class _Lookup(NamedTuple):
+    """Positions by name, so that compiling is linear in rules + terms (no list searches)."""
+
+    variables: dict[str, tuple[int, int]]  # variable -> (0 input / 1 output, its position)
+    terms: dict[str, dict[str, int]]  # variable -> term -> its position
+
+    @classmethod
+    def of(cls, ruleset: Ruleset) -> _Lookup:
+        variables: dict[str, tuple[int, int]] = {}
+        terms: dict[str, dict[str, int]] = {}
+        groups: tuple[Mapping[str, Variable], ...] = (ruleset.inputs, ruleset.outputs)
+        for source, group in enumerate(groups):
+            for position, (name, var) in enumerate(group.items()):
+                variables.setdefault(name, (source, position))
+                terms.setdefault(name, {t: i for i, t in enumerate(var.terms)})
+        return cls(variables, terms)
+
+
+def _program(lookup: _Lookup, e: Expr, props: dict[PropKey, int]) -> Program:
     """The program of an antecedent; new propositions are numbered into ``props``."""
     if isinstance(e, Proposition):
-        inputs, outputs = tuple(ruleset.inputs), tuple(ruleset.outputs)
-        source, names = (0, inputs) if e.variable in ruleset.inputs else (1, outputs)
-        var = ruleset.variable(e.variable)
-        t = -1 if "any" in e.hedges else var.term_names.index(e.term)
-        key = (source, names.index(e.variable), t, tuple(h for h in e.hedges if h != "any"))
+        source, position = lookup.variables[e.variable]
+        t = -1 if "any" in e.hedges else lookup.terms[e.variable][e.term]
+        key = (source, position, t, tuple(h for h in e.hedges if h != "any"))
         return ("p", props.setdefault(key, len(props)))
     if isinstance(e, Not):
-        return ("not", _program(ruleset, e.operand, props))
+        return ("not", _program(lookup, e.operand, props))
     assert isinstance(e, (And, Or))
     kind = "and" if isinstance(e, And) else "or"
-    return (kind, tuple(_program(ruleset, o, props) for o in e.operands))
+    return (kind, tuple(_program(lookup, o, props) for o in e.operands))
 
 
 def _sort_programs(
@@ -227,17 +253,22 @@ def _leaves(prog: Program) -> list[int]:
     return [k for p in prog[1] for k in _leaves(p)]
 
 
-def _plans(in_vars: tuple[InputVariable, ...], keys: tuple[PropKey, ...]) -> tuple[InputPlan, ...]:
+def _plans(ruleset: Ruleset, keys: tuple[PropKey, ...]) -> tuple[InputPlan, ...]:
+    in_vars = tuple(ruleset.inputs.values())
     by_input: list[list[tuple[int, int, tuple[str, ...]]]] = [[] for _ in in_vars]
     for k, (source, i, t, hedges) in enumerate(keys):
         if source == 0:
             by_input[i].append((k, t, hedges))
     plans = []
-    for var, props in zip(in_vars, by_input, strict=True):
+    for (name, var), props in zip(ruleset.inputs.items(), by_input, strict=True):
         terms = tuple(var.terms.values())
         read = {t for _, t, _ in props if t >= 0}
         table = PiecewiseLinearTable.from_terms(terms) if len(read) >= 2 else None
-        plans.append(InputPlan(terms=terms, props=tuple(props), table=table))
+        plans.append(
+            InputPlan(
+                terms=terms, props=tuple(props), table=table, name=name, term_names=var.term_names
+            )
+        )
     return tuple(plans)
 
 
@@ -253,8 +284,9 @@ def _assignments(
     rules: Sequence[Rule], name: str, term_names: Sequence[str]
 ) -> tuple[IntArray, IntArray, FloatArray, tuple[tuple[str, ...], ...]]:
     """Rule index, term index, weight and hedges of every consequent on output ``name``."""
+    index = {t: i for i, t in enumerate(term_names)}
     found = [
-        (r, term_names.index(a.term), a.weight, tuple(a.hedges))
+        (r, index[a.term], a.weight, tuple(a.hedges))
         for r, rule in enumerate(rules)
         for a in rule.consequents
         if a.variable == name
@@ -275,6 +307,7 @@ def _levels(
     Also the formula terms, by term index.
     """
     n_terms = len(var.terms)
+    positions = {name: i for i, name in enumerate(inputs)}
     z_const = np.full(n_terms, np.nan)
     z_coef = np.zeros((n_terms, len(inputs)))
     z_intercept = np.zeros(n_terms)
@@ -285,7 +318,7 @@ def _levels(
         elif isinstance(term, Linear):
             z_intercept[t] = term.constant
             for input_name, coef in term.coefficients.items():
-                z_coef[t, inputs.index(input_name)] = coef
+                z_coef[t, positions[input_name]] = coef
         elif isinstance(term, Function):
             functions.append((t, term))
     return z_const, z_coef, z_intercept, functions
@@ -304,6 +337,7 @@ def _compile_output(
         resolution = ruleset.output_defuzzifier(name).resolution
         x = universe(var.range[0], var.range[1], resolution)
         term_mu = np.stack([term.membership(x) for term in var.terms.values()])
+        _check_output_memberships(name, var, x, term_mu)
         functions = []
     group_terms = np.unique(term_a)
     return CompiledOutput(
@@ -342,6 +376,30 @@ def _compile_output(
 # -------------------------------------------------------------------- the table path
 
 
+def _check_output_memberships(
+    name: str, var: OutputVariable, x: FloatArray, term_mu: FloatArray
+) -> None:
+    """Warn of output terms whose memberships over the universe leave [0, 1] or are not finite.
+
+    Only formula terms can: the other families are in [0, 1] by construction. The values are
+    kept (fuzzylite does not clip a ``Function`` either); the warning names the term's path.
+    """
+    with np.errstate(invalid="ignore"):
+        bad = ~((term_mu >= 0.0) & (term_mu <= 1.0))
+    for t, term_name in enumerate(var.terms):
+        if bad[t].any():
+            k = int(np.argmax(bad[t]))
+            formula = getattr(var.terms[term_name], "formula", None)
+            what = f"formula '{formula}'" if formula else "the term"
+            warnings.warn(
+                f"outputs.{name}.terms.{term_name}: {what} gives {float(term_mu[t, k])!r} at "
+                f"{name} = {float(x[k])!r} ({int(bad[t].sum())} of {x.size} points of the "
+                "universe; a membership should be a finite number in [0, 1])",
+                NonFiniteWarning,
+                stacklevel=4,
+            )
+
+
 def table_ineligibility(ruleset: Ruleset) -> str | None:
     """Why ``ruleset`` does not qualify for the table path, or None when it does.
 
@@ -366,6 +424,7 @@ def table_ineligibility(ruleset: Ruleset) -> str | None:
     ops = ruleset.operators
     if len(ruleset.inputs) != 2:
         return f"expected 2 inputs, got {len(ruleset.inputs)}"
+
     if ops.and_ != "product":
         return f"operators.and is {ops.and_!r} (the table needs 'product')"
     if ops.activation.type != "general":
@@ -374,6 +433,12 @@ def table_ineligibility(ruleset: Ruleset) -> str | None:
         curved = [k for k, t in var.terms.items() if t.piecewise_linear() is None]
         if curved or not var.terms:
             return f"input {name!r} has terms that are not piecewise linear ({', '.join(curved)})"
+        points = sum(len(pl[0]) for t in var.terms.values() if (pl := t.piecewise_linear()))
+        if (1 + points) * len(var.terms) > MAX_CELLS:
+            return f"input {name!r} has too many terms for a table ({len(var.terms):,})"
+    cells = math.prod(len(var.terms) for var in ruleset.inputs.values())
+    if cells > MAX_TABLE_CELLS:
+        return f"its table would have {cells:,} cells (more than {MAX_TABLE_CELLS:,})"
     for name, out_var in ruleset.outputs.items():
         defuzzifier = ruleset.output_defuzzifier(name).type
         if defuzzifier not in ("weighted_average", "weighted_sum"):
@@ -405,12 +470,14 @@ def _rule_tables(ruleset: Ruleset, output: str) -> tuple[FloatArray, FloatArray]
     row_terms = ruleset.inputs[row_name].term_names
     col_terms = ruleset.inputs[col_name].term_names
     var = ruleset.outputs[output]
+    row_index = {t: i for i, t in enumerate(row_terms)}
+    col_index = {t: i for i, t in enumerate(col_terms)}
     w = np.zeros((len(row_terms), len(col_terms)))
     f = np.zeros_like(w)
     for sourced in ruleset.parsed_rules:
         terms = simple_conjunction(sourced.rule)
         assert terms is not None  # checked by table_ineligibility
-        i, j = row_terms.index(terms[row_name]), col_terms.index(terms[col_name])
+        i, j = row_index[terms[row_name]], col_index[terms[col_name]]
         for a in sourced.rule.consequents:
             if a.variable == output:
                 term = var.terms[a.term]
@@ -459,9 +526,7 @@ def output_tables(ruleset: Ruleset) -> tuple[Table, ...]:
                 average=ruleset.output_defuzzifier(name).type == "weighted_average",
                 row_clamp=_clamp_range(row_var),
                 col_clamp=_clamp_range(col_var),
-                fill=float(out_var.default)
-                if out_var.no_fire in ("default", "hold")
-                else math.nan,
+                fill=float(out_var.default) if out_var.no_fire in ("default", "hold") else math.nan,
                 no_fire_hold=out_var.no_fire == "hold",
                 no_fire_error=out_var.no_fire == "error",
                 clip=(float(out_var.range[0]), float(out_var.range[1]))

@@ -205,3 +205,12 @@ class RangeWarning(UserWarning):
     Issued once per controller call, with the counts; silence it with
     ``warnings.simplefilter("ignore", fuzzyrled.errors.RangeWarning)``.
     """
+
+
+class NonFiniteWarning(UserWarning):
+    """A formula term gave a membership outside [0, 1], or a non-finite membership or level.
+
+    The value is kept, never replaced by a default: a non-finite level makes the output NaN where
+    its rule fires, as in fuzzylite. The message names the term, its variable, the formula, the
+    first input point where it happened and how many points did.
+    """

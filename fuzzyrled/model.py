@@ -34,12 +34,13 @@ from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from fuzzyrled.defuzzify import INTEGRAL_DEFUZZIFIERS, WEIGHTED_DEFUZZIFIERS
-from fuzzyrled.errors import Path, RulesetError
+from fuzzyrled.errors import Issue, Path, RulesetError
 from fuzzyrled.model_checks import NO_RULE, RulesetParts, semantic_issues
 from fuzzyrled.norms import SNormName, TNormName
 from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import And, Assignment, Proposition, Rule
 from fuzzyrled.terms import Term
+from fuzzyrled.terms_base import Real
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -47,6 +48,12 @@ if TYPE_CHECKING:
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 """What a variable or term name looks like (the JSON Schema's pattern; the checks also refuse
 the keywords and hedges of the rule language, :data:`fuzzyrled.rules.RESERVED`)."""
+
+MAX_BOUND = 1e300
+"""Largest magnitude of a range bound: sums of a million samples of x stay finite."""
+
+MAX_SAMPLES = 20_000_000
+"""Most samples (terms x resolution) of an integral output's compiled memberships: 160 MB."""
 
 WEIGHTED = tuple(WEIGHTED_DEFUZZIFIERS)
 INTEGRAL = tuple(INTEGRAL_DEFUZZIFIERS)
@@ -88,6 +95,11 @@ class Variable(BaseModel):
             raise ValueError(f"expected finite bounds, got [{lo}, {hi}]")
         if lo > hi:
             raise ValueError(f"expected low < high, got [{lo}, {hi}]")
+        if max(abs(lo), abs(hi)) > MAX_BOUND:  # sums over the universe would overflow
+            raise ValueError(
+                f"expected bounds within ±{MAX_BOUND:g}, got [{lo}, {hi}] (a universe that "
+                "wide overflows its sums and its plots)"
+            )
         return value
 
     @property
@@ -169,6 +181,16 @@ class OutputVariable(Variable):
     defuzzifier: Defuzzifier | None = None
     aggregation: SNormName | None = None
 
+    @field_validator("default")
+    @classmethod
+    def _default_not_infinite(cls, value: float) -> float:
+        if math.isinf(value):
+            raise ValueError(
+                f"expected a finite number (or .nan for no value), got {value} "
+                "(an infinite output cannot be defuzzified, plotted or written as JSON)"
+            )
+        return value
+
     @field_validator("defuzzifier", mode="before")
     @classmethod
     def _defuzzifier_shorthand(cls, value: Any) -> Any:
@@ -204,7 +226,7 @@ class Activation(BaseModel):
 
     type: ActivationName = "general"
     rules: int = Field(1, ge=0)
-    threshold: float = 0.0
+    threshold: Real = 0.0
     comparator: Comparator = ">"
 
 
@@ -348,10 +370,30 @@ class Ruleset(BaseModel):
         parts = RulesetParts(
             self.inputs, self.outputs, defuzzifiers, self.rules.table, self.rules.sentences
         )
-        issues = list(semantic_issues(parts))
+        issues = list(semantic_issues(parts)) + self._sample_issues()
         if issues:
             raise RulesetError(issues)
         return self
+
+    def _sample_issues(self) -> list[Issue]:
+        """Refuse integral outputs whose terms x resolution samples would not fit in memory."""
+        issues = []
+        for name, var in self.outputs.items():
+            defuzz = self.output_defuzzifier(name)
+            samples = len(var.terms) * defuzz.resolution
+            if not defuzz.is_weighted and samples > MAX_SAMPLES:
+                own = var.defuzzifier is not None
+                path: Path = ("outputs", name, "defuzzifier") if own else ("defuzzifier",)
+                issues.append(
+                    Issue(
+                        f"output '{name}' has {len(var.terms):,} terms sampled at "
+                        f"{defuzz.resolution:,} points: {samples:,} samples, more than "
+                        f"{MAX_SAMPLES:,} (lower the resolution)",
+                        (*path, "resolution"),
+                        value=defuzz.resolution,
+                    )
+                )
+        return issues
 
     @cached_property
     def parsed_rules(self) -> tuple[SourcedRule, ...]:
