@@ -57,6 +57,9 @@ SIMULATION = {
 }
 #: The paper's claims' figures (``benchmarks/paper_claims.py --figures docs``).
 CLAIMS = ("paper_case1_d_force.png", "paper_case1_coupling.png")
+#: The studio's screenshot the README shows (``benchmarks/studio_screenshots.py``; it needs
+#: Debian's chromium, so this script leaves it to that one).
+STUDIO = ("studio_page.png",)
 
 
 def fuzzyrled(args: list[str]) -> None:

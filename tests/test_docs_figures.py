@@ -23,7 +23,7 @@ def test_every_png_the_readme_shows_is_made_by_the_script_and_exists() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     shown = set(re.findall(r"docs/([\w.-]+\.png)", readme))
     made = {name for _, name in script.COMMANDS} | set(script.SIMULATION.values())
-    made |= set(script.CLAIMS)
+    made |= set(script.CLAIMS) | set(script.STUDIO)
     assert shown == made
     assert all((ROOT / "docs" / name).is_file() for name in made)
 

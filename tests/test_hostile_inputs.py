@@ -242,7 +242,8 @@ def test_eval_json_writes_nan_as_null_with_a_warning(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["outputs"]["F"] is None
     assert "1 non-finite number (NaN or infinite) written as null" in result.stderr
-    assert "warning: term 'LVB' of output 'F': formula 'd/0' gives inf" in result.stderr
+    # d = 0.5 (CR, R), e = 0.1 (SP, BP): the first term of the fired rules' outputs is LB
+    assert "warning: term 'LB' of output 'F': formula 'd/0' gives inf" in result.stderr
 
 
 # ------------------------------------------------------------------ CLI and scenarios
@@ -259,7 +260,7 @@ def test_eval_csv_with_a_windows_1252_byte_is_located(tmp_path: Path) -> None:
     path.write_bytes(b"service,food\n1,2\n3\xe9,4\n")
     result = RUNNER.invoke(app, ["eval", "tipper", "--csv", str(path)])
     assert result.exit_code == 1
-    assert "p.csv:3:2: invalid UTF-8 byte 0xe9 (save the file as UTF-8)" in result.stderr
+    assert "p.csv:3: expected UTF-8 text, got the byte 0xe9" in result.stderr
 
 
 @pytest.mark.parametrize("ext", ["fis", "fll", "fcl"])

@@ -21,7 +21,8 @@ from fuzzyrled.studio.server import MAX_BODY, TOKEN_COOKIE, create_app  # noqa: 
 from fuzzyrled.studio.session import open_session  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT / "rulesets" / "rled_avoidance.yaml"
+# the planner ruleset before issue 13, frozen: the tests edit known lines and numbers
+PAPER = ROOT / "tests" / "data" / "rled_avoidance_v1.yaml"
 TOKEN = "s3cret-token"
 
 

@@ -34,7 +34,8 @@ from fuzzyrled.studio.headless import chromium, serve, wait_idle  # noqa: E402
 from fuzzyrled.studio.session import open_session  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT / "rulesets" / "rled_avoidance.yaml"
+# the planner ruleset before issue 13, frozen: the tests edit known lines and numbers
+PAPER = ROOT / "tests" / "data" / "rled_avoidance_v1.yaml"
 
 
 @pytest.fixture(scope="module")

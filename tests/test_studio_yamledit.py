@@ -13,7 +13,7 @@ from fuzzyrled.io.yamlreader import read_yaml
 from fuzzyrled.studio.yamledit import apply_edits, scalar_text, spans
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = (ROOT / "rulesets" / "rled_avoidance.yaml").read_text(encoding="utf-8")
+PAPER = (ROOT / "tests" / "data" / "rled_avoidance_v1.yaml").read_text(encoding="utf-8")
 DATA = read_yaml(PAPER).data
 
 # every finite breakpoint of the paper's input terms: (variable, term, parameter)

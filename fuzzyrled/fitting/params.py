@@ -26,7 +26,7 @@ Examples
 >>> rs = fuzzyrled.load_builtin("rled_avoidance")
 >>> p = parameterise(rs, ["inputs.e.terms"], symmetric=True)
 >>> p.size, sorted(p.values(p.start).items())[:2]
-(3, [(('inputs', 'e', 'terms', 'BN', 'c'), -1.0), (('inputs', 'e', 'terms', 'BN', 'd'), -0.3)])
+(3, [(('inputs', 'e', 'terms', 'BN', 'c'), -1.0), (('inputs', 'e', 'terms', 'BN', 'd'), -0.02)])
 >>> p.ruleset(p.start + 5.0) == rs  # a uniform shift of z changes nothing
 True
 """
