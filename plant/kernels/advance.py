@@ -21,12 +21,32 @@ from plant.kernels.watch import check_step, sample
 BLOCK, END, FAILURE, UNHEALTHY, PLAN, STOP = 0, 1, 2, 3, 4, 5
 """Why :func:`advance` returned (``STOP``: the watch stopped the run, its ``event`` says why)."""
 
+RESTART_ERROR = 0.7
+"""The error estimate a planner interval's first step aims at (1: the limit of acceptance)."""
+STRETCH = 1.8
+"""A planner interval whose rest is at most this many predicted steps is finished in one step
+(its error estimate decides, as for any step): without it the interval ends in a sliver of a
+step that costs a whole one (1 kHz sampled planner: 57k steps -> 48k with the restart above)."""
+
 PLANNER = np.dtype([
     ("period", "f8"), ("next", "f8"), ("index", "i8"), ("in_kernel", "b1"), ("pending", "b1"),
 ])  # fmt: skip
 """The planner's schedule: sample period [s] (0: evaluated inside the right-hand side), the next
 sample's time and index, whether the kernels compute its force (else :data:`PLAN` is returned
 and the caller writes ``held``), and whether a sample is due before the next step."""
+
+
+@kernel
+def _restart_step(h_first, err_first, period):
+    """The first step after a planner sample: the last restart's, scaled to :data:`RESTART_ERROR`.
+
+    Each sample excites the same fast transient (the force jumps, the currents follow within
+    ~0.1 ms), so a restart's first step has about the error estimate ``err_first`` the last one
+    had at ``h_first``; the estimate grows as ``h⁴``. At most a period, and within the step-size
+    controller's limits (0.2 to 10 times); a step that fails the estimate is rejected as any.
+    """
+    grow = (RESTART_ERROR / err_first) ** 0.25 if err_first > 0.0 else 10.0
+    return min(period, h_first * min(10.0, max(0.2, grow)))
 
 
 @kernel
@@ -45,8 +65,8 @@ def _start_interval(row, held, s, y, work, plan, t_end, tol):
     s.has_f = False  # the right-hand side jumped: a fresh start there (the Jacobian is kept: the
     s.has_q = False  # state is continuous across the jump)
     s.h_old = s.err_old = math.nan
-    if s.h_restart == s.h_restart:  # begin with the step the last restart's transient took
-        s.h = max(s.h_restart, 0.25 * s.h)
+    if s.h_restart == s.h_restart:  # begin where the last restart's first step says
+        s.h = _restart_step(s.h_restart, s.err_restart, plan.period)
     s.fresh = True
     s.status = RUNNING
     return True
@@ -109,6 +129,8 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
             return END, nxt
         if nxt - first >= block:
             return BLOCK, nxt
+        if p.period > 0.0 and s.h < s.t_bound - s.t <= STRETCH * s.h:
+            s.h = s.t_bound - s.t  # one step to the interval's end, not a step and a sliver
         step(row, held, s, y, work)
         if s.status == FAILED:
             return FAILURE, nxt

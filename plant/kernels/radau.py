@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 from plant.kernels.loop import rates
 
 _S6 = 6.0**0.5
@@ -52,6 +52,9 @@ T[:, 1], T[:, 2] = _COMPLEX_VECTOR.real, _COMPLEX_VECTOR.imag
 TI = np.linalg.inv(T)
 TI_COMPLEX = TI[1] + 1j * TI[2]
 MAXITER = 6
+# The small helpers (a right-hand-side call, the LU decompositions and solves, the norm, the
+# dense output, the step-size factor) are inlined into the step: the same arithmetic, without a
+# call's overhead per use (a few per Newton iteration); 4-8 % of a 1 kHz sampled planner's run.
 _SQRT_EPS = 1.4901161193847656e-08
 
 SOLVER = np.dtype([
@@ -59,14 +62,15 @@ SOLVER = np.dtype([
     ("inverted_at", "f8"), ("t_old", "f8"), ("has_f", "b1"), ("jac_current", "b1"),
     ("has_q", "b1"), ("rtol", "f8"), ("atol", "f8"), ("newton_tol", "f8"), ("calls", "i8"),
     ("step", "f8"), ("status", "i8"), ("steps", "i8"), ("rejected", "i8"), ("jacobians", "i8"),
-    ("factorisations", "i8"), ("fresh", "b1"), ("h_restart", "f8"),
+    ("factorisations", "i8"), ("fresh", "b1"), ("h_restart", "f8"), ("err_restart", "f8"),
 ])  # fmt: skip
 """The solver's scalars: time, end, next and last step sizes, the last error, the step size the
 inverses were made for (NaN: none), the last step's start, flags (f at ``y`` known, Jacobian
 current, a collocation polynomial exists), tolerances, right-hand-side calls (a stacked call
 counts once), the last accepted step and the status (:data:`RUNNING`, ...); counts of accepted
 and rejected steps, Jacobians and matrix inversions; whether the solver was just restarted (a
-planner sample) and the size of the first step accepted after the last restart."""
+planner sample), the size of the first step accepted after the last restart and its error
+estimate (where :mod:`plant.kernels.advance` begins the next restart)."""
 RUNNING, FINISHED, FAILED = 0, 1, 2
 
 
@@ -78,11 +82,11 @@ def new_solver(t0: float, t_bound: float, rtol: float, atol: float) -> np.ndarra
     s["h_old"] = s["err_old"] = s["inverted_at"] = math.nan
     s["rtol"], s["atol"] = rtol, atol
     s["newton_tol"] = max(10 * np.finfo(float).eps / rtol, min(0.03, rtol**0.5))
-    s["h_restart"] = math.nan
+    s["h_restart"] = s["err_restart"] = math.nan
     return st
 
 
-@kernel
+@inline_kernel
 def _call(row, held, s, times, states, out):
     s.calls += 1
     rates(row, held, times, states, out)
@@ -114,7 +118,7 @@ def linearise(row, held, s, y, work):
     s.inverted_at = math.nan
 
 
-@kernel
+@inline_kernel
 def lu_factor(a, pivots):
     """LU decomposition of ``a (n, n)`` in place, with partial pivoting (as LAPACK's getrf).
 
@@ -143,7 +147,7 @@ def lu_factor(a, pivots):
     return True
 
 
-@kernel
+@inline_kernel
 def lu_solve(lu, pivots, b, out):
     """``out = a⁻¹ b`` from :func:`lu_factor`'s ``lu`` and ``pivots`` (``b`` is not changed)."""
     n = lu.shape[0]
@@ -165,7 +169,7 @@ def lu_solve(lu, pivots, b, out):
         out[r] = acc / lu[r, r]
 
 
-@kernel
+@inline_kernel
 def _matrices(s, work, h):
     """LU decompositions of ``μ_r/h − J`` and ``μ_c/h − J`` for step size ``h``.
 
@@ -189,7 +193,7 @@ def _matrices(s, work, h):
     s.inverted_at = h
 
 
-@kernel
+@inline_kernel
 def _rms(v, scale):
     """RMS of ``v (m, n) / scale (n,)`` over every entry; inf if it is not finite."""
     total = 0.0
@@ -267,7 +271,7 @@ def _newton(row, held, s, h, y0, z, need_f, work):
     return False, MAXITER, rate
 
 
-@kernel
+@inline_kernel
 def collocation(work, x, out):
     """The last step's collocation polynomial ``y_old + Σ_k q_k x^k`` at ``x`` (step units)."""
     q, y_old = work.q, work.y_old
@@ -276,7 +280,7 @@ def collocation(work, x, out):
         out[k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
 
 
-@kernel
+@inline_kernel
 def _factor(s, h, err):
     if s.err_old != s.err_old or s.h_old != s.h_old or err == 0.0:
         multiplier = 1.0
@@ -361,7 +365,7 @@ def step(row, held, s, y, work):
     s.has_q = True
     s.steps += 1
     if s.fresh:  # the step a restart's transient allowed: where the next restart begins
-        s.h_restart, s.fresh = h, False
+        s.h_restart, s.err_restart, s.fresh = h, err, False
     s.t = t + h if h < s.t_bound - t else s.t_bound
     y[:] = y1
     s.step = h
