@@ -187,9 +187,11 @@ def check_step(row, goal, w, held, t, x, work, t_old, h_old):
 
     ``t_old``, ``h_old``: the step's start and size (its collocation polynomial is ``work``'s).
     """
-    f1, f2, _, _, _, _, c = forces(row, x[0], x[1], t)
-    if held[0] == held[0]:
+    if held[0] == held[0]:  # a held force: the sonar's clearance alone (no table look-ups)
         f1, f2 = held[0], held[1]
+        c = sense(row.sensor, row.obstacles, x[0], x[1], t)[4]
+    else:
+        f1, f2, _, _, _, _, c = forces(row, x[0], x[1], t)
     u1, u2 = control(row.controller, x, f1, f2)[:2]
     speed = max(_link_speed(row.sensor, x), w.last_speed)
     if _swept(row, goal, w, work, t_old, h_old, t, c, speed):
