@@ -203,10 +203,12 @@ class RadauWork(NamedTuple):
 
     f: FloatArray  # (n,) the derivative at y
     jac: FloatArray  # (n, n)
-    real_lu: FloatArray  # (n, n) LU of μ_r/h − J
-    real_pivots: np.ndarray  # (n,) int64
-    complex_lu: np.ndarray  # (n, n) complex LU of μ_c/h − J
-    complex_pivots: np.ndarray  # (n,) int64
+    # two slots of LU decompositions, for the last two step sizes (a sampled planner's
+    # intervals repeat theirs: see plant.kernels.radau._matrices)
+    real_lu: FloatArray  # (2, n, n) LU of μ_r/h − J
+    real_pivots: np.ndarray  # (2, n) int64
+    complex_lu: np.ndarray  # (2, n, n) complex LU of μ_c/h − J
+    complex_pivots: np.ndarray  # (2, n) int64
     q: FloatArray  # (3, n) the last step's collocation coefficients
     y_old: FloatArray  # (n,) the last step's start
     scratch: FloatArray  # (27, n) the step's and the Newton iteration's temporaries
@@ -217,8 +219,8 @@ class RadauWork(NamedTuple):
     def zeros(cls, n: int) -> RadauWork:
         """Fresh arrays for a state of ``n`` entries."""
         return cls(
-            np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n, dtype=np.int64),
-            np.zeros((n, n), dtype=complex), np.zeros(n, dtype=np.int64), np.zeros((3, n)),
+            np.zeros(n), np.zeros((n, n)), np.zeros((2, n, n)), np.zeros((2, n), dtype=np.int64),
+            np.zeros((2, n, n), dtype=complex), np.zeros((2, n), dtype=np.int64), np.zeros((3, n)),
             np.zeros(n), np.zeros((27, n)), np.zeros((2, n), dtype=complex), np.zeros(4),
         )  # fmt: skip
 

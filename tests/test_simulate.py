@@ -498,6 +498,40 @@ def test_radau5_agrees_with_scipys_radau_on_the_closed_loop() -> None:
     np.testing.assert_allclose(ours.current, ref.y[4:6].T, atol=2e-5)
 
 
+def test_a_planner_sampled_at_1khz_agrees_with_scipys_radau_between_its_samples() -> None:
+    # the oracle: scipy's Radau at rtol 1e-10 over each hold, the force read at each sample; ours
+    # at the paper's rtol 1e-5, with its restart step, equal splits and reused LU decompositions
+    from scipy.integrate import solve_ivp
+
+    from plant.kernels.planner import forces
+
+    paper = load_scenario("paper_case1")
+    scenario = paper.model_copy(update={
+        "planner": paper.planner.model_copy(update={"rate": 1000.0}),
+        "simulation": paper.simulation.model_copy(update={"output_rate": 1000.0}),
+    })  # fmt: skip
+    ours = simulate(scenario, duration=0.1)
+    loop = ClosedLoop.from_scenario(scenario)
+    row = params.row(loop)
+    x = initial_state(loop, scenario)[0]
+    reference = [x.copy()]
+    for k in range(100):
+        held = np.array(forces(row, x[0], x[1], k * 1e-3)[:2])
+
+        def rhs(t: float, y: np.ndarray, held: np.ndarray = held) -> np.ndarray:
+            out = np.empty((1, 8))
+            k_loop.rates(row, held, np.array([t]), y[None], out)
+            return out[0]
+
+        x = solve_ivp(rhs, (k * 1e-3, (k + 1) * 1e-3), x, method="Radau", rtol=1e-10,
+                      atol=1e-12).y[:, -1]  # fmt: skip
+        reference.append(x.copy())
+    ref = np.array(reference)
+    assert np.abs(np.diff(ref[:, 0])).max() > 1e-4  # the arm moves, the force changes
+    np.testing.assert_allclose(ours.q, ref[:, 0:2], atol=5e-9)  # measured 6e-10
+    np.testing.assert_allclose(ours.current, ref[:, 4:6], atol=1e-6)  # measured 1.2e-7 (of 2.8 A)
+
+
 def test_radau5_error_falls_with_the_tolerance() -> None:
     base = near_goal(simulation={"stop_at_goal": False, "rtol": 1e-11, "atol": 1e-13})
     reference = simulate(base, duration=0.3)

@@ -23,10 +23,15 @@ BLOCK, END, FAILURE, UNHEALTHY, PLAN, STOP = 0, 1, 2, 3, 4, 5
 
 RESTART_ERROR = 0.7
 """The error estimate a planner interval's first step aims at (1: the limit of acceptance)."""
+HOLD = (0.9, 1.3)
+"""A new first step within these factors of the last restart's is the last restart's exactly:
+its LU decompositions are then still there (:func:`plant.kernels.radau._matrices`)."""
 STRETCH = 1.8
-"""A planner interval whose rest is at most this many predicted steps is finished in one step
-(its error estimate decides, as for any step): without it the interval ends in a sliver of a
-step that costs a whole one (1 kHz sampled planner: 57k steps -> 48k with the restart above)."""
+"""After its first step, a planner interval's rest is split into equal steps of at most this
+many predicted steps (its error estimate decides, as for any step): without it the interval
+ends in a sliver of a step that costs a whole one, and the rest's steps repeat from interval to
+interval, with their LU decompositions (1 kHz sampled planner, with the restart above: 56.8k
+steps -> 43.8k, 46.4k LU decompositions -> 6.3k)."""
 
 PLANNER = np.dtype([
     ("period", "f8"), ("next", "f8"), ("index", "i8"), ("in_kernel", "b1"), ("pending", "b1"),
@@ -66,7 +71,8 @@ def _start_interval(row, held, s, y, work, plan, t_end, tol):
     s.has_q = False  # state is continuous across the jump)
     s.h_old = s.err_old = math.nan
     if s.h_restart == s.h_restart:  # begin where the last restart's first step says
-        s.h = _restart_step(s.h_restart, s.err_restart, plan.period)
+        h = _restart_step(s.h_restart, s.err_restart, plan.period)
+        s.h = s.h_restart if HOLD[0] * s.h_restart <= h <= HOLD[1] * s.h_restart else h
     s.fresh = True
     s.status = RUNNING
     return True
@@ -129,8 +135,9 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
             return END, nxt
         if nxt - first >= block:
             return BLOCK, nxt
-        if p.period > 0.0 and s.h < s.t_bound - s.t <= STRETCH * s.h:
-            s.h = s.t_bound - s.t  # one step to the interval's end, not a step and a sliver
+        if p.period > 0.0 and not s.fresh:  # the interval's rest in equal steps
+            rest = s.t_bound - s.t
+            s.h = rest / math.ceil(rest / (STRETCH * s.h))
         step(row, held, s, y, work)
         if s.status == FAILED:
             return FAILURE, nxt

@@ -63,6 +63,7 @@ SOLVER = np.dtype([
     ("has_q", "b1"), ("rtol", "f8"), ("atol", "f8"), ("newton_tol", "f8"), ("calls", "i8"),
     ("step", "f8"), ("status", "i8"), ("steps", "i8"), ("rejected", "i8"), ("jacobians", "i8"),
     ("factorisations", "i8"), ("fresh", "b1"), ("h_restart", "f8"), ("err_restart", "f8"),
+    ("spare_at", "f8"), ("slot", "i8"),
 ])  # fmt: skip
 """The solver's scalars: time, end, next and last step sizes, the last error, the step size the
 inverses were made for (NaN: none), the last step's start, flags (f at ``y`` known, Jacobian
@@ -70,7 +71,8 @@ current, a collocation polynomial exists), tolerances, right-hand-side calls (a 
 counts once), the last accepted step and the status (:data:`RUNNING`, ...); counts of accepted
 and rejected steps, Jacobians and matrix inversions; whether the solver was just restarted (a
 planner sample), the size of the first step accepted after the last restart and its error
-estimate (where :mod:`plant.kernels.advance` begins the next restart)."""
+estimate (where :mod:`plant.kernels.advance` begins the next restart); the step size the
+spare LU decompositions were made for and which slot of ``work``'s holds the current ones."""
 RUNNING, FINISHED, FAILED = 0, 1, 2
 
 
@@ -82,7 +84,7 @@ def new_solver(t0: float, t_bound: float, rtol: float, atol: float) -> np.ndarra
     s["h_old"] = s["err_old"] = s["inverted_at"] = math.nan
     s["rtol"], s["atol"] = rtol, atol
     s["newton_tol"] = max(10 * np.finfo(float).eps / rtol, min(0.03, rtol**0.5))
-    s["h_restart"] = s["err_restart"] = math.nan
+    s["h_restart"] = s["err_restart"] = s["spare_at"] = math.nan
     return st
 
 
@@ -115,7 +117,7 @@ def linearise(row, held, s, y, work):
             work.jac[i, k] = (out[1 + k, i] - out[0, i]) / dy[k]
     s.jac_current = True
     s.jacobians += 1
-    s.inverted_at = math.nan
+    s.inverted_at = s.spare_at = math.nan
 
 
 @inline_kernel
@@ -171,22 +173,30 @@ def lu_solve(lu, pivots, b, out):
 
 @inline_kernel
 def _matrices(s, work, h):
-    """LU decompositions of ``μ_r/h − J`` and ``μ_c/h − J`` for step size ``h``.
+    """LU decompositions of ``μ_r/h − J`` and ``μ_c/h − J`` for step size ``h``, in slot ``s.slot``.
 
     Kept while ``h`` stays within a relative 1e-9 of the size they were made for: a step cut
     to an interval's end (a planner sample) differs from the last one by rounding only, and the
-    simplified Newton iteration does not need the matrices exact.
+    simplified Newton iteration does not need the matrices exact. The decompositions for the
+    size before stay in the other slot (until the Jacobian changes): a sampled planner's
+    intervals take the same two step sizes again and again (:mod:`plant.kernels.advance`), so
+    most of its steps find theirs (1 kHz: 36k -> 6k decompositions).
     """
     if abs(s.inverted_at - h) <= 1e-9 * h:
         return
-    jac, real, cplx = work.jac, work.real_lu, work.complex_lu
+    s.slot = 1 - s.slot
+    if abs(s.spare_at - h) <= 1e-9 * h:  # the other slot's
+        s.spare_at, s.inverted_at = s.inverted_at, s.spare_at
+        return
+    s.spare_at = s.inverted_at
+    jac, real, cplx = work.jac, work.real_lu[s.slot], work.complex_lu[s.slot]
     n = jac.shape[0]
     mu_r, mu_c = MU_REAL / h, MU_COMPLEX / h
     for k in range(n):
         for m in range(n):
             real[k, m] = (mu_r if k == m else 0.0) - jac[k, m]
             cplx[k, m] = (mu_c if k == m else 0.0) - jac[k, m]
-    ok = lu_factor(real, work.real_pivots) and lu_factor(cplx, work.complex_pivots)
+    ok = lu_factor(real, work.real_pivots[s.slot]) and lu_factor(cplx, work.complex_pivots[s.slot])
     if not ok:  # singular: NaN solutions make the Newton iteration fail and the step shrink
         real[:, :] = math.nan
     s.factorisations += 1
@@ -250,8 +260,8 @@ def _newton(row, held, s, h, y0, z, need_f, work):
             f_real[k] -= mu_r * w[0, k]
             fc = TI_COMPLEX[0] * out[0, k] + TI_COMPLEX[1] * out[1, k] + TI_COMPLEX[2] * out[2, k]
             f_cplx[k] = fc - mu_c * (w[1, k] + 1j * w[2, k])
-        lu_solve(work.real_lu, work.real_pivots, f_real, dw[0])
-        lu_solve(work.complex_lu, work.complex_pivots, f_cplx, d_cplx)
+        lu_solve(work.real_lu[s.slot], work.real_pivots[s.slot], f_real, dw[0])
+        lu_solve(work.complex_lu[s.slot], work.complex_pivots[s.slot], f_cplx, d_cplx)
         for k in range(n):
             dw[1, k], dw[2, k] = d_cplx[k].real, d_cplx[k].imag
         norm = _rms(dw, scale)
@@ -334,7 +344,7 @@ def step(row, held, s, y, work):
             ze[k] = (E[0] * z[0, k] + E[1] * z[1, k] + E[2] * z[2, k]) / h
             g[k] = f[k] + ze[k]
             scale[k] = s.atol + max(abs(y0[k]), abs(y1[k])) * s.rtol
-        lu_solve(work.real_lu, work.real_pivots, g, error[0])
+        lu_solve(work.real_lu[s.slot], work.real_pivots[s.slot], g, error[0])
         err = _rms(error, scale)
         safety = 0.9 * (2 * MAXITER + 1) / (2 * MAXITER + n_iter)
         if rejected and err > 1.0:
@@ -344,7 +354,7 @@ def step(row, held, s, y, work):
             _call(row, held, s, tt, state, f_e)
             for k in range(n):
                 g[k] = f_e[0, k] + ze[k]
-            lu_solve(work.real_lu, work.real_pivots, g, error[0])
+            lu_solve(work.real_lu[s.slot], work.real_pivots[s.slot], g, error[0])
             err = _rms(error, scale)
         if err <= 1.0:
             break
