@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 from plant.kernels.loop import rates
 
 _S6 = 6.0**0.5
@@ -52,6 +52,9 @@ T[:, 1], T[:, 2] = _COMPLEX_VECTOR.real, _COMPLEX_VECTOR.imag
 TI = np.linalg.inv(T)
 TI_COMPLEX = TI[1] + 1j * TI[2]
 MAXITER = 6
+# The small helpers (a right-hand-side call, the LU decompositions and solves, the norm, the
+# dense output, the step-size factor) are inlined into the step: the same arithmetic, without a
+# call's overhead per use (a few per Newton iteration); 4-8 % of a 1 kHz sampled planner's run.
 _SQRT_EPS = 1.4901161193847656e-08
 
 SOLVER = np.dtype([
@@ -59,14 +62,17 @@ SOLVER = np.dtype([
     ("inverted_at", "f8"), ("t_old", "f8"), ("has_f", "b1"), ("jac_current", "b1"),
     ("has_q", "b1"), ("rtol", "f8"), ("atol", "f8"), ("newton_tol", "f8"), ("calls", "i8"),
     ("step", "f8"), ("status", "i8"), ("steps", "i8"), ("rejected", "i8"), ("jacobians", "i8"),
-    ("factorisations", "i8"), ("fresh", "b1"), ("h_restart", "f8"),
+    ("factorisations", "i8"), ("fresh", "b1"), ("h_restart", "f8"), ("err_restart", "f8"),
+    ("spare_at", "f8"), ("slot", "i8"),
 ])  # fmt: skip
 """The solver's scalars: time, end, next and last step sizes, the last error, the step size the
 inverses were made for (NaN: none), the last step's start, flags (f at ``y`` known, Jacobian
 current, a collocation polynomial exists), tolerances, right-hand-side calls (a stacked call
 counts once), the last accepted step and the status (:data:`RUNNING`, ...); counts of accepted
 and rejected steps, Jacobians and matrix inversions; whether the solver was just restarted (a
-planner sample) and the size of the first step accepted after the last restart."""
+planner sample), the size of the first step accepted after the last restart and its error
+estimate (where :mod:`plant.kernels.advance` begins the next restart); the step size the
+spare LU decompositions were made for and which slot of ``work``'s holds the current ones."""
 RUNNING, FINISHED, FAILED = 0, 1, 2
 
 
@@ -78,11 +84,11 @@ def new_solver(t0: float, t_bound: float, rtol: float, atol: float) -> np.ndarra
     s["h_old"] = s["err_old"] = s["inverted_at"] = math.nan
     s["rtol"], s["atol"] = rtol, atol
     s["newton_tol"] = max(10 * np.finfo(float).eps / rtol, min(0.03, rtol**0.5))
-    s["h_restart"] = math.nan
+    s["h_restart"] = s["err_restart"] = s["spare_at"] = math.nan
     return st
 
 
-@kernel
+@inline_kernel
 def _call(row, held, s, times, states, out):
     s.calls += 1
     rates(row, held, times, states, out)
@@ -111,10 +117,10 @@ def linearise(row, held, s, y, work):
             work.jac[i, k] = (out[1 + k, i] - out[0, i]) / dy[k]
     s.jac_current = True
     s.jacobians += 1
-    s.inverted_at = math.nan
+    s.inverted_at = s.spare_at = math.nan
 
 
-@kernel
+@inline_kernel
 def lu_factor(a, pivots):
     """LU decomposition of ``a (n, n)`` in place, with partial pivoting (as LAPACK's getrf).
 
@@ -143,7 +149,7 @@ def lu_factor(a, pivots):
     return True
 
 
-@kernel
+@inline_kernel
 def lu_solve(lu, pivots, b, out):
     """``out = a⁻¹ b`` from :func:`lu_factor`'s ``lu`` and ``pivots`` (``b`` is not changed)."""
     n = lu.shape[0]
@@ -165,31 +171,39 @@ def lu_solve(lu, pivots, b, out):
         out[r] = acc / lu[r, r]
 
 
-@kernel
+@inline_kernel
 def _matrices(s, work, h):
-    """LU decompositions of ``μ_r/h − J`` and ``μ_c/h − J`` for step size ``h``.
+    """LU decompositions of ``μ_r/h − J`` and ``μ_c/h − J`` for step size ``h``, in slot ``s.slot``.
 
     Kept while ``h`` stays within a relative 1e-9 of the size they were made for: a step cut
     to an interval's end (a planner sample) differs from the last one by rounding only, and the
-    simplified Newton iteration does not need the matrices exact.
+    simplified Newton iteration does not need the matrices exact. The decompositions for the
+    size before stay in the other slot (until the Jacobian changes): a sampled planner's
+    intervals take the same two step sizes again and again (:mod:`plant.kernels.advance`), so
+    most of its steps find theirs (1 kHz: 36k -> 6k decompositions).
     """
     if abs(s.inverted_at - h) <= 1e-9 * h:
         return
-    jac, real, cplx = work.jac, work.real_lu, work.complex_lu
+    s.slot = 1 - s.slot
+    if abs(s.spare_at - h) <= 1e-9 * h:  # the other slot's
+        s.spare_at, s.inverted_at = s.inverted_at, s.spare_at
+        return
+    s.spare_at = s.inverted_at
+    jac, real, cplx = work.jac, work.real_lu[s.slot], work.complex_lu[s.slot]
     n = jac.shape[0]
     mu_r, mu_c = MU_REAL / h, MU_COMPLEX / h
     for k in range(n):
         for m in range(n):
             real[k, m] = (mu_r if k == m else 0.0) - jac[k, m]
             cplx[k, m] = (mu_c if k == m else 0.0) - jac[k, m]
-    ok = lu_factor(real, work.real_pivots) and lu_factor(cplx, work.complex_pivots)
+    ok = lu_factor(real, work.real_pivots[s.slot]) and lu_factor(cplx, work.complex_pivots[s.slot])
     if not ok:  # singular: NaN solutions make the Newton iteration fail and the step shrink
         real[:, :] = math.nan
     s.factorisations += 1
     s.inverted_at = h
 
 
-@kernel
+@inline_kernel
 def _rms(v, scale):
     """RMS of ``v (m, n) / scale (n,)`` over every entry; inf if it is not finite."""
     total = 0.0
@@ -246,8 +260,8 @@ def _newton(row, held, s, h, y0, z, need_f, work):
             f_real[k] -= mu_r * w[0, k]
             fc = TI_COMPLEX[0] * out[0, k] + TI_COMPLEX[1] * out[1, k] + TI_COMPLEX[2] * out[2, k]
             f_cplx[k] = fc - mu_c * (w[1, k] + 1j * w[2, k])
-        lu_solve(work.real_lu, work.real_pivots, f_real, dw[0])
-        lu_solve(work.complex_lu, work.complex_pivots, f_cplx, d_cplx)
+        lu_solve(work.real_lu[s.slot], work.real_pivots[s.slot], f_real, dw[0])
+        lu_solve(work.complex_lu[s.slot], work.complex_pivots[s.slot], f_cplx, d_cplx)
         for k in range(n):
             dw[1, k], dw[2, k] = d_cplx[k].real, d_cplx[k].imag
         norm = _rms(dw, scale)
@@ -267,7 +281,7 @@ def _newton(row, held, s, h, y0, z, need_f, work):
     return False, MAXITER, rate
 
 
-@kernel
+@inline_kernel
 def collocation(work, x, out):
     """The last step's collocation polynomial ``y_old + Σ_k q_k x^k`` at ``x`` (step units)."""
     q, y_old = work.q, work.y_old
@@ -276,7 +290,7 @@ def collocation(work, x, out):
         out[k] = q[0, k] * x + q[1, k] * x2 + q[2, k] * x3 + y_old[k]
 
 
-@kernel
+@inline_kernel
 def _factor(s, h, err):
     if s.err_old != s.err_old or s.h_old != s.h_old or err == 0.0:
         multiplier = 1.0
@@ -330,7 +344,7 @@ def step(row, held, s, y, work):
             ze[k] = (E[0] * z[0, k] + E[1] * z[1, k] + E[2] * z[2, k]) / h
             g[k] = f[k] + ze[k]
             scale[k] = s.atol + max(abs(y0[k]), abs(y1[k])) * s.rtol
-        lu_solve(work.real_lu, work.real_pivots, g, error[0])
+        lu_solve(work.real_lu[s.slot], work.real_pivots[s.slot], g, error[0])
         err = _rms(error, scale)
         safety = 0.9 * (2 * MAXITER + 1) / (2 * MAXITER + n_iter)
         if rejected and err > 1.0:
@@ -340,7 +354,7 @@ def step(row, held, s, y, work):
             _call(row, held, s, tt, state, f_e)
             for k in range(n):
                 g[k] = f_e[0, k] + ze[k]
-            lu_solve(work.real_lu, work.real_pivots, g, error[0])
+            lu_solve(work.real_lu[s.slot], work.real_pivots[s.slot], g, error[0])
             err = _rms(error, scale)
         if err <= 1.0:
             break
@@ -361,7 +375,7 @@ def step(row, held, s, y, work):
     s.has_q = True
     s.steps += 1
     if s.fresh:  # the step a restart's transient allowed: where the next restart begins
-        s.h_restart, s.fresh = h, False
+        s.h_restart, s.err_restart, s.fresh = h, err, False
     s.t = t + h if h < s.t_bound - t else s.t_bound
     y[:] = y1
     s.step = h
