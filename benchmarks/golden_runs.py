@@ -7,10 +7,12 @@ Usage::
 Runs each built-in scenario (25 s at most) with each controller kind, and the paper's case with
 tracking gains, a 100 Hz sampled planner and the 10 kHz digital mode; prints status, time to
 goal, minimum clearance, peak voltage and the final joint angles, and the largest difference of
-the final angles from the recording's ``before`` runs (the numpy loop and its compiled
-transcription before the redesign of issue 12, commit d754e2e). Tolerance stated in the README:
-the same statuses and times to goal, the final angles within 1e-6 rad. The default recording
-is ``benchmarks/results/redesign_golden.json``.
+the final angles from the recording's ``before`` runs: main after issue 13 (the paper's claims:
+the planner's derived e terms, the two-sided sonar reading, eq. 23 without the coupling term;
+made with ``--record`` and wrapped as ``{"before": ...}``). A change that should not alter the
+numbers keeps the statuses and times to goal and the final angles within 1e-6 rad (issue 12's
+sampled-planner restarts moved them by 5.5e-11 rad). The default recording is
+``benchmarks/results/redesign_golden.json``.
 """
 
 from __future__ import annotations
