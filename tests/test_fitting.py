@@ -216,7 +216,10 @@ def test_every_candidate_is_a_valid_ordered_covering_ruleset(z: list[float], sym
     rs = p.ruleset(z)  # validates
     for name in ("d", "e"):
         var = rs.inputs[name]
-        grid = np.linspace(*var.range, 2001)
+        # the breakpoints themselves are on the grid: a term narrower than its spacing peaks there
+        corners = [getattr(t, k, np.nan) for t in var.terms.values() for k in "abcd"]
+        grid = np.union1d(np.linspace(*var.range, 2001), np.clip(corners, *var.range))
+        grid = grid[np.isfinite(grid)]
         total = sum(t.membership(grid) for t in var.terms.values())
         assert np.all(total > 0.0), name  # still covering
         peaks = [float(grid[np.argmax(t.membership(grid))]) for t in var.terms.values()]
