@@ -9,7 +9,8 @@ Prints and writes as JSON (default ``benchmarks/results/simulate.json``):
 - the first run in this process (numba loads the cached kernels; on a fresh install it
   compiles them first) and, per configuration, the median wall time of ``--repeat`` warm runs
   and how many times faster than real time: the paper's case; the ``apf`` baseline; tracking
-  gains ``Λ = (1, 1)``; the planner sampled at 1 kHz; the digital mode at 10 kHz;
+  gains ``Λ = (0.2, 0.2)`` (with K_D = (60, 20), (1, 1) pulls the arm into the disc); the
+  planner sampled at 1 kHz; the digital mode at 10 kHz;
 - a batch of ``--batch`` perturbed copies of the paper's case (initial angles moved by
   N(0, 0.01 rad)) run by :func:`plant.simulate.simulate_batch` (rows on threads) against the
   same copies run one by one, and whether each member's result is bit for bit its own run's;
@@ -53,7 +54,7 @@ def configurations() -> dict[str, Scenario]:
     return {
         "paper_case1": paper,
         "apf": with_("controller", kind="apf"),
-        "tracking": with_("controller", tracking=(1.0, 1.0)),
+        "tracking": with_("controller", tracking=(0.2, 0.2)),
         "planner_1kHz": with_("planner", rate=1000.0),
         "digital_10kHz": with_("controller", rate=10000.0),
     }

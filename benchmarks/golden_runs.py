@@ -43,7 +43,7 @@ def variants() -> dict[str, Scenario]:
         for kind in ("apf", "torque_only", "attraction_only"):
             out[f"{name}:{kind}"] = _with(scenario, "controller", kind=kind)
     paper = load_scenario("paper_case1")
-    out["paper_case1:tracking"] = _with(paper, "controller", tracking=[1.0, 1.0])
+    out["paper_case1:tracking"] = _with(paper, "controller", tracking=[0.2, 0.2])
     out["paper_case1:planner100"] = _with(paper, "planner", rate=100.0)
     out["paper_case1:digital"] = _with(paper, "controller", rate=10000.0)
     return out
