@@ -80,7 +80,7 @@ def main() -> None:
         print("fuzzyrled simulate paper_case1 --out TMP --no-animation  (then TMP/*.png -> docs/)")
         return
     for args, _ in COMMANDS:
-        fuzzyrled(args)
+        fuzzyrled([*args, "--force"])  # the pictures already in docs/ are this script's own
     with tempfile.TemporaryDirectory() as folder:
         fuzzyrled(["simulate", "paper_case1", "--out", folder, "--no-animation"])
         for made, name in SIMULATION.items():
