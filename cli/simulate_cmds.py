@@ -41,19 +41,10 @@ def _outputs(folder: Path, figures: bool, animation: bool) -> list[Path]:
 
 
 def _format_metrics(metrics: dict[str, Any]) -> str:
-    def fmt(value: Any) -> str:
-        if value is None:
-            return "-"
-        if isinstance(value, bool):
-            return "yes" if value else "no"
-        if isinstance(value, float):
-            return f"{value:.4g}"
-        if isinstance(value, list):
-            return "(" + ", ".join(fmt(v) for v in value) + ")"
-        return str(value)
+    from plant.display import format_value
 
     width = max(len(k) for k in metrics)
-    return "\n".join(f"  {k:<{width}}  {fmt(v)}" for k, v in metrics.items())
+    return "\n".join(f"  {k:<{width}}  {format_value(v)}" for k, v in metrics.items())
 
 
 def _run(spec: "Scenario", duration: float | None, *, quiet: bool) -> "SimResult":

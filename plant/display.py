@@ -34,7 +34,8 @@ KINDS = ("workspace", "time_series", "energy")
 """The figures :func:`plot` draws."""
 
 
-def _fmt(value: Any) -> str:
+def format_value(value: Any) -> str:
+    """A metric's value for a table: ``-`` for None, yes/no, 4 significant digits, tuples."""
     if value is None:
         return "-"
     if isinstance(value, bool):
@@ -42,7 +43,7 @@ def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"
     if isinstance(value, (list, tuple)):
-        return "(" + ", ".join(_fmt(v) for v in value) + ")"
+        return "(" + ", ".join(format_value(v) for v in value) + ")"
     return str(value)
 
 
@@ -50,14 +51,14 @@ def result_summary(result: SimResult) -> str:
     """One line: the scenario, status, time, least clearance, final error (for ``repr``)."""
     m = result.metrics.to_dict()
     when = (
-        f"goal at {_fmt(m['time_to_goal_s'])} s"
+        f"goal at {format_value(m['time_to_goal_s'])} s"
         if result.status == "goal"
-        else f"{result.status} after {_fmt(m['simulated_time_s'])} s"
+        else f"{result.status} after {format_value(m['simulated_time_s'])} s"
     )
     return (
-        f"'{result.scenario_name}': {when}, min clearance {_fmt(m['min_clearance_m'])}"
+        f"'{result.scenario_name}': {when}, min clearance {format_value(m['min_clearance_m'])}"
         f"{' m' if m['min_clearance_m'] is not None else ''}, final error "
-        f"{_fmt(m['final_error_deg'])} deg"
+        f"{format_value(m['final_error_deg'])} deg"
     )
 
 
@@ -102,7 +103,7 @@ def result_html(result: SimResult) -> str:
     metrics = result.metrics.to_dict()
     table = html_table(
         ("metric", "value"),
-        [(k, _fmt(v)) for k, v in metrics.items()],
+        [(k, format_value(v)) for k, v in metrics.items()],
         caption=f"simulation '{result.scenario_name}': {result.status}",
         footer=result.message,
     )

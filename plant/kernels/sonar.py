@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 from plant.kernels.geometry import CONTACT, clearance, link_obstacle, links
 
 BALANCE = 0.0
@@ -41,6 +41,18 @@ def _side(lx, ly, tx, ty, length, reach):
     if cross < 0.0:
         return -1.0
     return cross  # 0 or NaN, as np.sign
+
+
+@inline_kernel
+def _keep(best, k, left, right, along, side, i):
+    """One joint's nearest reading and nearest per side after obstacle ``i`` at ``along``."""
+    if along < best:
+        best, k = along, i
+    if side > 0.0:
+        left = min(left, along)
+    else:
+        right = min(right, along)
+    return best, k, left, right
 
 
 @kernel
@@ -104,19 +116,9 @@ def sense(sensor, obstacles, q1, q2, t):
                     cosine = abs(side)
                     along = c / cosine if cosine > 0.0 else math.inf
                 if joint == 0:
-                    if along < best1:
-                        best1, k1 = along, i
-                    if side > 0.0:
-                        left1 = min(left1, along)
-                    else:
-                        right1 = min(right1, along)
+                    best1, k1, left1, right1 = _keep(best1, k1, left1, right1, along, side, i)
                 else:
-                    if along < best2:
-                        best2, k2 = along, i
-                    if side > 0.0:
-                        left2 = min(left2, along)
-                    else:
-                        right2 = min(right2, along)
+                    best2, k2, left2, right2 = _keep(best2, k2, left2, right2, along, side, i)
     delta = sensor.range
     if not best1 <= delta:
         k1 = -1
