@@ -151,6 +151,9 @@ def _describe(err: Any, model: type[pydantic.BaseModel] | None) -> tuple[str, Pa
     unknown = _unknown_name(err)
     if unknown is not None:
         return unknown
+    if kind == "too_short" and isinstance(err.get("input"), dict | list):
+        least = (err.get("ctx") or {}).get("min_length", 1)
+        return f"expected at least {least} item{'s' * (least != 1)}, got {len(err['input'])}", ()
     text: str = err["msg"]
     for prefix in ("Value error, ", "Assertion failed, "):
         if text.startswith(prefix):
