@@ -43,6 +43,7 @@ __all__ = [
     "Rule",
     "format_rule",
     "is_identifier",
+    "literals",
     "propositions",
     "simple_conjunction",
     "variables",
@@ -215,6 +216,24 @@ class Or:
 
 
 Expr: TypeAlias = Proposition | Not | And | Or
+
+
+def literals(expr: Expr, negated: bool = False) -> Iterator[tuple[Proposition, bool]]:
+    """The propositions of an antecedent, each with whether an odd number of ``not`` encloses it.
+
+    Examples
+    --------
+    >>> p, q = Proposition("a", "lo"), Proposition("b", "hi")
+    >>> [(x.variable, n) for x, n in literals(And((p, Not(q))))]
+    [('a', False), ('b', True)]
+    """
+    if isinstance(expr, Proposition):
+        yield expr, negated
+    elif isinstance(expr, Not):
+        yield from literals(expr.operand, not negated)
+    else:
+        for operand in expr.operands:
+            yield from literals(operand, negated)
 
 
 @dataclass(frozen=True)

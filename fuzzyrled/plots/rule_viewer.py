@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import textwrap
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -39,19 +39,6 @@ _VIEWER_KEY = (
     "red line: input value / crisp output\nyellow: fired part of each term\n"
     "w: rule strength (Sugeno: stem height at level z)"
 )
-
-
-def _literals(expr: Expr, negated: bool = False) -> Iterator[tuple[Proposition, bool]]:
-    """Propositions of an antecedent with whether an odd number of ``not`` encloses each."""
-    from fuzzyrled.rules import Not, Proposition
-
-    if isinstance(expr, Proposition):
-        yield expr, negated
-    elif isinstance(expr, Not):
-        yield from _literals(expr.operand, not negated)
-    else:
-        for operand in expr.operands:
-            yield from _literals(operand, negated)
 
 
 def _proposition_curve(
@@ -218,7 +205,9 @@ def _viewer_title(
 
 def _antecedent_panel(ax: Axes, rs: Ruleset, antecedent: Expr, name: str, value: float) -> None:
     var = rs.inputs[name]
-    literals = [(p, neg) for p, neg in _literals(antecedent) if p.variable == name]
+    from fuzzyrled.rules import literals as propositions_of
+
+    literals = [(p, neg) for p, neg in propositions_of(antecedent) if p.variable == name]
     _light_axes(ax)
     if not literals:
         ax.set_facecolor("0.97")

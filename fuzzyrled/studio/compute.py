@@ -15,7 +15,7 @@ page decodes into typed arrays without parsing numbers.
 from __future__ import annotations
 
 import base64
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,7 @@ import numpy as np
 from fuzzyrled.engine import Controller
 from fuzzyrled.errors import FuzzyError, NoRuleFiredError
 from fuzzyrled.model import Ruleset
-from fuzzyrled.rules import Expr, Not, Proposition
+from fuzzyrled.rules import Proposition, literals
 from fuzzyrled.terms import is_sugeno_term
 from fuzzyrled.types import FloatArray
 
@@ -185,17 +185,6 @@ def _no_fire(
     return (~fired).reshape(shape).astype(np.uint8)
 
 
-def _literals(expr: Expr, negated: bool = False) -> Iterator[tuple[Proposition, bool]]:
-    """The propositions of an antecedent, each with whether an odd number of ``not`` encloses it."""
-    if isinstance(expr, Proposition):
-        yield expr, negated
-    elif isinstance(expr, Not):
-        yield from _literals(expr.operand, not negated)
-    else:
-        for operand in expr.operands:
-            yield from _literals(operand, negated)
-
-
 def _degree(rs: Ruleset, prop: Proposition, value: float) -> float:
     """The membership of the input value in the proposition's term (no hedges, no ``not``)."""
     var = rs.inputs[prop.variable]
@@ -256,7 +245,7 @@ def rule_viewer(ctl: Controller, point: Mapping[str, float]) -> dict[str, Any]:
                 "negated": negated,
                 "degree": _degree(rs, prop, values[prop.variable]),
             }
-            for prop, negated in _literals(sourced.rule.antecedent)
+            for prop, negated in literals(sourced.rule.antecedent)
         ]
         rules.append(
             {
