@@ -176,6 +176,32 @@ def test_mackey_glass_series_obeys_its_delay_equation() -> None:
     assert x[0] == 1.2 and 0.2 < x.min() and x.max() < 1.5
 
 
+def test_mackey_glass_history_is_zero_before_time_zero() -> None:
+    # x(t - 17) = 0 for t < 17 (and at 17 from the left), so x decays as 1.2 exp(-0.1 t) on
+    # [0, 17]; a regression test: the half steps of the step landing on t = 17 once mixed
+    # the history's jump at 0 in (x(17) was 0.2277)
+    x = mackey_glass(40.0)
+    t = np.arange(18)
+    assert np.max(np.abs(x[:18] - 1.2 * np.exp(-0.1 * t))) < 1e-9
+
+
+def test_mackey_glass_first_step_after_the_delay_matches_the_integral_form() -> None:
+    # on [17, 18]: x(18) = x(17) e^-0.1 + int_17^18 e^(-0.1 (18 - s)) g(1.2 e^(-0.1 (s - 17))) ds
+    from scipy.integrate import quad
+
+    def g(u: float) -> float:
+        return 0.2 * u / (1 + u**10)
+
+    integral, _ = quad(lambda s: np.exp(-0.1 * (18 - s)) * g(1.2 * np.exp(-0.1 * (s - 17))), 17, 18)
+    expected = 1.2 * np.exp(-1.7) * np.exp(-0.1) + integral  # 0.2448840...
+    assert abs(mackey_glass(20.0)[18] - expected) < 1e-8
+
+
+def test_mackey_glass_step_0_1_converges_to_the_fine_step_solution() -> None:
+    coarse, fine = mackey_glass(200.0), mackey_glass(200.0, step=0.01)
+    assert np.max(np.abs(coarse - fine)) < 1e-7
+
+
 def _mamdani() -> fuzzyrled.Ruleset:
     return fuzzyrled.Ruleset.model_validate({
         "name": "m",
