@@ -30,6 +30,17 @@ def fit(
         str, typer.Option("--method", help="auto (hybrid when it applies), hybrid, cmaes or de.")
     ] = "auto",
     epochs: Annotated[int, typer.Option("--epochs", min=1, help="Hybrid-rule epochs.")] = 200,
+    premise_step: Annotated[
+        str,
+        typer.Option(
+            "--premise-step",
+            help="Hybrid rule's premise step: lm (Levenberg-Marquardt) or gd (Jang's gradient "
+            "descent with his step-length heuristic).",
+        ),
+    ] = "lm",
+    step_size: Annotated[
+        float, typer.Option("--step-size", help="Initial gd step length (> 0).")
+    ] = 0.01,
     generations: Annotated[
         int, typer.Option("--generations", min=1, help="Derivative-free generations.")
     ] = 100,
@@ -48,6 +59,10 @@ def fit(
         fail("--holdout and --k-fold: expected one of them, got both", EXIT_USAGE)
     if method not in ("auto", "hybrid", "cmaes", "de"):
         fail(f"--method: expected auto, hybrid, cmaes or de, got {method!r}", EXIT_USAGE)
+    if premise_step not in ("lm", "gd"):
+        fail(f"--premise-step: expected lm or gd, got {premise_step!r}", EXIT_USAGE)
+    if not step_size > 0:
+        fail(f"--step-size: expected a number > 0, got {step_size:g}", EXIT_USAGE)
     with user_errors():
         start = load_ruleset(ruleset)
         table = read_csv(data)
@@ -55,7 +70,8 @@ def fit(
             result = fit_ruleset(
                 start, table, holdout_fraction=holdout or 0.0, folds=k_fold,
                 method=method,  # type: ignore[arg-type]
-                epochs=epochs, generations=generations, seed=seed,
+                epochs=epochs, premise_step=premise_step,  # type: ignore[arg-type]
+                step_size=step_size, generations=generations, seed=seed,
             )
         except ValueError as exc:
             fail(str(exc))

@@ -14,13 +14,14 @@ from typer.testing import CliRunner
 
 import fuzzyrled
 from cli.main import app
-from fuzzyrled.fitting.anfis import AnfisModel, anfis_issue
+from fuzzyrled.fitting.anfis import AnfisModel, anfis_issue, hybrid_fit, step_length_factor
 from fuzzyrled.fitting.api import fit, predict
 from fuzzyrled.fitting.data import DataError, Dataset, holdout, k_folds, read_csv
 from fuzzyrled.fitting.genfis import grid_partition
 from fuzzyrled.fitting.params import parameterise
 from fuzzyrled.fitting.search import minimise
 from fuzzyrled.fitting.series import mackey_glass
+from fuzzyrled.terms import SUPPORT_TOLERANCE
 
 RUNNER = CliRunner()
 
@@ -106,6 +107,90 @@ def test_premise_jacobian_matches_central_differences() -> None:
         d[p] = h
         numeric = (model.predict(x, theta + d, c) - model.predict(x, theta - d, c)) / (2 * h)
         assert np.allclose(jac[:, p], numeric, rtol=1e-5, atol=1e-7), p
+
+
+def test_a_gradient_descent_step_has_the_step_length_and_the_fit_returns_its_best() -> None:
+    truth = _sugeno((-0.5, 0.4), TRUE_C)
+    model = AnfisModel.of(_sugeno((-0.3, 0.2), [0.0] * 12))
+    data = _data_of(truth)
+    x, y = data.matrix(model.inputs), data.columns["y"]
+    thetas: list[np.ndarray] = []
+    trace = hybrid_fit(model, x, y, epochs=60, premise_step="gd", step_size=0.01,
+                       on_epoch=lambda e, theta, c: thetas.append(theta))
+    assert np.linalg.norm(thetas[1] - thetas[0]) == pytest.approx(0.01)  # Jang: |step| = k
+    assert min(trace.train_rmse) < 0.5 * trace.train_rmse[0]
+    _, err = model.solve(x, y, trace.theta)
+    assert err == pytest.approx(min(trace.train_rmse))
+
+
+def test_step_length_follows_jangs_heuristic() -> None:
+    assert step_length_factor([5.0, 4.0, 3.0, 2.0, 1.0]) == 1.1  # 4 decreases in a row
+    assert step_length_factor([2.0, 1.0, 2.0, 1.0, 2.0]) == 0.9  # down-up twice
+    assert step_length_factor([1.0, 2.0, 3.0, 2.0, 1.0]) == 1.0
+    assert step_length_factor([3.0, 2.0, 1.0]) == 1.0  # too short a history
+
+
+def test_a_premise_is_valid_only_while_every_term_reaches_its_range() -> None:
+    model = AnfisModel.of(_sugeno((-0.5, 0.4), TRUE_C))
+    theta = model.premise_vector()
+    assert model.premise_valid(theta)
+    # u's first bell (width 0.6, slope 1.5) is at least the tolerance within
+    # 0.6 (1/tol - 1)^(1/3) of its centre: valid while that reaches x = 1
+    reach = 0.6 * (1.0 / SUPPORT_TOLERANCE - 1.0) ** (1.0 / 3.0)
+    for centre, valid in ((1.0 + 0.99 * reach, True), (1.0 + 1.01 * reach, False)):
+        moved = theta.copy()
+        moved[0] = centre
+        assert model.premise_valid(moved) is valid
+    moved[1] = -800.0  # a width that underflows to 0
+    assert not model.premise_valid(moved)
+
+
+@pytest.mark.filterwarnings("ignore::fuzzyrled.errors.RangeWarning")  # fits overshoot the y range
+@pytest.mark.parametrize(("target", "terms", "order"), [
+    ("abs", 3, 1), ("sin", 3, 0), ("tanh", 4, 0),
+])
+def test_hybrid_fit_writes_a_valid_ruleset_where_lm_would_push_a_term_off_its_range(
+    target: str, terms: int, order: int,
+) -> None:
+    # regression: these fits raised RulesetError / ValidationError (a bell off [0, 1], a slope
+    # of 0) or crashed on a non-finite Jacobian; a step there is now refused
+    x = np.linspace(0, 1, 41)
+    y = {"abs": np.abs(x - 0.9), "sin": np.sin(6 * x), "tanh": np.tanh(20 * (x - 0.8))}[target]
+    data = Dataset({"x": x, "y": y})
+    start = grid_partition(data, terms=terms, order=order)  # type: ignore[arg-type]
+    start_rmse = fit(start, data, epochs=1).train_rmse  # least squares on the start premise
+    result = fit(start, data, epochs=100)
+    assert result.train_rmse < start_rmse
+    for term in result.ruleset.inputs["x"].terms.values():
+        s_lo, s_hi = term.support()
+        assert s_hi >= 0.0 and s_lo <= 1.0
+
+
+def test_fit_command_takes_jangs_gradient_descent(tmp_path: Path) -> None:
+    data = _data_of(_sugeno((-0.5, 0.4), TRUE_C), n=60)
+    csv = tmp_path / "d.csv"
+    rows = zip(*data.columns.values(), strict=True)
+    csv.write_text("\n".join(["u,v,y"] + [",".join(repr(float(v)) for v in r) for r in rows]))
+    start = tmp_path / "start.yaml"
+    assert RUNNER.invoke(app, ["new", str(start), "--from-data", str(csv)]).exit_code == 0
+    res = RUNNER.invoke(app, ["fit", str(start), str(csv), "--out", str(tmp_path / "o"),
+                              "--epochs", "5", "--premise-step", "gd", "--step-size", "0.02"])
+    assert res.exit_code == 0, res.output
+    res = RUNNER.invoke(app, ["fit", str(start), str(csv), "--out", str(tmp_path / "o"),
+                              "--premise-step", "newton"])
+    assert res.exit_code == 2 and "--premise-step: expected lm or gd, got 'newton'" in res.output
+    res = RUNNER.invoke(app, ["fit", str(start), str(csv), "--out", str(tmp_path / "o"),
+                              "--step-size", "0"])
+    assert res.exit_code == 2 and "--step-size: expected a number > 0, got 0" in res.output
+
+
+def test_fit_refuses_an_unknown_premise_step_and_a_non_positive_step_size() -> None:
+    data = _data_of(_sugeno((-0.5, 0.4), TRUE_C), n=20)
+    start = _sugeno((-0.3, 0.2), [0.0] * 12)
+    with pytest.raises(ValueError, match="premise step: expected 'lm' or 'gd', got 'cg'"):
+        fit(start, data, premise_step="cg")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="step size: expected a number > 0, got -0.1"):
+        fit(start, data, premise_step="gd", step_size=-0.1)
 
 
 def test_reported_rmse_is_the_engine_rmse_of_the_written_ruleset(tmp_path: Path) -> None:

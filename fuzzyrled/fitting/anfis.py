@@ -12,7 +12,8 @@ terms) and smooth in the premise parameters ``θ`` (the centres, widths and slop
 terms). The hybrid rule alternates, per epoch: ``c`` by linear least squares for the current
 ``θ``, then one Levenberg–Marquardt step on ``θ`` computed from the joint system of ``θ`` and
 ``c`` (the analytic Jacobian; the consequents' step is then replaced by the next least-squares
-solve). A step that does not lower the training error is refused and the damping raised.
+solve). A step that does not lower the training error, or that would move a term's support off
+its input's range (the ruleset would not validate), is refused and the damping raised.
 
 Premise parameters are optimised in a space where every value is valid: widths, sigmas and
 slopes by their logarithm, so no candidate ever has a non-positive width. Supported terms: input
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
@@ -35,7 +37,9 @@ from fuzzyrled.rules import And, Proposition
 from fuzzyrled.terms import Constant, Linear
 from fuzzyrled.types import FloatArray, IntArray
 
-__all__ = ["AnfisModel", "HybridTrace", "anfis_issue", "hybrid_fit"]
+__all__ = [
+    "AnfisModel", "HybridTrace", "PremiseStep", "anfis_issue", "hybrid_fit", "step_length_factor",
+]
 
 _PREMISE_FIELDS = {"bell": ("center", "width", "slope"), "gaussian": ("mean", "sigma")}
 _LOG_FIELDS = {"width", "slope", "sigma"}
@@ -216,13 +220,14 @@ class AnfisModel:
             au = np.abs(u)
             t = np.where(bell, np.power(au, 2.0 * slope), 0.0)
             mu = np.where(bell, 1.0 / (1.0 + t), np.exp(-0.5 * u * u))
-            # bell: mu = 1/(1+t), t = |u|^(2b); d mu = -mu^2 dt
-            t_over_u = np.where(au > 0, t / np.where(au > 0, u, 1.0), 0.0)
+            # bell: mu = 1/(1+t), t = |u|^(2b); d mu = -mu^2 dt, and mu^2 t = (t mu) mu stays
+            # finite (-> 0) where t overflows (a steep slope far from the centre)
+            q = np.where(np.isinf(t), 0.0, (t * mu) * mu)
+            inv_u = np.where(au > 0, 1.0 / np.where(au > 0, u, 1.0), 0.0)
             log_au = np.where(au > 0, np.log(np.where(au > 0, au, 1.0)), 0.0)
-        m2 = mu * mu
-        d_centre = np.where(bell, m2 * 2.0 * slope * t_over_u / width, mu * u / width)
-        d_logw = np.where(bell, m2 * 2.0 * slope * t, mu * u * u)
-        d_logb = -m2 * 2.0 * t * log_au * slope
+            d_centre = np.where(bell, q * 2.0 * slope * inv_u / width, mu * u / width)
+            d_logw = np.where(bell, q * 2.0 * slope, mu * u * u)
+            d_logb = -q * 2.0 * slope * log_au
         parts = []
         for j in range(len(centre)):
             parts += [d_centre[:, j], d_logw[:, j]]
@@ -303,17 +308,43 @@ class AnfisModel:
         jac: FloatArray = dw_dmu[:, owner] * dmu
         return jac
 
-    def ruleset_with(self, theta: FloatArray, c: FloatArray) -> Ruleset:
-        """The ruleset with these parameters written in (validated)."""
-        data = self.ruleset.to_data()
+    def premise_fields(self, theta: FloatArray) -> list[tuple[str, str, dict[str, float]]]:
+        """``(input, term, {field: value})`` of every input term for premise ``theta``."""
+        out = []
         pos = 0
         for var_name, var in self.ruleset.inputs.items():
             for term_name, term in var.terms.items():
-                target = data["inputs"][var_name]["terms"][term_name]
+                fields = {}
                 for f in _PREMISE_FIELDS[term.type]:
                     v = float(theta[pos])
-                    target[f] = float(np.exp(v)) if f in _LOG_FIELDS else v
+                    fields[f] = float(np.exp(v)) if f in _LOG_FIELDS else v
                     pos += 1
+                out.append((var_name, term_name, fields))
+        return out
+
+    def premise_valid(self, theta: FloatArray) -> bool:
+        """Whether every term of premise ``theta`` is finite and reaches its input's range.
+
+        The ruleset validation refuses a term whose support (where it is at least the library's
+        support tolerance) misses its variable's range; a premise step that would move a term
+        there is refused like one that raises the error, so every candidate stays writable.
+        """
+        for var_name, term_name, fields in self.premise_fields(theta):
+            if not all(np.isfinite(v) and (v > 0.0 or f not in _LOG_FIELDS)
+                       for f, v in fields.items()):
+                return False
+            lo, hi = self.ruleset.inputs[var_name].range
+            term = self.ruleset.inputs[var_name].terms[term_name].model_copy(update=fields)
+            s_lo, s_hi = term.support()
+            if s_hi < lo or s_lo > hi:
+                return False
+        return True
+
+    def ruleset_with(self, theta: FloatArray, c: FloatArray) -> Ruleset:
+        """The ruleset with these parameters written in (validated)."""
+        data = self.ruleset.to_data()
+        for var_name, term_name, fields in self.premise_fields(theta):
+            data["inputs"][var_name]["terms"][term_name].update(fields)
         ((out_name, out),) = self.ruleset.outputs.items()
         names = list(out.terms)
         for (k, i), value in zip(self.columns, c, strict=True):
@@ -345,16 +376,22 @@ class HybridTrace:
     epochs: int
 
 
+PremiseStep = Literal["lm", "gd"]
+"""How the hybrid rule moves the premise: Levenberg–Marquardt or Jang's gradient descent."""
+
+
 def hybrid_fit(
     model: AnfisModel,
     x: FloatArray,
     y: FloatArray,
     *,
     epochs: int = 200,
+    premise_step: PremiseStep = "lm",
+    step_size: float = 0.01,
     tolerance: float = 1e-12,
     on_epoch: Callable[[int, FloatArray, FloatArray], None] | None = None,
 ) -> HybridTrace:
-    """Fit premise and consequent parameters by the hybrid rule (least squares + LM steps).
+    """Fit premise and consequent parameters by the hybrid rule (least squares + premise steps).
 
     Parameters
     ----------
@@ -364,9 +401,20 @@ def hybrid_fit(
     y : ndarray, shape (N,)
         Training targets.
     epochs : int
-        Most epochs (one least-squares solve and one accepted or refused LM step each).
+        Most epochs (one least-squares solve and one premise step each).
+    premise_step : {"lm", "gd"}
+        ``lm``: a Levenberg–Marquardt step on the joint system, refused (and the damping
+        raised) unless it lowers the training error; stops when no damping helps or the gain
+        is below ``tolerance``. ``gd``: Jang's (1993) steepest descent, a step of length
+        ``step_size`` (in optimisation space) against the gradient, always taken; the length
+        grows by 10 % after 4 error decreases in a row and shrinks by 10 % after two
+        up-down alternations (MATLAB ``anfis``'s defaults 0.01, 1.1, 0.9); the premise of the
+        least training error is returned.
+    step_size : float
+        Initial step length of ``gd``.
     tolerance : float
-        Stop when a step lowers the training mean squared error by less than this, relatively.
+        ``lm``: stop when a step lowers the training mean squared error by less than this,
+        relatively.
     on_epoch : callable, optional
         Called as ``on_epoch(epoch, theta, c)`` after each epoch (for a checking error).
 
@@ -377,38 +425,98 @@ def hybrid_fit(
     theta = model.premise_vector()
     c, err = model.solve(x, y, theta)
     history = [err]
-    damping = 1e-3
+    best = (err, theta, c)
+    damping, size = 1e-3, step_size
     if on_epoch is not None:
         on_epoch(0, theta, c)
     epoch = 0
     for epoch in range(1, epochs + 1):  # noqa: B007 - the count is returned
-        design = model.design(x, model.wbar(x, theta))
-        jac = np.hstack([model.premise_jacobian(x, theta, c), design])
-        residual = model.predict(x, theta, c) - y
-        jtj, jtr = jac.T @ jac, jac.T @ residual
-        n = len(theta)
-        accepted = False
-        while damping < 1e10:
-            full = cho_solve(
-                cho_factor(jtj + damping * np.diag(np.diag(jtj) + 1e-12)), -jtr
-            )
-            step = full[:n]
-            c_new, err_new = model.solve(x, y, theta + step)
-            if np.isfinite(err_new) and err_new < err:
-                accepted, damping = True, max(damping / 10.0, 1e-12)
-                break
-            damping *= 10.0
-        if not accepted:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            jac = model.premise_jacobian(x, theta, c)
+            residual = model.predict(x, theta, c) - y
+            if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(residual))):
+                break  # a premise this steep has no usable derivative: keep the best so far
+            if premise_step == "gd":
+                moved = _descent_step(model, x, y, theta, jac.T @ residual, size)
+            else:
+                moved, damping = _lm_step(model, x, y, theta, c, err, jac, residual, damping)
+        if moved is None:
             history.append(err)
             break
-        gain = (err * err - err_new * err_new) / max(err * err, np.finfo(float).tiny)
-        theta, c, err = theta + step, c_new, err_new
+        gain = (err * err - moved[2] ** 2) / max(err * err, np.finfo(float).tiny)
+        theta, c, err = moved
         history.append(err)
+        best = min(best, (err, theta, c), key=lambda b: b[0])
+        if premise_step == "gd":
+            size *= step_length_factor(history)
         if on_epoch is not None:
             on_epoch(epoch, theta, c)
-        if gain < tolerance:
+        if premise_step == "lm" and gain < tolerance:
             break
-    return HybridTrace(theta, c, history, epoch)
+    return HybridTrace(best[1], best[2], history, epoch)
+
+
+Moved = tuple[FloatArray, FloatArray, float]
+
+
+def _lm_step(
+    model: AnfisModel, x: FloatArray, y: FloatArray, theta: FloatArray, c: FloatArray,
+    err: float, jac_premise: FloatArray, residual: FloatArray, damping: float,
+) -> tuple[Moved | None, float]:
+    """One accepted Levenberg–Marquardt premise step (or None) and the next damping."""
+    jac = np.hstack([jac_premise, model.design(x, model.wbar(x, theta))])
+    jtj, jtr = jac.T @ jac, jac.T @ residual
+    n = len(theta)
+    while damping < 1e10:
+        full = cho_solve(cho_factor(jtj + damping * np.diag(np.diag(jtj) + 1e-12)), -jtr)
+        step = full[:n]
+        c_new, err_new = model.solve(x, y, theta + step)
+        if np.isfinite(err_new) and err_new < err and model.premise_valid(theta + step):
+            return (theta + step, c_new, err_new), max(damping / 10.0, 1e-12)
+        damping *= 10.0
+    return None, damping
+
+
+def _descent_step(
+    model: AnfisModel, x: FloatArray, y: FloatArray, theta: FloatArray, gradient: FloatArray,
+    size: float,
+) -> Moved | None:
+    """Jang's premise step: length ``size`` against the gradient, then least squares.
+
+    A step that would leave a term off its input's range (or the error non-finite) is halved
+    until it does not; None when none of 30 halvings does (or the gradient is zero).
+    """
+    norm = float(np.linalg.norm(gradient))
+    if not norm > 0.0:
+        return None
+    step = -size * gradient / norm
+    for _ in range(30):
+        c_new, err_new = model.solve(x, y, theta + step)
+        if np.isfinite(err_new) and model.premise_valid(theta + step):
+            return theta + step, c_new, err_new
+        step = step / 2.0
+    return None
+
+
+def step_length_factor(history: list[float]) -> float:
+    """Jang's step-length heuristic on the training errors so far: 1.1, 0.9 or 1.
+
+    1.1 after four decreases in a row (the last five errors), 0.9 after two up-down
+    alternations (the last four changes alternate in sign), 1 otherwise.
+
+    Examples
+    --------
+    >>> step_length_factor([5.0, 4.0, 3.0, 2.0, 1.0]), step_length_factor([1.0, 2.0, 1.0, 2.0, 1.0])
+    (1.1, 0.9)
+    """
+    if len(history) < 5:
+        return 1.0
+    d = np.diff(history[-5:])
+    if np.all(d < 0):
+        return 1.1
+    if np.all(d[:-1] * d[1:] < 0):
+        return 0.9
+    return 1.0
 
 
 def least_squares(a: FloatArray, y: FloatArray) -> FloatArray:

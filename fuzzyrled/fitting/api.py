@@ -13,13 +13,16 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from fuzzyrled.fitting.data import Dataset, holdout, k_folds
 from fuzzyrled.model import Ruleset
 from fuzzyrled.types import FloatArray, IntArray
+
+if TYPE_CHECKING:  # the hybrid rule's module (and scipy) loads only when a fit runs
+    from fuzzyrled.fitting.anfis import PremiseStep
 
 __all__ = ["FitResult", "fit", "predict", "write_fit"]
 
@@ -97,6 +100,8 @@ def fit(
     folds: int | None = None,
     method: Method = "auto",
     epochs: int = 200,
+    premise_step: PremiseStep = "lm",
+    step_size: float = 0.01,
     generations: int = 100,
     seed: int = 0,
 ) -> FitResult:
@@ -116,6 +121,11 @@ def fit(
         ``auto``: the hybrid rule when the ruleset qualifies, else CMA-ES.
     epochs : int
         Hybrid-rule epochs.
+    premise_step : {"lm", "gd"}
+        The hybrid rule's premise step: Levenberg–Marquardt, or Jang's gradient descent with
+        his step-length heuristic (see :func:`fuzzyrled.fitting.anfis.hybrid_fit`).
+    step_size : float
+        Initial step length of ``gd`` (MATLAB ``anfis``'s default 0.01).
     generations : int
         Derivative-free generations.
     seed : int
@@ -139,6 +149,11 @@ def fit(
     from threadpoolctl import threadpool_limits
 
     started = time.perf_counter()
+    if premise_step not in ("lm", "gd"):
+        raise ValueError(f"premise step: expected 'lm' or 'gd', got {premise_step!r}")
+    if not (np.isfinite(step_size) and step_size > 0):
+        raise ValueError(f"step size: expected a number > 0, got {step_size!r}")
+    hybrid = _HybridOptions(epochs, premise_step, step_size)
     if len(ruleset.outputs) != 1:
         raise ValueError(f"expected a ruleset with one output, got {list(ruleset.outputs)}")
     (out,) = ruleset.outputs
@@ -147,14 +162,16 @@ def fit(
         if folds is not None:
             fold_records = []
             for train, check in k_folds(data.rows, folds):
-                part = _fit_rows(ruleset, data, train, method, epochs, generations, seed)
+                part = _fit_rows(ruleset, data, train, method, hybrid, generations, seed)
                 p = predict(part[0], data)
                 fold_records.append(
                     {"train_rmse": _rmse(p[train] - y[train]),
                      "check_rmse": _rmse(p[check] - y[check])}
                 )
             rows = np.arange(data.rows)
-            fitted, used, ct, cc = _fit_rows(ruleset, data, rows, method, epochs, generations, seed)
+            fitted, used, ct, cc = _fit_rows(
+                ruleset, data, rows, method, hybrid, generations, seed
+            )
             p = predict(fitted, data)
             return FitResult(
                 fitted, used, float(np.mean([f["train_rmse"] for f in fold_records])),
@@ -163,7 +180,7 @@ def fit(
             )
         train, check = holdout(data.rows, holdout_fraction)
         fitted, used, ct, cc = _fit_rows(
-            ruleset, data, train, method, epochs, generations, seed, check
+            ruleset, data, train, method, hybrid, generations, seed, check
         )
         p = predict(fitted, data)
     check_rmse = _rmse(p[check] - y[check]) if len(check) else float("nan")
@@ -173,8 +190,15 @@ def fit(
     )
 
 
+@dataclass(frozen=True)
+class _HybridOptions:
+    epochs: int
+    premise_step: PremiseStep
+    step_size: float
+
+
 def _fit_rows(
-    ruleset: Ruleset, data: Dataset, train: IntArray, method: Method, epochs: int,
+    ruleset: Ruleset, data: Dataset, train: IntArray, method: Method, hybrid: _HybridOptions,
     generations: int, seed: int, check: IntArray | None = None,
 ) -> tuple[Ruleset, str, list[float], list[float]]:
     from fuzzyrled.fitting.anfis import anfis_issue
@@ -183,13 +207,14 @@ def _fit_rows(
     if method == "hybrid" and issue is not None:
         raise ValueError(f"--method hybrid: {issue}")
     if method in ("auto", "hybrid") and issue is None:
-        return _hybrid(ruleset, data, train, epochs, check)
+        return _hybrid(ruleset, data, train, hybrid, check)
     chosen: Literal["cmaes", "de"] = "de" if method == "de" else "cmaes"
     return _derivative_free(ruleset, data, train, chosen, generations, seed, check)
 
 
 def _hybrid(
-    ruleset: Ruleset, data: Dataset, train: IntArray, epochs: int, check: IntArray | None
+    ruleset: Ruleset, data: Dataset, train: IntArray, options: _HybridOptions,
+    check: IntArray | None,
 ) -> tuple[Ruleset, str, list[float], list[float]]:
     from fuzzyrled.fitting.anfis import AnfisModel, hybrid_fit
 
@@ -203,7 +228,10 @@ def _hybrid(
         if check is not None and len(check):
             curve_check.append(_rmse(model.predict(x[check], theta, c) - y[check]))
 
-    trace = hybrid_fit(model, x[train], y[train], epochs=epochs, on_epoch=on_epoch)
+    trace = hybrid_fit(
+        model, x[train], y[train], epochs=options.epochs, premise_step=options.premise_step,
+        step_size=options.step_size, on_epoch=on_epoch,
+    )
     return model.ruleset_with(trace.theta, trace.c), "hybrid", trace.train_rmse, curve_check
 
 
