@@ -20,7 +20,7 @@ from fuzzyrled.fitting.data import DataError, Dataset, holdout, k_folds, read_cs
 from fuzzyrled.fitting.genfis import grid_partition
 from fuzzyrled.fitting.params import parameterise
 from fuzzyrled.fitting.search import minimise
-from fuzzyrled.fitting.series import mackey_glass
+from fuzzyrled.fitting.series import mackey_glass, mackey_glass_dataset
 from fuzzyrled.terms import SUPPORT_TOLERANCE
 
 RUNNER = CliRunner()
@@ -285,6 +285,16 @@ def test_mackey_glass_first_step_after_the_delay_matches_the_integral_form() -> 
 def test_mackey_glass_step_0_1_converges_to_the_fine_step_solution() -> None:
     coarse, fine = mackey_glass(200.0), mackey_glass(200.0, step=0.01)
     assert np.max(np.abs(coarse - fine)) < 1e-7
+
+
+@pytest.mark.filterwarnings("ignore::fuzzyrled.errors.RangeWarning")  # a few rows overshoot
+def test_anfis_on_mackey_glass_reaches_jangs_published_errors() -> None:
+    # Jang (1993): 16 rules, 104 parameters, training 1.6e-3 and checking 1.5e-3 RMSE (500
+    # epochs); on the series of the wrong history the checking RMSE stayed at 2.5e-3
+    data = mackey_glass_dataset()
+    start = grid_partition(data.take(np.arange(500)), terms=2)
+    result = fit(start, data, holdout_fraction=0.5, epochs=40)
+    assert result.train_rmse < 1.6e-3 and result.check_rmse < 1.5e-3
 
 
 def _mamdani() -> fuzzyrled.Ruleset:
