@@ -35,6 +35,17 @@ def mackey_glass(t_end: float = 1200.0, *, tau: float = 17.0, x0: float = 1.2,
                  step: float = 0.1) -> FloatArray:
     """The Mackey–Glass series at the integer times 0, 1, ..., ``t_end``.
 
+    Parameters
+    ----------
+    t_end : float
+        Last time (a whole number of time units).
+    tau : float
+        Delay (a whole number of steps).
+    x0 : float
+        x(0); the history before 0 is 0.
+    step : float
+        Runge–Kutta step (1 / step a whole number).
+
     Returns
     -------
     ndarray, shape (int(t_end) + 1,)
