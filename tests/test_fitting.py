@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -247,6 +248,27 @@ def test_grid_partition_matches_genfis_layout() -> None:
     assert [t.center for t in bells] == [0.0, 2.0, 4.0]  # type: ignore[union-attr]
     assert {t.width for t in bells} == {1.0}  # type: ignore[union-attr]
     assert len(rs.parsed_rules) == 9 and anfis_issue(rs) is None
+    assert rs.outputs["y"].range == (0.0, 0.0)  # a constant output: nothing to widen
+
+
+def test_grid_output_range_is_the_data_widened_by_a_tenth_each_side() -> None:
+    ds = Dataset({"x": np.linspace(0, 1, 5), "y": np.array([2.0, 3.0, 4.0, 5.0, 7.0])})
+    assert grid_partition(ds).outputs["y"].range == pytest.approx((1.5, 7.5))
+
+
+def test_a_fit_from_a_grid_start_gives_no_range_warning_and_records_its_premise_step() -> None:
+    # regression: the output range was the data's exact extremes, and every fit that overshot
+    # them by a hair warned on each evaluation
+    x = np.linspace(-10, 10, 201)
+    data = Dataset({"x": x, "y": np.sinc(x / np.pi)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = fit(grid_partition(data, terms=9), data, epochs=30, premise_step="gd")
+    assert result.train_rmse < 0.05
+    assert result.premise_step == "gd" and result.to_dict()["premise_step"] == "gd"
+    mamdani = fit(_mamdani(), Dataset({"x": np.linspace(0, 10, 11), "y": np.full(11, 0.5)}),
+                  generations=2)
+    assert mamdani.method == "cmaes" and mamdani.premise_step is None
 
 
 def test_mackey_glass_series_obeys_its_delay_equation() -> None:

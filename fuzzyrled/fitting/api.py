@@ -52,6 +52,9 @@ class FitResult:
         With k folds: each fold's ``train_rmse`` and ``check_rmse``.
     seconds : float
         Wall time of the fit.
+    premise_step : str or None
+        The hybrid rule's premise step, ``"lm"`` or ``"gd"``; None for the derivative-free
+        methods.
     """
 
     ruleset: Ruleset
@@ -65,6 +68,7 @@ class FitResult:
     check_rows: IntArray
     folds: list[dict[str, float]] = field(default_factory=list)
     seconds: float = 0.0
+    premise_step: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (no arrays but the curves)."""
@@ -74,7 +78,7 @@ class FitResult:
             "epochs": len(self.curve_train) - 1, "curve_train": self.curve_train,
             "curve_check": [_json_number(v) for v in self.curve_check],
             "rows": len(self.target), "check_rows": len(self.check_rows), "folds": self.folds,
-            "seconds": self.seconds,
+            "seconds": self.seconds, "premise_step": self.premise_step,
         }
 
 
@@ -177,6 +181,7 @@ def fit(
                 fitted, used, float(np.mean([f["train_rmse"] for f in fold_records])),
                 float(np.mean([f["check_rmse"] for f in fold_records])), ct, cc, y, p,
                 np.array([], dtype=np.intp), fold_records, time.perf_counter() - started,
+                _premise(used, hybrid),
             )
         train, check = holdout(data.rows, holdout_fraction)
         fitted, used, ct, cc = _fit_rows(
@@ -186,8 +191,12 @@ def fit(
     check_rmse = _rmse(p[check] - y[check]) if len(check) else float("nan")
     return FitResult(
         fitted, used, _rmse(p[train] - y[train]), check_rmse, ct, cc, y, p, check,
-        seconds=time.perf_counter() - started,
+        seconds=time.perf_counter() - started, premise_step=_premise(used, hybrid),
     )
+
+
+def _premise(method: str, options: _HybridOptions) -> str | None:
+    return options.premise_step if method == "hybrid" else None
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 Each input's range (the data's minimum to maximum) gets ``terms`` generalised bells (or
 gaussians) with evenly spaced centres; neighbouring terms cross at 0.5 (bell width = half the
-spacing, slope 2, as ``genfis1``). One rule per combination of terms (``terms ** n_inputs`` of
+spacing, slope 2, as ``genfis1``); the output's range is the data's widened by
+:data:`OUTPUT_MARGIN` on each side. One rule per combination of terms (``terms ** n_inputs`` of
 them), each with its own output term: first-order linear (``order=1``) or a constant
 (``order=0``), all zero, for the least squares of :func:`fuzzyrled.fitting.fit` to set.
 """
@@ -21,6 +22,11 @@ __all__ = ["grid_partition"]
 
 MAX_RULES = 4096
 """Most rules a grid partition may have (``terms ** inputs`` grows fast)."""
+
+OUTPUT_MARGIN = 0.1
+"""The output's range is the data's, widened by this fraction of it on each side: the range only
+checks and plots a Sugeno output, and a fit that overshoots the data's extremes by a little is
+not a reason to warn on every evaluation."""
 
 
 def grid_partition(
@@ -92,7 +98,9 @@ def grid_partition(
         )
         ante = " and ".join(f"{v} is mf{j}" for v, j in zip(inputs, combo, strict=True))
         rules.append(f"if {ante} then {out} is {level}")
-    doc["outputs"][out] = {"range": [float(y.min()), float(y.max())], "terms": rule_terms}
+    lo, hi = float(y.min()), float(y.max())
+    margin = OUTPUT_MARGIN * (hi - lo)  # a fitted output overshoots its data a little
+    doc["outputs"][out] = {"range": [lo - margin, hi + margin], "terms": rule_terms}
     doc["operators"] = {"and": "product"}
     doc["defuzzifier"] = "weighted_average"
     doc["rules"] = {"list": rules}
