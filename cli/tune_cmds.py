@@ -12,7 +12,7 @@ from cli._common import EXIT_USAGE, fail, tell_compiling, user_errors
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from plant.tune.run import Progress
+    from fuzzyrled.fitting.tuner import Progress
 
 EXIT_INTERRUPTED = 130
 
@@ -63,28 +63,46 @@ def tune(
         int, typer.Option("--generations", min=1, help="Most generations.")
     ] = 1000,
     workers: Annotated[
-        int | None, typer.Option("--workers", min=1, help="Threads (default: the CPU count).")
+        int | None,
+        typer.Option("--workers", min=1, help="Threads / Dask workers (default: the CPU count)."),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Run on Dask: 'local' (a LocalCluster) or tcp://HOST:PORT (a running cluster).",
+        ),
     ] = None,
     tune_specs: Annotated[
         str | None,
         typer.Option(
             "--tune",
             help="What changes, e.g. 'inputs.e.terms,outputs.F.terms,rules.weights' (default: "
-            "every variable's terms; rules.weights: sentences ending in 'with W').",
+            "the ruleset's tuning.tune, else every variable's terms; rules.weights: sentences "
+            "ending in 'with W').",
         ),
     ] = None,
     freeze: Annotated[
         list[str] | None,
-        typer.Option("--freeze", help="A term that stays, e.g. inputs.d.terms.CL (repeatable)."),
+        typer.Option(
+            "--freeze",
+            help="A term that stays, e.g. inputs.d.terms.CL (repeatable; default: the ruleset's "
+            "tuning.freeze).",
+        ),
     ] = None,
     symmetric: Annotated[
-        bool,
+        bool | None,
         typer.Option(
             "--symmetric/--asymmetric",
-            help="Mirror symmetric variables (keeps an antisymmetric table antisymmetric).",
+            help="Mirror symmetric variables (keeps an antisymmetric table antisymmetric; "
+            "default: the ruleset's tuning.symmetric, else symmetric).",
+            show_default=False,
         ),
-    ] = True,
-    method: Annotated[str, typer.Option("--method", help="cmaes or de.")] = "cmaes",
+    ] = None,
+    method: Annotated[
+        str | None,
+        typer.Option("--method", help="cmaes or de (default: tuning.method, else cmaes)."),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of samples and optimiser.")] = 0,
     race: Annotated[
         int, typer.Option("--race", min=1, help="Samples after which a worse candidate stops.")
@@ -96,9 +114,13 @@ def tune(
         float, typer.Option("--sigma", min=1e-6, help="Initial step (encoded space).")
     ] = 0.3,
     weights: Annotated[
-        str,
-        typer.Option("--weights", help="Cost weights: time, error, clearance, current (a=w,...)."),
-    ] = "time=1",
+        str | None,
+        typer.Option(
+            "--weights",
+            help="Cost weights: time, error, clearance, current, energy (a=w,...; default: "
+            "tuning.weights, else time=1).",
+        ),
+    ] = None,
     duration: Annotated[
         float | None, typer.Option("--duration", help="Simulated time per sample [s].")
     ] = None,
@@ -119,13 +141,14 @@ def tune(
     report.json, table.md (holdout before / after), convergence.png and terms.png.
     """
     import fuzzyrled
+    from fuzzyrled.fitting.tuner import parse_budget
     from plant.scenario import load_scenario
     from plant.sweep.vary import parse_vary
     from plant.tune.report import holdout, markdown_table, write_tune
-    from plant.tune.run import TuneSettings, parse_budget
+    from plant.tune.run import TuneSettings
     from plant.tune.run import tune as run_tune
 
-    if method not in ("cmaes", "de"):
+    if method is not None and method not in ("cmaes", "de"):
         fail(f"--method: expected cmaes or de, got {method!r}", EXIT_USAGE)
     path = _ruleset_file(ruleset)
     with user_errors():
@@ -135,18 +158,14 @@ def tune(
             update={"planner": spec.planner.model_copy(update={"ruleset": str(path.resolve())})}
         )
         variations = parse_vary(vary or [], spec)
-        specs = (
-            [s.strip() for s in tune_specs.split(",") if s.strip()]
-            if tune_specs
-            else [f"inputs.{n}.terms" for n in base.inputs]
-            + [f"outputs.{n}.terms" for n in base.outputs]
-        )
+        specs = [s.strip() for s in tune_specs.split(",") if s.strip()] if tune_specs else None
         settings = TuneSettings(
-            tune=tuple(specs), freeze=tuple(freeze or ()), symmetric=symmetric, method=method,
-            seed=seed, samples=samples, race=race, generations=generations,
-            budget_s=parse_budget(budget), population=population, sigma=sigma,
-            weights=_weights(weights), workers=workers or os.cpu_count() or 1, duration=duration,
-        )
+            tune=tuple(specs) if specs else None, freeze=tuple(freeze) if freeze else None,
+            symmetric=symmetric, method=method, seed=seed, samples=samples, race=race,
+            generations=generations, budget_s=parse_budget(budget), population=population,
+            sigma=sigma, weights=_weights(weights) if weights is not None else None,
+            workers=workers or os.cpu_count() or 1, scheduler=scheduler, duration=duration,
+        ).resolved(base)
         tell_compiling(spec)
         try:
             result = run_tune(
@@ -163,7 +182,7 @@ def tune(
             summaries = holdout(
                 result, path.read_text(encoding="utf-8"), spec, vary=variations,
                 samples=holdout_samples, seed=seed + 1 if holdout_seed is None else holdout_seed,
-                workers=settings.workers,
+                workers=settings.workers, scheduler=scheduler,
             )
         files = write_tune(result, out, stem=path.stem, summaries=summaries)
     s, b = result.start, result.best

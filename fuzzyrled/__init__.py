@@ -31,6 +31,9 @@ _EXPORTS = {
     "RulesetError": "fuzzyrled.errors",
     "FitResult": "fuzzyrled.fitting.api",
     "fit": "fuzzyrled.fitting.api",
+    "TuneResult": "fuzzyrled.fitting.tuner",
+    "TuneSettings": "fuzzyrled.fitting.tuner",
+    "tune": "fuzzyrled.fitting.tuner",
     "builtin_names": "fuzzyrled.io.yaml",
     "dump": "fuzzyrled.files",
     "dumps": "fuzzyrled.io.yaml",
@@ -58,6 +61,8 @@ __all__ = [
     "RuleSyntaxError",
     "Ruleset",
     "RulesetError",
+    "TuneResult",
+    "TuneSettings",
     "builtin_names",
     "compile",
     "dump",
@@ -66,6 +71,7 @@ __all__ = [
     "load",
     "load_builtin",
     "loads",
+    "tune",
 ]
 
 if TYPE_CHECKING:
@@ -81,6 +87,7 @@ if TYPE_CHECKING:
     )
     from fuzzyrled.files import dump, load
     from fuzzyrled.fitting.api import FitResult, fit
+    from fuzzyrled.fitting.tuner import TuneResult, TuneSettings, tune
     from fuzzyrled.io.yaml import builtin_names, dumps, load_builtin, loads
     from fuzzyrled.model import InputVariable, Operators, OutputVariable, Ruleset
 

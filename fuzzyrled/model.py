@@ -29,7 +29,7 @@ import math
 import re
 from collections.abc import Iterator, Sequence
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, Literal, NamedTuple
+from typing import TYPE_CHECKING, Annotated, Any, Literal, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -41,6 +41,7 @@ from fuzzyrled.rule_parser import parse_rule
 from fuzzyrled.rules import And, Assignment, Proposition, Rule
 from fuzzyrled.terms import Term
 from fuzzyrled.terms_base import Real
+from fuzzyrled.tuning_specs import tuning_issues
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -315,6 +316,41 @@ class Rules(BaseModel):
     sentences: tuple[str, ...] = Field((), alias="list")
 
 
+class Tuning(BaseModel):
+    """What ``fuzzyrled tune`` changes by default (inference ignores this block).
+
+    Command-line options (``--tune``, ``--freeze``, ``--symmetric/--asymmetric``, ``--method``,
+    ``--weights``) and the Python API's settings override each field.
+
+    Attributes
+    ----------
+    tune : list of str
+        What changes: ``inputs.NAME.terms`` / ``outputs.NAME.terms`` (term breakpoints, widths,
+        output levels) and ``rules.weights`` (the weight of every sentence ending in
+        ``with W``); empty: every variable's terms.
+    freeze : list of str
+        Terms whose numbers stay: ``inputs.NAME.terms.TERM`` / ``outputs.NAME.terms.TERM``.
+    symmetric : bool
+        Mirror each variable symmetric about the centre of its range (keeps an antisymmetric
+        rule table antisymmetric).
+    method : str
+        The optimiser: ``cmaes`` or ``de`` (differential evolution).
+    weights : dict of str to float
+        Cost weights by metric name, each >= 0 (``fuzzyrled tune``: ``time``, ``error``,
+        ``clearance``, ``current``, ``energy``); empty: the tuner's default.
+    """
+
+    model_config = _FROZEN
+
+    tune: tuple[str, ...] = ()
+    freeze: tuple[str, ...] = ()
+    symmetric: bool = True
+    method: Literal["cmaes", "de"] = "cmaes"
+    weights: dict[str, Annotated[float, Field(ge=0.0, allow_inf_nan=False)]] = Field(
+        default_factory=dict
+    )
+
+
 class SourcedRule(NamedTuple):  # cheaper to define than a dataclass (start-up time)
     """A parsed rule and where it came from.
 
@@ -340,6 +376,8 @@ class Ruleset(BaseModel):
     operators : Operators
     defuzzifier : Defuzzifier (a bare string is shorthand for its ``type``)
     rules : Rules
+    tuning : Tuning or None
+        Defaults of ``fuzzyrled tune`` (ignored by inference).
 
     Raises
     ------
@@ -358,6 +396,7 @@ class Ruleset(BaseModel):
     operators: Operators = Operators.model_construct()
     defuzzifier: Defuzzifier = Defuzzifier.model_construct()
     rules: Rules = Rules.model_construct()
+    tuning: Tuning | None = None
 
     @field_validator("defuzzifier", mode="before")
     @classmethod
@@ -370,10 +409,19 @@ class Ruleset(BaseModel):
         parts = RulesetParts(
             self.inputs, self.outputs, defuzzifiers, self.rules.table, self.rules.sentences
         )
-        issues = list(semantic_issues(parts)) + self._sample_issues()
+        issues = list(semantic_issues(parts)) + self._sample_issues() + self._tuning_issues()
         if issues:
             raise RulesetError(issues)
         return self
+
+    def _tuning_issues(self) -> list[Issue]:
+        """Unknown variables and terms in the ``tuning:`` block."""
+        if self.tuning is None:
+            return []
+        variables = {g: {n: v.terms for n, v in getattr(self, g).items()}
+                     for g in ("inputs", "outputs")}
+        return list(tuning_issues(self.tuning.tune, self.tuning.freeze, variables,
+                                  self.rules.sentences))
 
     def _sample_issues(self) -> list[Issue]:
         """Refuse integral outputs whose terms x resolution samples would not fit in memory."""

@@ -23,6 +23,7 @@ METRICS = {
     "slowdown_ratio",
     "peak_voltage_V",
     "peak_current_A",
+    "energy_J",
     "simulated_time_s",
     "wall_time_s",
     "rhs_calls",

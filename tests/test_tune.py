@@ -17,13 +17,15 @@ from typer.testing import CliRunner
 import fuzzyrled
 from cli.main import app
 from fuzzyrled.fitting.params import parameterise
+from fuzzyrled.fitting.racing import Candidate, Racing
+from fuzzyrled.fitting.tuner import TuneError, parse_budget
 from fuzzyrled.io.patch import patch_numbers
 from fuzzyrled.io.yaml import builtin_path
 from plant.scenario import load_scenario
 from plant.sweep.plan import SweepPlan
 from plant.tune import objective as objective_module
 from plant.tune.objective import Objective, cost_of_rows
-from plant.tune.run import TuneError, TuneSettings, parse_budget, tune
+from plant.tune.run import TuneSettings, tune
 
 RUNNER = CliRunner()
 PAPER = builtin_path("rled_avoidance")
@@ -98,20 +100,20 @@ def test_racing_stops_a_candidate_already_worse_than_the_incumbent(
     monkeypatch.setattr(objective_module, "run_chunk", _fake_chunk(calls))
     scenario = load_scenario("no_obstacle")
     plan = SweepPlan.create(scenario, samples=8, seed=0, chunk_size=2, duration=0.1)
-    obj = Objective(plan, {"time": 1.0})
+    obj = Racing(Objective(plan, {"time": 1.0}), samples=8, race=2)
     text = "name: x\n# score: {}\n"
-    first = obj.evaluate([text.format(6)])[0]  # 2 failures of 8: the incumbent
+    first = obj.evaluate([Candidate(text.format(6))])[0]  # 2 failures of 8: the incumbent
     assert (first.failures, first.samples, first.raced) == (2, 8, False)
     # score 0 fails 2 of its first 2 samples: not worse than 2 in all 8 -> runs on
     # score -> a text failing 2 in chunk 0 ... make one that fails more in its first chunk:
     obj.incumbent = (first.value, 1)  # pretend the best failed once in all 8
-    worse, better = obj.evaluate([text.format(0), text.format(8)])
+    worse, better = obj.evaluate([Candidate(text.format(0)), Candidate(text.format(8))])
     assert worse.raced and worse.samples == 2 and worse.failures == 2
     assert not better.raced and better.failures == 0 and better.samples == 8
     assert ("0", 1) not in calls  # the raced candidate's later chunks never ran
     assert worse.value > first.value > better.value
     n = len(calls)
-    obj.evaluate([text.format(8)])  # cached: nothing runs
+    obj.evaluate([Candidate(text.format(8))])  # cached: nothing runs
     assert len(calls) == n
 
 

@@ -40,9 +40,10 @@ from typing import Any
 
 import numpy as np
 
-from fuzzyrled.errors import Path, expected_one_of
+from fuzzyrled.errors import Path
 from fuzzyrled.io.patch import WEIGHT, sentence_weight
 from fuzzyrled.model import Ruleset
+from fuzzyrled.tuning_specs import WEIGHTS, freeze_target, tune_target
 from fuzzyrled.types import FloatArray
 
 __all__ = ["Parameterisation", "parameterise"]
@@ -168,7 +169,7 @@ def parameterise(
     starts: list[FloatArray] = []
     weights: list[tuple[Path, float]] = []
     for spec in tune:
-        if spec.strip() == "rules.weights":
+        if spec.strip() == WEIGHTS:
             weights += _sentence_weights(ruleset)
             continue
         group, name = _variable_of(ruleset, spec)
@@ -211,28 +212,24 @@ def _logit(w: float) -> float:
     return math.log(w / (1.0 - w))
 
 
+def _variables(ruleset: Ruleset) -> dict[str, dict[str, Any]]:
+    return {g: {n: v.terms for n, v in getattr(ruleset, g).items()} for g in ("inputs", "outputs")}
+
+
 def _variable_of(ruleset: Ruleset, spec: str) -> tuple[str, str]:
-    parts = spec.strip().split(".")
-    if len(parts) != 3 or parts[0] not in ("inputs", "outputs") or parts[2] != "terms":
-        raise ValueError(
-            "--tune: expected inputs.NAME.terms, outputs.NAME.terms or rules.weights, "
-            f"got {spec!r}"
-        )
-    names = list(getattr(ruleset, parts[0]))
-    if parts[1] not in names:
-        raise ValueError(expected_one_of(f"--tune {spec}: {parts[0][:-1]}", parts[1], names))
-    return parts[0], parts[1]
+    try:
+        return tune_target(spec, _variables(ruleset))
+    except ValueError as exc:
+        form = str(exc).startswith("expected")
+        raise ValueError(f"--tune: {exc}" if form else f"--tune {spec}: {exc}") from None
 
 
 def _term_of(ruleset: Ruleset, spec: str) -> tuple[str, str, str]:
-    parts = spec.strip().split(".")
-    if len(parts) != 4 or parts[2] != "terms":
-        raise ValueError(f"--freeze: expected inputs.NAME.terms.TERM, got {spec!r}")
-    group, name = _variable_of(ruleset, ".".join(parts[:3]))
-    terms = list(ruleset.variable(name).terms)
-    if parts[3] not in terms:
-        raise ValueError(expected_one_of(f"--freeze {spec}: term", parts[3], terms))
-    return group, name, parts[3]
+    try:
+        return freeze_target(spec, _variables(ruleset))
+    except ValueError as exc:
+        form = str(exc).startswith("expected")
+        raise ValueError(f"--freeze: {exc}" if form else f"--freeze {spec}: {exc}") from None
 
 
 def _positions(

@@ -159,7 +159,7 @@ def _simulate_alone(
 _RESULT_COLUMNS = (
     "status", "success", "collided", "min_clearance_m", "time_to_goal_s", "final_error_deg",
     "final_error_deg_1", "final_error_deg_2", "peak_voltage_V", "peak_current_A",
-    "simulated_time_s", "rhs_calls", "batch_size", "message",
+    "energy_J", "simulated_time_s", "rhs_calls", "batch_size", "message",
 )
 
 
@@ -187,6 +187,7 @@ def _row(
         "final_error_deg_2": _clean(errors[1]),
         "peak_voltage_V": _clean(m.peak_voltage_V),
         "peak_current_A": _clean(m.peak_current_A),
+        "energy_J": _clean(m.energy_J),
         "simulated_time_s": m.simulated_time_s,
         "rhs_calls": m.rhs_calls,
         "batch_size": outcome.batch,

@@ -15,19 +15,25 @@ import json
 import os
 import re
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from plant.sweep.errors import SweepError
 from plant.sweep.plan import SweepPlan
 from plant.sweep.run import SweepResult, run_chunk
 from plant.sweep.store import atomic_write, chunk_path, prepare_output
 
-__all__ = ["run_sweep"]
+__all__ = ["check_scheduler", "dask_client", "map_chunks", "run_sweep"]
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 ChunkCallback = Callable[[dict[str, Any]], None]
 """What receives each finished chunk's record."""
+ChunkRunner = Callable[[str, int], dict[str, Any]]
+"""``runner(plan_json, chunk) -> record`` (:func:`plant.sweep.run.run_chunk`)."""
 
 
 def run_sweep(
@@ -95,7 +101,7 @@ def run_sweep(
                 plan, out, workers=workers, scheduler=scheduler, resume=resume,
                 progress=progress, sample_progress=lambda done, _total: bar.update_to(done),
             )
-    _check_scheduler(scheduler)
+    check_scheduler(scheduler)
     folder = Path(out) if out is not None else None
     found = prepare_output(plan, folder, resume) if folder is not None else None
     records = found.records if found is not None else {}
@@ -132,8 +138,14 @@ def run_sweep(
     )
 
 
-def _check_scheduler(scheduler: str | None) -> None:
-    """Refuse a scheduler address that is none, or Dask missing (before anything runs)."""
+def check_scheduler(scheduler: str | None) -> None:
+    """Refuse a scheduler address that is none, or Dask missing (before anything runs).
+
+    Raises
+    ------
+    SweepError
+        Naming ``--scheduler`` and the value.
+    """
     if scheduler is None or scheduler == "local":
         pass
     elif not re.match(r"^(tcp|tls)://[^/\s:]+:\d+$", scheduler):
@@ -202,11 +214,16 @@ def _run_in_pool(
     pool.shutdown()
 
 
-def _run_on_dask(
-    plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int, scheduler: str
-) -> None:
-    """Run the chunks ``pending`` on Dask: a new LocalCluster, or the scheduler at an address."""
-    from distributed import Client, LocalCluster, as_completed
+@contextmanager
+def dask_client(scheduler: str, workers: int) -> Iterator[Client]:
+    """A Dask client: of a new LocalCluster (``"local"``, ``workers`` processes) or at an address.
+
+    Raises
+    ------
+    SweepError
+        The scheduler at the address cannot be reached.
+    """
+    from distributed import Client, LocalCluster
 
     cluster = None
     try:
@@ -222,12 +239,56 @@ def _run_on_dask(
             except OSError as exc:
                 raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
         with client:
-            futures = [client.submit(run_chunk, plan_json, c, pure=False) for c in pending]
-            for future in as_completed(futures):
-                done(future.result())
+            yield client
     finally:
         if cluster is not None:
             cluster.close()
+
+
+def map_chunks(
+    jobs: Sequence[tuple[str, int]],
+    *,
+    workers: int = 1,
+    client: Client | None = None,
+    runner: ChunkRunner = run_chunk,
+) -> list[dict[str, Any]]:
+    """Run ``(plan_json, chunk)`` jobs, of one plan or of several; their records in job order.
+
+    Parameters
+    ----------
+    jobs : sequence of (str, int)
+        Each a plan's JSON (:meth:`SweepPlan.to_json`) and a chunk index.
+    workers : int
+        Threads of this process (without ``client``).
+    client : distributed.Client, optional
+        Run the jobs on its cluster instead (:func:`dask_client`).
+    runner : callable
+        What runs one job (:func:`plant.sweep.run.run_chunk`).
+    """
+    if not jobs:
+        return []
+    if client is not None:
+        futures = [client.submit(runner, plan, chunk, pure=False) for plan, chunk in jobs]
+        records: list[dict[str, Any]] = client.gather(futures)
+        return records
+    if workers == 1 or len(jobs) == 1:
+        return [runner(plan, chunk) for plan, chunk in jobs]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        return list(pool.map(lambda job: runner(*job), jobs))
+
+
+def _run_on_dask(
+    plan_json: str, pending: Sequence[int], done: ChunkCallback, workers: int, scheduler: str
+) -> None:
+    """Run the chunks ``pending`` on Dask: a new LocalCluster, or the scheduler at an address."""
+    from distributed import as_completed
+
+    with dask_client(scheduler, workers) as client:
+        futures = [client.submit(run_chunk, plan_json, c, pure=False) for c in pending]
+        for future in as_completed(futures):
+            done(future.result())
 
 
 def _dispatch(

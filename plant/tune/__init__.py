@@ -1,9 +1,9 @@
 """Closed-loop tuning of a planner ruleset: ``fuzzyrled tune`` and its Python API.
 
-- :mod:`~plant.tune.run`: :func:`tune` (the run: parameterisation, optimiser, resumable state),
-  :class:`TuneSettings`, :class:`TuneResult`;
-- :mod:`~plant.tune.objective`: success rate first, then a weighted cost, over common random
-  numbers, with racing;
+- :mod:`~plant.tune.run`: :func:`tune` (the generic :func:`fuzzyrled.tune` on the closed-loop
+  cost, with the Monte Carlo plan and its scheduler) and :class:`TuneSettings`; it returns a
+  :class:`fuzzyrled.fitting.tuner.TuneResult`;
+- :mod:`~plant.tune.objective`: the closed-loop cost (success, then a weighted cost per sample);
 - :mod:`~plant.tune.report`: the holdout comparison, the README table, the figures.
 
 Examples
@@ -17,6 +17,7 @@ Examples
 (4, 2)
 """
 
-from plant.tune.run import TuneResult, TuneSettings, tune
+from fuzzyrled.fitting.tuner import TuneResult
+from plant.tune.run import TuneSettings, tune
 
 __all__ = ["TuneResult", "TuneSettings", "tune"]

@@ -1,98 +1,68 @@
-"""The tuning objective: success rate first, then a weighted cost, over common random numbers.
+"""The closed-loop tuning cost: a candidate's Monte Carlo runs scored per sample.
 
-Every candidate ruleset runs on the same Monte Carlo samples (one :class:`~plant.sweep.SweepPlan`
-whose ruleset text is swapped: common random numbers), in chunks of ``race`` samples through the
-sweep's own :func:`~plant.sweep.run.run_chunk`, candidates × chunks in a pool of threads.
+:class:`Objective` is a :data:`fuzzyrled.fitting.racing.Cost`: every candidate ruleset runs on
+the same Monte Carlo samples (one :class:`~plant.sweep.SweepPlan` whose ruleset text is swapped:
+common random numbers), chunk by chunk through the sweep's own
+:func:`~plant.sweep.run.run_chunk`, candidates × chunks in a pool of threads or on a Dask
+cluster (:func:`plant.sweep.schedulers.map_chunks`). The generic tuner
+(:func:`fuzzyrled.fitting.tuner.tune`) races them: success first, then the mean sample cost.
 
-Value of a candidate (lower is better)::
+A sample fails unless it reached the goal without collision; its cost is::
 
-    V = failures / N + (1 / N) · c / (1 + c),   c = Σ_k w_k · mean over samples of m_k / ref_k
+    c = Σ_k w_k · m_k / ref_k
 
-so one more failure always outweighs any cost (the cost term is below ``1 / N``). The metrics
-``m_k`` (:data:`METRICS`) are time to goal (a failed sample counts the scenario's duration),
-final error, ``1 / min clearance`` (a small clearance costs), and peak current; energy is not among
-them (a sweep's rows do not carry it).
-
-Racing: after its first chunk a candidate whose failures already exceed the incumbent's over
-all N samples cannot have a better success rate; it is rejected with the value
-``f₁ / n₁ + 1 / N`` (worse than any fully evaluated candidate with that failure rate) and its
-remaining chunks never run.
-
-Every evaluated candidate is cached by its ruleset text (and written to ``evaluations.jsonl``
-by :mod:`plant.tune.run` after each generation), which makes a tuning run resumable.
+over the metrics ``m_k`` of :data:`METRICS`: time to goal (a failed sample counts the
+scenario's duration), final error, ``1 / min clearance`` (a small clearance costs), peak
+current, and the electrical energy ``∫ Σ_j |u_e,j · I_j| dt`` of the run
+(:func:`plant.results.electrical_energy`).
 """
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fuzzyrled.types import FloatArray
+from fuzzyrled.fitting.racing import Candidate, Scores
+from fuzzyrled.types import FloatArray, IntArray
 from plant.sweep.plan import SweepPlan
 from plant.sweep.run import run_chunk
+from plant.sweep.schedulers import map_chunks
 
-__all__ = ["METRICS", "Evaluation", "Objective", "cost_of_rows", "ruleset_key"]
+if TYPE_CHECKING:
+    from distributed import Client
+
+__all__ = ["METRICS", "Objective", "cost_of_rows", "row_costs"]
 
 METRICS: dict[str, float] = {
     "time": 10.0,  # time to goal [s] per 10 s
     "error": 1.0,  # final error [deg] per degree
     "clearance": 10.0,  # 1 / min clearance [1/m] per 1 / (0.1 m)
     "current": 10.0,  # peak current [A] per 10 A
+    "energy": 100.0,  # electrical energy [J] per 100 J
 }
 """Cost metrics and their reference values (each metric is divided by its reference)."""
 
 
-def ruleset_key(text: str) -> str:
-    """Cache key of a candidate: SHA-256 of its ruleset text."""
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """One candidate's outcome.
-
-    Attributes
-    ----------
-    value : float
-        The objective (see the module docstring).
-    failures : int
-        Failed samples among those run.
-    samples : int
-        Samples run (``race`` when rejected early, else N).
-    cost : float
-        The weighted cost ``c`` over the samples run.
-    raced : bool
-        Rejected after the first chunk.
-    """
-
-    value: float
-    failures: int
-    samples: int
-    cost: float
-    raced: bool
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {"value": self.value, "failures": self.failures, "samples": self.samples,
-                "cost": self.cost, "raced": self.raced}
+def row_costs(
+    rows: Sequence[Mapping[str, Any]], weights: Mapping[str, float], duration: float
+) -> FloatArray:
+    """The cost ``c`` of each sample row (see the module docstring); shape (len(rows),)."""
+    total = np.zeros(len(rows))
+    for name, weight in weights.items():
+        if weight != 0.0:
+            values = np.array([_metric(r, name, duration) for r in rows], dtype=float)
+            total += weight * values / METRICS[name]
+    return total
 
 
 def cost_of_rows(
     rows: Sequence[Mapping[str, Any]], weights: Mapping[str, float], duration: float
 ) -> float:
-    """The weighted cost ``c`` of some sample rows (see the module docstring)."""
-    total = 0.0
-    for name, weight in weights.items():
-        if weight == 0.0:
-            continue
-        values = [_metric(r, name, duration) for r in rows]
-        total += weight * float(np.mean(values)) / METRICS[name]
-    return total
+    """The mean cost of some sample rows (:func:`row_costs`)."""
+    return float(np.mean(row_costs(rows, weights, duration)))
 
 
 def _metric(row: Mapping[str, Any], name: str, duration: float) -> float:
@@ -106,37 +76,36 @@ def _metric(row: Mapping[str, Any], name: str, duration: float) -> float:
     if name == "clearance":
         c = row.get("min_clearance_m")
         return 0.0 if c is None else 1.0 / max(float(c), 1e-3)
+    if name == "energy":
+        energy = row.get("energy_J")
+        return float(energy) if energy is not None else 1e6
     i = row.get("peak_current_A")
     return float(i) if i is not None else 1e3
 
 
 @dataclass
 class Objective:
-    """Evaluates candidate ruleset texts on the plan's samples, with racing and a cache.
+    """Scores candidate rulesets on the plan's samples (a :data:`~fuzzyrled.fitting.racing.Cost`).
 
     Attributes
     ----------
     plan : SweepPlan
-        The samples (its ``chunk_size`` is the racing stage); its ruleset text is replaced per
-        candidate.
+        The samples; its ruleset text is replaced per candidate. The tuner asks for whole
+        chunks (its ``race`` is the plan's ``chunk_size``).
     weights : mapping of str to float
         Cost weights by :data:`METRICS` name.
     workers : int
-        Threads running chunks.
-    cache : dict of str to Evaluation
-        By :func:`ruleset_key`.
-    incumbent : (float, int) or None
-        Value and failures of the best fully evaluated candidate so far (what racing compares
-        with).
+        Threads running chunks (without ``client``).
+    client : distributed.Client or None
+        A Dask client to run the chunks on instead.
     simulated : int
-        Samples this object simulated (cached candidates cost none).
+        Samples this object simulated.
     """
 
     plan: SweepPlan
     weights: Mapping[str, float]
     workers: int = 1
-    cache: dict[str, Evaluation] = field(default_factory=dict)
-    incumbent: tuple[float, int] | None = None
+    client: Client | None = None
     simulated: int = 0
 
     @property
@@ -144,56 +113,23 @@ class Objective:
         """Simulated time of each sample [s]."""
         return float(self.plan.duration or self.plan.scenario.simulation.duration)
 
-    def evaluate(self, texts: Sequence[str]) -> list[Evaluation]:
-        """Evaluate a generation of candidate ruleset texts (cached ones are not rerun)."""
-        keys = [ruleset_key(t) for t in texts]
-        todo = list(dict.fromkeys(k for k in keys if k not in self.cache))
-        by_key = dict(zip(keys, texts, strict=True))
-        if todo:
-            plans = {k: replace(self.plan, ruleset=by_key[k]).to_json() for k in todo}
-            first = self._run([(k, plans[k], 0) for k in todo])
-            limit = None if self.incumbent is None else self.incumbent[1]
-            survivors = [k for k in todo if limit is None or _failures(first[k]) <= limit]
-            rest = self._run(
-                [(k, plans[k], c) for k in survivors for c in range(1, self.plan.chunks)]
-            )
-            for k in todo:
-                rows = first[k] + rest.get(k, [])
-                self.cache[k] = self._score(rows, raced=k not in survivors)
-        for k in keys:
-            ev = self.cache[k]
-            if not ev.raced and (self.incumbent is None or ev.value < self.incumbent[0]):
-                self.incumbent = (ev.value, ev.failures)
-        return [self.cache[k] for k in keys]
-
-    def _run(self, jobs: list[tuple[str, str, int]]) -> dict[str, list[dict[str, Any]]]:
-        """Run (key, plan JSON, chunk) jobs; rows per key in chunk order."""
-        out: dict[str, list[tuple[int, list[dict[str, Any]]]]] = {}
-        if not jobs:
-            return {}
-        with ThreadPoolExecutor(max_workers=max(1, self.workers)) as pool:
-            records = list(pool.map(lambda job: run_chunk(job[1], job[2]), jobs))
-        for (key, _, chunk), record in zip(jobs, records, strict=True):
-            out.setdefault(key, []).append((chunk, record["rows"]))
-            self.simulated += len(record["rows"])
-        return {k: [r for _, rows in sorted(v, key=lambda p: p[0]) for r in rows]
-                for k, v in out.items()}
-
-    def _score(self, rows: list[dict[str, Any]], raced: bool) -> Evaluation:
-        n_total = self.plan.samples
-        failures = _failures(rows)
-        cost = cost_of_rows(rows, self.weights, self.duration)
-        if raced:
-            value = failures / len(rows) + 1.0 / n_total
-        else:
-            value = failures / n_total + (cost / (1.0 + cost)) / n_total
-        return Evaluation(value, failures, len(rows), cost, raced)
-
-    def values(self, texts: Sequence[str]) -> FloatArray:
-        """:meth:`evaluate`'s values as an array (what the optimisers minimise)."""
-        return np.array([e.value for e in self.evaluate(texts)])
-
-
-def _failures(rows: Sequence[Mapping[str, Any]]) -> int:
-    return sum(not bool(r.get("success")) for r in rows)
-
+    def __call__(self, candidates: Sequence[Candidate], indices: IntArray) -> Scores:
+        """Each candidate's cost and failures on the samples ``indices`` (whole chunks)."""
+        size = self.plan.chunk_size
+        chunks = sorted({int(i) // size for i in indices})
+        covered = [i for c in chunks for i in self.plan.chunk_range(c)]
+        if covered != [int(i) for i in indices]:
+            raise ValueError(f"expected whole chunks of {size} samples, got {list(indices)}")
+        plans = [replace(self.plan, ruleset=c.text).to_json() for c in candidates]
+        jobs = [(p, c) for p in plans for c in chunks]
+        records = map_chunks(jobs, workers=max(1, self.workers), client=self.client,
+                             runner=run_chunk)
+        cost = np.empty((len(candidates), len(covered)))
+        failed = np.empty((len(candidates), len(covered)), dtype=bool)
+        for j in range(len(candidates)):
+            rows = [r for rec in records[j * len(chunks):(j + 1) * len(chunks)]
+                    for r in rec["rows"]]
+            self.simulated += len(rows)
+            cost[j] = row_costs(rows, self.weights, self.duration)
+            failed[j] = [not bool(r.get("success")) for r in rows]
+        return Scores(cost, failed)

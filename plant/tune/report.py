@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from plant.tune.run import TuneResult
+from fuzzyrled.fitting.tuner import TuneResult
+from plant.tune.run import TuneSettings
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -30,7 +31,7 @@ __all__ = ["holdout", "markdown_table", "plot_convergence", "plot_terms", "write
 
 
 def holdout(
-    result: TuneResult,
+    result: TuneResult[TuneSettings],
     original: str,
     scenario: Scenario,
     *,
@@ -38,6 +39,7 @@ def holdout(
     samples: int = 256,
     seed: int = 1,
     workers: int = 1,
+    scheduler: str | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Summaries (:func:`plant.sweep.report.summarize`) of the original and the tuned ruleset.
 
@@ -51,6 +53,8 @@ def holdout(
     samples, seed : int
         The holdout sweep (choose a seed the tuning did not use).
     workers : int
+    scheduler : str, optional
+        As :func:`plant.sweep.run_sweep`'s.
     """
     from plant.sweep import SweepPlan, run_sweep
     from plant.sweep.report import summarize
@@ -60,7 +64,9 @@ def holdout(
     )
     out = {}
     for name, text in (("before", original), ("after", result.text)):
-        out[name] = summarize(run_sweep(replace(plan, ruleset=text), workers=workers))
+        out[name] = summarize(
+            run_sweep(replace(plan, ruleset=text), workers=workers, scheduler=scheduler)
+        )
     return out
 
 
@@ -95,7 +101,7 @@ def markdown_table(summaries: dict[str, dict[str, Any]], names: tuple[str, str])
     return "\n".join(lines) + "\n"
 
 
-def plot_convergence(result: TuneResult, ax: Axes | None = None) -> Axes:
+def plot_convergence(result: TuneResult[TuneSettings], ax: Axes | None = None) -> Axes:
     """Every candidate's value against the evaluation count, and the best so far."""
     import matplotlib.pyplot as plt
 
@@ -116,11 +122,12 @@ def plot_convergence(result: TuneResult, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def plot_terms(result: TuneResult, fig: Figure | None = None) -> Figure:
+def plot_terms(result: TuneResult[TuneSettings], fig: Figure | None = None) -> Figure:
     """Each tuned variable's terms before (dashed) and after (solid), one panel each."""
     import matplotlib.pyplot as plt
 
-    names = [spec.split(".")[1] for spec in result.settings.tune]
+    names = [spec.split(".")[1] for spec in result.settings.tune or ()
+             if spec.split(".")[0] in ("inputs", "outputs")]
     fig = fig or plt.figure(figsize=(8, 2.6 * len(names)), layout="constrained")
     axes = fig.subplots(len(names), 1, squeeze=False)[:, 0]
     before = result.params.base
@@ -160,7 +167,7 @@ def plt_colors(n: int) -> list[Any]:
 
 
 def write_tune(
-    result: TuneResult,
+    result: TuneResult[TuneSettings],
     out: str | os.PathLike[str],
     *,
     stem: str,
