@@ -152,7 +152,7 @@ def tune(
         fail(f"--method: expected cmaes or de, got {method!r}", EXIT_USAGE)
     path = _ruleset_file(ruleset)
     with user_errors():
-        base = fuzzyrled.load(path)
+        fuzzyrled.load(path)  # a located error before anything else runs
         spec = load_scenario(scenario)
         spec = spec.model_copy(
             update={"planner": spec.planner.model_copy(update={"ruleset": str(path.resolve())})}
@@ -165,7 +165,7 @@ def tune(
             generations=generations, budget_s=parse_budget(budget), population=population,
             sigma=sigma, weights=_weights(weights) if weights is not None else None,
             workers=workers or os.cpu_count() or 1, scheduler=scheduler, duration=duration,
-        ).resolved(base)
+        )
         tell_compiling(spec)
         try:
             result = run_tune(

@@ -22,6 +22,7 @@ from fuzzyrled.fitting.tuner import TuneError, parse_budget
 from fuzzyrled.io.patch import patch_numbers
 from fuzzyrled.io.yaml import builtin_path
 from plant.scenario import load_scenario
+from plant.sweep.errors import SweepError
 from plant.sweep.plan import SweepPlan
 from plant.tune import objective as objective_module
 from plant.tune.objective import Objective, cost_of_rows
@@ -184,3 +185,51 @@ def test_tune_command_writes_its_files_and_names_bad_options(tmp_path: Path) -> 
     bad = [*args[:3], str(tmp_path / "u"), *args[4:-1], "inputs.x.terms"]
     res = RUNNER.invoke(app, bad)
     assert res.exit_code == 1 and "expected one of d, e" in res.output
+
+
+def test_tuning_on_a_dask_cluster_equals_tuning_on_threads() -> None:
+    from distributed import LocalCluster
+
+    scenario = load_scenario("paper_case1")
+    threads = tune(PAPER, scenario, _settings(workers=2))
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp",
+                      dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://")
+        dask = tune(PAPER, scenario, _settings(workers=2, scheduler=address))
+    assert dask.trace.values == threads.trace.values and dask.text == threads.text
+    assert dask.best == threads.best and dask.start == threads.start
+
+
+def test_tune_refuses_a_bad_scheduler_before_running() -> None:
+    with pytest.raises(SweepError, match="--scheduler: expected 'local' or the address"):
+        tune(PAPER, load_scenario("paper_case1"), _settings(scheduler="bogus"))
+
+
+def test_the_rulesets_tuning_block_sets_the_defaults_and_options_override_it(
+    tmp_path: Path,
+) -> None:
+    block = "tuning:\n  tune: [outputs.F.terms]\n  weights: {time: 1, energy: 0.5}\n"
+    path = tmp_path / "planner.yaml"
+    path.write_text(PAPER.read_text() + block)
+    scenario = load_scenario("paper_case1")
+    by_block = tune(path, scenario, _settings(tune=None, generations=1))
+    assert by_block.settings.tune == ("outputs.F.terms",)
+    assert by_block.settings.weights == {"time": 1.0, "energy": 0.5}
+    assert all(k.startswith("outputs.F") for k in by_block.changed)
+    args = ["tune", str(path), "--samples", "2", "--race", "1", "--generations", "1",
+            "--population", "4", "--duration", "0.3", "--holdout-samples", "0", "--workers", "1",
+            "--quiet", "--tune", "inputs.e.terms", "--weights", "time=2"]
+    res = RUNNER.invoke(app, [*args, "--out", str(tmp_path / "cli")])
+    assert res.exit_code == 0, res.output
+    report = json.loads((tmp_path / "cli" / "report.json").read_text())
+    assert report["settings"]["tune"] == ["inputs.e.terms"]
+    assert report["settings"]["weights"] == {"time": 2.0}
+    assert all(k.startswith("inputs.e") for k in report["changed"])
+    tuned = (tmp_path / "cli" / "planner.tuned.yaml").read_text()
+    assert tuned.endswith(block)  # the block is kept as written
+    path.write_text(PAPER.read_text() + "tuning:\n  weights: {tme: 1}\n")
+    res = RUNNER.invoke(app, [*args[:-2], "--out", str(tmp_path / "bad")])
+    assert res.exit_code == 1
+    assert f"{path}:94:13: tuning.weights.tme: unknown metric 'tme'" in res.output
+    assert "did you mean 'time'?" in res.output

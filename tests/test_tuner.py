@@ -147,3 +147,57 @@ def test_bad_settings_name_the_option() -> None:
         tune(rs, squared_error, _settings(race=0))
     with pytest.raises(TuneError, match="unknown term 'mi'.*did you mean 'mid'"):
         tune(rs, squared_error, _settings(freeze=("inputs.x.terms.mi",)))
+
+
+BLOCK = """tuning:
+  tune: [inputs.x.terms, outputs.y.terms]
+  freeze: [inputs.x.terms.lo]
+  symmetric: false
+  method: de
+  weights: {time: 1, energy: 0.25}
+"""
+
+
+def test_the_tuning_block_round_trips_and_inference_ignores_it() -> None:
+    with_block = fuzzyrled.loads(_toy(0.5, (0.1, 0.4, 0.9), BLOCK))
+    plain = fuzzyrled.loads(_toy(0.5, (0.1, 0.4, 0.9)))
+    assert with_block.tuning is not None and plain.tuning is None
+    assert with_block.tuning.freeze == ("inputs.x.terms.lo",)
+    assert with_block.tuning.weights == {"time": 1.0, "energy": 0.25}
+    assert fuzzyrled.loads(fuzzyrled.dumps(with_block)) == with_block
+    xs = {"x": np.linspace(0, 1, 11)}
+    assert np.array_equal(fuzzyrled.compile(with_block)(xs)["y"],
+                          fuzzyrled.compile(plain)(xs)["y"])
+
+
+@pytest.mark.parametrize(("line", "message"), [
+    ("  tune: [inputs.z.terms]\n",
+     "t.yaml:20:10: tuning.tune[0]: unknown input 'z' (expected one of x)"),
+    ("  tune: [inputs.x]\n", "t.yaml:20:10: tuning.tune[0]: expected inputs.NAME.terms, "
+     "outputs.NAME.terms or rules.weights, got 'inputs.x'"),
+    ("  tune: [rules.weights]\n",
+     "t.yaml:20:10: tuning.tune[0]: rules.weights: no rule sentence ends in 'with WEIGHT'"),
+    ("  freeze: [outputs.y.terms.d]\n",
+     "t.yaml:20:12: tuning.freeze[0]: unknown term 'd' (expected one of a, b, c"),
+    ("  method: ga\n", "t.yaml:20:11: tuning.method: unknown value 'ga' (expected one of "
+     "cmaes, de)"),
+    ("  weights: {time: -1}\n", "t.yaml:20:19: tuning.weights.time: Input should be greater "
+     "than or equal to 0 (got -1)"),
+    ("  budget: 10m\n", "t.yaml:20:3: tuning.budget: unknown field 'budget' (expected one of "
+     "tune, freeze, symmetric, method, weights)"),
+])
+def test_a_bad_tuning_block_is_named_at_its_line(line: str, message: str) -> None:
+    with pytest.raises(fuzzyrled.RulesetError) as info:
+        fuzzyrled.loads(_toy(0.5, (0.1, 0.4, 0.9), "tuning:\n" + line), filename="t.yaml")
+    assert message in str(info.value)
+
+
+def test_the_schema_describes_the_tuning_block() -> None:
+    from fuzzyrled.schema import ruleset_schema
+
+    schema = ruleset_schema()
+    block = schema["definitions"]["Tuning"]
+    assert set(block["properties"]) == {"tune", "freeze", "symmetric", "method", "weights"}
+    assert block["properties"]["method"]["enum"] == ["cmaes", "de"]
+    assert block["properties"]["weights"]["additionalProperties"]["minimum"] == 0.0
+    assert "ignored by inference" in schema["properties"]["tuning"]["description"]

@@ -135,8 +135,10 @@ def tune(
 
 
 def _check_weights(weights: Mapping[str, float], block: tuple[str, str] | None) -> None:
-    """Refuse an unknown metric; one from the ruleset's ``tuning.weights`` (``block``: its text
-    and file name) is named at its line."""
+    """Refuse an unknown metric (one of ``tuning.weights``, from ``block``, named at its line).
+
+    ``block``: the ruleset's text and file name when the weights came from its ``tuning:`` block.
+    """
     unknown = sorted(set(weights) - set(METRICS))
     if not unknown:
         return
