@@ -233,3 +233,21 @@ def test_the_rulesets_tuning_block_sets_the_defaults_and_options_override_it(
     assert res.exit_code == 1
     assert f"{path}:94:13: tuning.weights.tme: unknown metric 'tme'" in res.output
     assert "did you mean 'time'?" in res.output
+
+
+def test_terms_figure_says_so_when_only_rule_weights_were_tuned() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from fuzzyrled.fitting.racing import Scores
+    from fuzzyrled.fitting.tuner import tune as generic_tune
+    from plant.tune.report import plot_terms
+
+    def cost(candidates: Any, indices: Any) -> Scores:
+        return Scores(np.zeros((len(candidates), len(indices))))
+
+    result = generic_tune(builtin_path("sugeno_linear"), cost, _settings(
+        tune=("rules.weights",), generations=1))
+    fig = plot_terms(result)
+    (ax,) = fig.axes
+    assert "rule weights only" in ax.texts[0].get_text()

@@ -128,7 +128,13 @@ def plot_terms(result: TuneResult[TuneSettings], fig: Figure | None = None) -> F
 
     names = [spec.split(".")[1] for spec in result.settings.tune or ()
              if spec.split(".")[0] in ("inputs", "outputs")]
-    fig = fig or plt.figure(figsize=(8, 2.6 * len(names)), layout="constrained")
+    fig = fig or plt.figure(figsize=(8, 2.6 * max(len(names), 1)), layout="constrained")
+    if not names:  # only rule weights were tuned
+        ax = fig.subplots()
+        ax.text(0.5, 0.5, "no term was tuned (rule weights only: see report.json)",
+                ha="center", va="center")
+        ax.set_axis_off()
+        return fig
     axes = fig.subplots(len(names), 1, squeeze=False)[:, 0]
     before = result.params.base
     for ax, name in zip(axes, names, strict=True):
