@@ -201,9 +201,14 @@ def test_tuning_on_a_dask_cluster_equals_tuning_on_threads() -> None:
     assert dask.best == threads.best and dask.start == threads.start
 
 
-def test_tune_refuses_a_bad_scheduler_before_running() -> None:
+def test_tune_refuses_a_bad_scheduler_before_running(tmp_path: Path) -> None:
     with pytest.raises(SweepError, match="--scheduler: expected 'local' or the address"):
         tune(PAPER, load_scenario("paper_case1"), _settings(scheduler="bogus"))
+    res = RUNNER.invoke(app, ["tune", "rled_avoidance", "--out", str(tmp_path / "t"),
+                              "--scheduler", "tcp://nowhere", "--quiet"])
+    assert res.exit_code == 1
+    assert "--scheduler: expected 'local' or the address of a Dask scheduler" in res.output
+    assert not (tmp_path / "t").exists()  # refused before anything was written
 
 
 def test_the_rulesets_tuning_block_sets_the_defaults_and_options_override_it(

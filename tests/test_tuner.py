@@ -201,3 +201,14 @@ def test_the_schema_describes_the_tuning_block() -> None:
     assert block["properties"]["method"]["enum"] == ["cmaes", "de"]
     assert block["properties"]["weights"]["additionalProperties"]["minimum"] == 0.0
     assert "ignored by inference" in schema["properties"]["tuning"]["description"]
+
+
+def test_the_generic_tuner_imports_nothing_of_the_plant() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, fuzzyrled; fuzzyrled.tune, fuzzyrled.TuneSettings; "
+            "print(sorted(m for m in sys.modules if m == 'plant' or m.startswith('plant.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=Path(__file__).resolve().parents[1])
+    assert out.stdout.strip() == "[]"
