@@ -17,13 +17,16 @@ from typer.testing import CliRunner
 import fuzzyrled
 from cli.main import app
 from fuzzyrled.fitting.params import parameterise
+from fuzzyrled.fitting.racing import Candidate, Racing
+from fuzzyrled.fitting.tuner import TuneError, parse_budget
 from fuzzyrled.io.patch import patch_numbers
 from fuzzyrled.io.yaml import builtin_path
 from plant.scenario import load_scenario
+from plant.sweep.errors import SweepError
 from plant.sweep.plan import SweepPlan
 from plant.tune import objective as objective_module
 from plant.tune.objective import Objective, cost_of_rows
-from plant.tune.run import TuneError, TuneSettings, parse_budget, tune
+from plant.tune.run import TuneSettings, tune
 
 RUNNER = CliRunner()
 PAPER = builtin_path("rled_avoidance")
@@ -98,20 +101,20 @@ def test_racing_stops_a_candidate_already_worse_than_the_incumbent(
     monkeypatch.setattr(objective_module, "run_chunk", _fake_chunk(calls))
     scenario = load_scenario("no_obstacle")
     plan = SweepPlan.create(scenario, samples=8, seed=0, chunk_size=2, duration=0.1)
-    obj = Objective(plan, {"time": 1.0})
+    obj = Racing(Objective(plan, {"time": 1.0}), samples=8, race=2)
     text = "name: x\n# score: {}\n"
-    first = obj.evaluate([text.format(6)])[0]  # 2 failures of 8: the incumbent
+    first = obj.evaluate([Candidate(text.format(6))])[0]  # 2 failures of 8: the incumbent
     assert (first.failures, first.samples, first.raced) == (2, 8, False)
     # score 0 fails 2 of its first 2 samples: not worse than 2 in all 8 -> runs on
     # score -> a text failing 2 in chunk 0 ... make one that fails more in its first chunk:
     obj.incumbent = (first.value, 1)  # pretend the best failed once in all 8
-    worse, better = obj.evaluate([text.format(0), text.format(8)])
+    worse, better = obj.evaluate([Candidate(text.format(0)), Candidate(text.format(8))])
     assert worse.raced and worse.samples == 2 and worse.failures == 2
     assert not better.raced and better.failures == 0 and better.samples == 8
     assert ("0", 1) not in calls  # the raced candidate's later chunks never ran
     assert worse.value > first.value > better.value
     n = len(calls)
-    obj.evaluate([text.format(8)])  # cached: nothing runs
+    obj.evaluate([Candidate(text.format(8))])  # cached: nothing runs
     assert len(calls) == n
 
 
@@ -182,3 +185,74 @@ def test_tune_command_writes_its_files_and_names_bad_options(tmp_path: Path) -> 
     bad = [*args[:3], str(tmp_path / "u"), *args[4:-1], "inputs.x.terms"]
     res = RUNNER.invoke(app, bad)
     assert res.exit_code == 1 and "expected one of d, e" in res.output
+
+
+def test_tuning_on_a_dask_cluster_equals_tuning_on_threads() -> None:
+    from distributed import LocalCluster
+
+    scenario = load_scenario("paper_case1")
+    threads = tune(PAPER, scenario, _settings(workers=2))
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp",
+                      dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://")
+        dask = tune(PAPER, scenario, _settings(workers=2, scheduler=address))
+    assert dask.trace.values == threads.trace.values and dask.text == threads.text
+    assert dask.best == threads.best and dask.start == threads.start
+
+
+def test_tune_refuses_a_bad_scheduler_before_running(tmp_path: Path) -> None:
+    with pytest.raises(SweepError, match="--scheduler: expected 'local' or the address"):
+        tune(PAPER, load_scenario("paper_case1"), _settings(scheduler="bogus"))
+    res = RUNNER.invoke(app, ["tune", "rled_avoidance", "--out", str(tmp_path / "t"),
+                              "--scheduler", "tcp://nowhere", "--quiet"])
+    assert res.exit_code == 1
+    assert "--scheduler: expected 'local' or the address of a Dask scheduler" in res.output
+    assert not (tmp_path / "t").exists()  # refused before anything was written
+
+
+def test_the_rulesets_tuning_block_sets_the_defaults_and_options_override_it(
+    tmp_path: Path,
+) -> None:
+    block = "tuning:\n  tune: [outputs.F.terms]\n  weights: {time: 1, energy: 0.5}\n"
+    path = tmp_path / "planner.yaml"
+    path.write_text(PAPER.read_text() + block)
+    scenario = load_scenario("paper_case1")
+    by_block = tune(path, scenario, _settings(tune=None, generations=1))
+    assert by_block.settings.tune == ("outputs.F.terms",)
+    assert by_block.settings.weights == {"time": 1.0, "energy": 0.5}
+    assert all(k.startswith("outputs.F") for k in by_block.changed)
+    args = ["tune", str(path), "--samples", "2", "--race", "1", "--generations", "1",
+            "--population", "4", "--duration", "0.3", "--holdout-samples", "0", "--workers", "1",
+            "--quiet", "--tune", "inputs.e.terms", "--weights", "time=2"]
+    res = RUNNER.invoke(app, [*args, "--out", str(tmp_path / "cli")])
+    assert res.exit_code == 0, res.output
+    report = json.loads((tmp_path / "cli" / "report.json").read_text())
+    assert report["settings"]["tune"] == ["inputs.e.terms"]
+    assert report["settings"]["weights"] == {"time": 2.0}
+    assert all(k.startswith("inputs.e") for k in report["changed"])
+    tuned = (tmp_path / "cli" / "planner.tuned.yaml").read_text()
+    assert tuned.endswith(block)  # the block is kept as written
+    path.write_text(PAPER.read_text() + "tuning:\n  weights: {tme: 1}\n")
+    res = RUNNER.invoke(app, [*args[:-2], "--out", str(tmp_path / "bad")])
+    assert res.exit_code == 1
+    assert f"{path}:94:13: tuning.weights.tme: unknown metric 'tme'" in res.output
+    assert "did you mean 'time'?" in res.output
+
+
+def test_terms_figure_says_so_when_only_rule_weights_were_tuned() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from fuzzyrled.fitting.racing import Scores
+    from fuzzyrled.fitting.tuner import tune as generic_tune
+    from plant.tune.report import plot_terms
+
+    def cost(candidates: Any, indices: Any) -> Scores:
+        return Scores(np.zeros((len(candidates), len(indices))))
+
+    result = generic_tune(builtin_path("sugeno_linear"), cost, _settings(
+        tune=("rules.weights",), generations=1))
+    fig = plot_terms(result)
+    (ax,) = fig.axes
+    assert "rule weights only" in ax.texts[0].get_text()
