@@ -53,7 +53,9 @@ def _run(spec: "Scenario", duration: float | None, *, quiet: bool) -> "SimResult
 
     total = float(duration if duration is not None else spec.simulation.duration)
     with progress(total, f"simulating {spec.name}", unit="s", quiet=quiet) as bar:
-        return run(spec, duration=duration, progress=bar.update_to)
+        result = run(spec, duration=duration, progress=bar.update_to)
+        bar.finish()  # a run that stopped at its goal is complete, not 40 % done
+        return result
 
 
 def _write_data(result: "SimResult", folder: Path) -> dict[str, Any]:

@@ -154,6 +154,20 @@ class Progress:
     def _count(self, value: float) -> str:
         return f"{value:.0f}" if float(self.total).is_integer() else f"{value:.1f}"
 
+    def finish(self) -> None:
+        """The work is complete at what is done (a run that stopped at its goal before ``total``).
+
+        The total becomes what was done, so the bar ends at 100 % and the last line reads
+        ``done, 15.4/15.4 s``.
+        """
+        with self._lock:
+            if self.done <= 0.0 or self.done >= self.total:
+                return
+            self.total = self.done
+            if self._bar is not None:
+                self._bar.total = self.total
+                self._bar.refresh()
+
     def close(self) -> None:
         """End the bar; in mode ``"lines"``, a last line if any was written."""
         if self._bar is not None:

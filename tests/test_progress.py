@@ -49,3 +49,19 @@ def test_bar_mode_draws_a_tqdm_bar_on_the_stream() -> None:
 
 def test_auto_mode_is_lines_off_a_terminal() -> None:
     assert Progress(1, "x", stream=io.StringIO()).mode == "lines"
+
+
+def test_finish_completes_work_that_ended_before_its_total() -> None:
+    out = io.StringIO()
+    with Progress(40.0, "simulating x", unit="s", mode="lines", stream=out, interval=0) as bar:
+        bar.update_to(15.4)
+        bar.finish()
+    assert out.getvalue().splitlines()[-1].startswith("simulating x: done, 15.4/15.4 s in ")
+    drawn = io.StringIO()
+    with Progress(40.0, "simulating x", unit="s", mode="bar", stream=drawn) as bar:
+        bar.update_to(10.0)
+        bar.finish()
+    assert "100%" in drawn.getvalue() and "10/10 s" in drawn.getvalue()
+    untouched = Progress(8, "sweep", mode="none", stream=io.StringIO())
+    untouched.finish()  # nothing done: the total stays
+    assert untouched.total == 8
