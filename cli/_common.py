@@ -43,6 +43,19 @@ Dpi = Annotated[
     int, typer.Option("--dpi", min=20, max=600, help="Resolution of the PNG [dots per inch].")
 ]
 
+Workers = Annotated[
+    int | None,
+    typer.Option("--workers", min=1, help="Threads / Dask workers (default: the CPU count)."),
+]
+
+Scheduler = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        help="Run on Dask: 'local' (a LocalCluster) or tcp://HOST:PORT (a running cluster).",
+    ),
+]
+
 _state = {"debug": False}
 
 _PLUGINS_VARIABLE = "PYDANTIC_DISABLE_PLUGINS"

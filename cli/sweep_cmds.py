@@ -10,6 +10,8 @@ from cli._common import (
     EXIT_INTERRUPTED,
     EXIT_USAGE,
     Quiet,
+    Scheduler,
+    Workers,
     fail,
     progress,
     tell_compiling,
@@ -161,17 +163,8 @@ def sweep(
             "run, so results depend neither on the chunk size nor on --workers.",
         ),
     ] = 8,
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", help="Threads / Dask workers (default: the CPU count)."),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler",
-            help="Run on Dask: 'local' (a LocalCluster) or tcp://HOST:PORT (a running cluster).",
-        ),
-    ] = None,
+    workers: Workers = None,
+    scheduler: Scheduler = None,
     resume: Annotated[
         bool, typer.Option("--resume", help="Continue the sweep in --out from its chunks.")
     ] = False,

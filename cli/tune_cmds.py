@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from cli._common import EXIT_USAGE, fail, tell_compiling, user_errors
+from cli._common import EXIT_USAGE, Scheduler, Workers, fail, tell_compiling, user_errors
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -62,17 +62,8 @@ def tune(
     generations: Annotated[
         int, typer.Option("--generations", min=1, help="Most generations.")
     ] = 1000,
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", min=1, help="Threads / Dask workers (default: the CPU count)."),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler",
-            help="Run on Dask: 'local' (a LocalCluster) or tcp://HOST:PORT (a running cluster).",
-        ),
-    ] = None,
+    workers: Workers = None,
+    scheduler: Scheduler = None,
     tune_specs: Annotated[
         str | None,
         typer.Option(
