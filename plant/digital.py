@@ -58,7 +58,7 @@ def etd_coefficients(row: Row, h: float) -> tuple[FloatArray, ...]:
     >>> [round(float(v), 6) for v in (c[0][0], c[0][4], c[1][4])]
     [1.0, 0.967216, 0.983471]
     """
-    m = row.motor
+    m = row.dynamics.motor
     lam = np.array([0.0, 0.0, 0.0, 0.0, -m.resistance[0] / m.inductance[0],
                     -m.resistance[1] / m.inductance[1]])  # fmt: skip
     coeffs = _etd_coefficients(lam * h, h)

@@ -200,6 +200,7 @@ def initial_states(loop: ClosedLoop, scenarios: Sequence[Scenario]) -> FloatArra
             from plant.kernels.planner import forces
 
             f1, f2 = forces(row, x[b, 0], x[b, 1], 0.0)[:2]
-        x[b, 6:8] = desired_current(row.controller, x[b, 0], x[b, 1], x[b, 2], x[b, 3], f1, f2)[:2]
+        ctl = row.dynamics.controller
+        x[b, 6:8] = desired_current(ctl, x[b, 0], x[b, 1], x[b, 2], x[b, 3], f1, f2)[:2]
         x[b, 4:6] = x[b, 6:8] if s.start.current is None else s.start.current
     return x

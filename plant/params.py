@@ -11,7 +11,7 @@ Examples
 >>> from plant.scenario import Scenario
 >>> from plant.loop import ClosedLoop
 >>> r = row(ClosedLoop.from_scenario(Scenario(name="demo")))
->>> r.arm.g1 > 0.0, r.sensor.range, r.obstacles.dtype == OBSTACLE
+>>> r.dynamics.arm.g1 > 0.0, r.sensor.range, r.obstacles.dtype == OBSTACLE
 (True, 2.8, True)
 """
 
@@ -43,6 +43,7 @@ __all__ = [
     "ArmRecord",
     "ControllerRecord",
     "DisturbanceRecord",
+    "Dynamics",
     "GoalRecord",
     "JointTable",
     "MotorRecord",
@@ -151,13 +152,24 @@ class ApfRecord(NamedTuple):
     step: float  # [rad]
 
 
-class Row(NamedTuple):
-    """Everything one closed-loop run reads: the argument of the kernels."""
+class Dynamics(NamedTuple):
+    """The closed loop's equations of one row: true arm and motors, controller, disturbances.
+
+    Records of numbers only. The kernels called at every solver step or controller sample take
+    this, not the :class:`Row`: numba counts a reference to each array of an argument at every
+    call (and passes every field), which the planner's tables and the obstacles would add.
+    """
 
     arm: ArmRecord
     motor: MotorRecord
     controller: ControllerRecord
     disturbance: DisturbanceRecord
+
+
+class Row(NamedTuple):
+    """Everything one closed-loop run reads: the argument of the kernels."""
+
+    dynamics: Dynamics
     sensor: SensorRecord
     obstacles: np.ndarray  # (n,) of OBSTACLE
     planner: tuple[JointTable, JointTable]
@@ -357,10 +369,12 @@ def row(loop: ClosedLoop) -> Row:
     """
     tables = joint_tables(loop.planner)
     return Row(
-        arm=arm_record(loop.arm),
-        motor=motor_record(loop.motors),
-        controller=controller_record(loop.kind, loop.gains, loop.nominal, loop.q_goal),
-        disturbance=disturbance_record(loop.disturbance),
+        dynamics=Dynamics(
+            arm=arm_record(loop.arm),
+            motor=motor_record(loop.motors),
+            controller=controller_record(loop.kind, loop.gains, loop.nominal, loop.q_goal),
+            disturbance=disturbance_record(loop.disturbance),
+        ),
         sensor=SensorRecord(
             l1=float(loop.arm.lengths[0]), l2=float(loop.arm.lengths[1]),
             half_width=float(loop.half_width), range=float(loop.sonar_range),

@@ -351,7 +351,7 @@ def assemble(
     batch.clearances(row.sensor, row.obstacles, x, t, per_link)
     lyapunov = np.empty(k)
     a, eta = np.ascontiguousarray(signals[:, 6:8]), np.ascontiguousarray(signals[:, 8:10])
-    batch.lyapunov(row.arm, row.motor, x, a, eta, lyapunov)
+    batch.lyapunov(row.dynamics.arm, row.dynamics.motor, x, a, eta, lyapunov)
     result = SimResult(
         time=t,
         q=x[:, 0:2].copy(),

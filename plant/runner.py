@@ -276,19 +276,20 @@ class RowRun:
         plan[0]["in_kernel"] = not self.python_planner
         st = radau.new_solver(0.0, self.t_end, self.sim.rtol, self.sim.atol)
         y, work, held = self.x, RadauWork.zeros(8), self.held
+        source = self.row if rate is None else None  # the planner at each state, or held
         if rate is not None:  # the first planner sample, before the first step
             period = 1.0 / rate
             plan[0]["period"], plan[0]["index"], plan[0]["next"] = period, 1, period
             held[:] = self._force(0.0, y)
             st[0]["t_bound"] = min(period, self.t_end)
-        radau.linearise(self.row, held, st[0], y, work)
+        radau.linearise(self.row.dynamics, source, held, st[0], y, work)
         st[0]["h"] = min(1e-5, float(st[0]["t_bound"]))
         budget = rhs_budget(self.t_end, rate)
         nxt = 0
         while True:
             self._between_calls()
             event, stop = advance(
-                self.row, held, st, y, work, outputs, out, self.limits, plan, self.goal,
+                self.row, source, held, st, y, work, outputs, out, self.limits, plan, self.goal,
                 self.watch, self.t_end, nxt, BLOCK, TIME_TOL, STEPS_PER_CALL,
             )  # fmt: skip
             self.hand_over(outputs, out, nxt, stop)

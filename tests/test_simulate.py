@@ -167,11 +167,12 @@ def _sampled_loop_by_scipy(scenario: Scenario, duration: float) -> np.ndarray:
         from plant.kernels.planner import forces
 
         f1, f2 = forces(row, x[0], x[1], k * ts)[:2]
-        u1, u2, id1, id2 = control(row.controller, x, f1, f2)[:4]
+        u1, u2, id1, id2 = control(row.dynamics.controller, x, f1, f2)[:4]
 
         def rhs(t: float, y: np.ndarray, u1: float = u1, u2: float = u2) -> np.ndarray:
             dy = np.empty(6)
-            k_loop.plant_rate(row.arm, row.motor, row.disturbance, t, y, u1, u2, dy)
+            dyn = row.dynamics
+            k_loop.plant_rate(dyn.arm, dyn.motor, dyn.disturbance, t, y, u1, u2, dy)
             return dy
 
         sol = solve_ivp(rhs, (k * ts, (k + 1) * ts), x[:6], method="Radau", rtol=1e-10,
@@ -328,10 +329,10 @@ def test_at_rest_held_against_gravity_only_the_planner_force_accelerates() -> No
     x = np.zeros(8)
     x[:2] = (0.4, -0.3)
     f = np.array([3.0, -1.0])
-    i_d = np.array(control(row.controller, x, f[0], f[1])[2:4])
+    i_d = np.array(control(row.dynamics.controller, x, f[0], f[1])[2:4])
     x[4:6] = x[6:8] = i_d
     out = np.empty((1, 8))
-    k_loop.rates(row, f, np.zeros(1), x[None], out)
+    k_loop.rates(row.dynamics, None, f, np.zeros(1), x[None], out)
     l1, l2 = loop.arm.lengths
     m1, m2 = loop.arm.masses
     c2 = math.cos(x[1])  # point masses at the link ends (Spong et al. §7.4)
@@ -493,7 +494,7 @@ def test_radau5_agrees_with_scipys_radau_on_the_closed_loop() -> None:
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         out = np.empty((1, 8))
-        k_loop.rates(row, np.full(2, np.nan), np.array([t]), y[None], out)
+        k_loop.rates(row.dynamics, row, np.full(2, np.nan), np.array([t]), y[None], out)
         return out[0]
 
     ref = solve_ivp(rhs, (0.0, 0.3), initial_state(loop, scenario)[0], method="Radau",
@@ -524,7 +525,7 @@ def test_a_planner_sampled_at_1khz_agrees_with_scipys_radau_between_its_samples(
 
         def rhs(t: float, y: np.ndarray, held: np.ndarray = held) -> np.ndarray:
             out = np.empty((1, 8))
-            k_loop.rates(row, held, np.array([t]), y[None], out)
+            k_loop.rates(row.dynamics, None, held, np.array([t]), y[None], out)
             return out[0]
 
         x = solve_ivp(rhs, (k * 1e-3, (k + 1) * 1e-3), x, method="Radau", rtol=1e-10,

@@ -56,7 +56,7 @@ def _restart_step(h_first, err_first, period):
 
 
 @kernel
-def _start_interval(row, held, s, y, work, plan, t_end, tol):
+def _start_interval(row, held, s, y, plan, t_end, tol):
     """At a planner sample: the held force, the next sample, a restarted solver. False: PLAN."""
     if not plan.in_kernel and not plan.pending:
         plan.pending = True
@@ -80,15 +80,19 @@ def _start_interval(row, held, s, y, work, plan, t_end, tol):
 
 
 @kernel
-def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_end, first, block,
-            tol, max_steps):  # fmt: skip
+def advance(row, source, held, st, y, work, outputs, out, limits, plan, goal, watch, t_end, first,
+            block, tol, max_steps):  # fmt: skip
     """Step ``y (8,)`` until ``block`` new output samples, ``max_steps`` steps, the end, or a stop.
 
     Parameters
     ----------
     row : plant.params.Row
+    source : plant.params.Row or None
+        Where the right-hand side takes the planner's force from: ``row`` (evaluated at each
+        state: the planner has no rate) or None (``held``: a sampled planner, whose solver
+        steps then carry none of the row's arrays).
     held : ndarray, shape (2,)
-        The planner's force while it is sampled; NaN: evaluated inside the right-hand side.
+        The planner's force while it is sampled (NaN when it is not).
     st : ndarray of plant.kernels.radau.SOLVER, shape (1,)
         The solver; its ``t_bound`` is the current planner interval's end.
     y : ndarray, shape (8,)
@@ -122,12 +126,13 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
         :data:`PLAN`, :data:`STOP`) and one past the last output sampled.
     """
     s, p, w = st[0], plan[0], watch[0]
+    dyn, sensor, obstacles = row.dynamics, row.sensor, row.obstacles
     n = y.shape[0]
     nxt = first
     steps = 0
     while True:
         if p.period > 0.0 and (p.pending or s.t >= p.next - tol) and s.t < t_end - tol:
-            if not _start_interval(row, held, s, y, work, p, t_end, tol):
+            if not _start_interval(row, held, s, y, p, t_end, tol):
                 return PLAN, nxt
         # the samples at the interval's start (a planner sample: after its force is known)
         while nxt < outputs.shape[0] and abs(outputs[nxt] - s.t) <= tol:
@@ -143,7 +148,7 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
         if p.period > 0.0 and not s.fresh:  # the interval's rest in equal steps
             rest = s.t_bound - s.t
             s.h = rest / math.ceil(rest / (STRETCH * s.h))
-        step(row, held, s, y, work)
+        step(dyn, source, held, s, y, work)
         steps += 1
         if s.status == FAILED:
             return FAILURE, nxt
@@ -158,7 +163,8 @@ def advance(row, held, st, y, work, outputs, out, limits, plan, goal, watch, t_e
             if sample(row, goal, w, held, outputs[nxt - 1], out.state[nxt - 1], nxt - 1, out.d,
                       out.clearance, out.force, tol):  # fmt: skip
                 return STOP, nxt
-        if check_step(row, goal, w, held, t, y, work, s.t_old, s.h_old):
+        if check_step(sensor, obstacles, dyn.controller, source, goal, w, held, t, y, work, s.t_old,
+                      s.h_old):  # fmt: skip
             return STOP, nxt
         if s.status == FINISHED and not ends_run:
             s.status = RUNNING  # the end of a planner interval, not of the run

@@ -109,7 +109,8 @@ def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, f
     (event, next_output)
     """
     s, w = st[0], watch[0]
-    arm, motor, dist, ctl = row.arm, row.motor, row.disturbance, row.controller
+    dyn = row.dynamics
+    arm, motor, dist, ctl = dyn.arm, dyn.motor, dyn.disturbance, dyn.controller
     m = first
     y = np.empty(6)
     y_new = np.empty(6)
@@ -143,7 +144,7 @@ def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, f
         u1, u2, id1, id2, _, _, _, _, _, _, _, _ = control(ctl, x, held[0], held[1])
         if c != c:
             c = sense(row.sensor, row.obstacles, x[0], x[1], t)[4]
-        if at_step(row, goal, w, held, t, x, u1, u2, id1, id2, c):
+        if at_step(ctl.nominal_motor, goal, w, t, x, u1, u2, id1, id2, c):
             return STOP, m
         h = s.ts / s.substeps
         for k in range(6):

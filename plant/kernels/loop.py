@@ -2,8 +2,8 @@
 
 State ``x (8,) = [q1, q2, q̇1, q̇2, I1, I2, z1, z2]``: joint angles [rad] and velocities
 [rad/s], armature currents [A], and the state ``z`` [A] of the filter that gives ``İ_d``. A row
-is a :class:`plant.params.Row`: its true arm and motors, its controller (with the nominal
-model), disturbances, sensor, obstacles and planner tables::
+is a :class:`plant.params.Row`: its :class:`plant.params.Dynamics` (true arm and motors, the
+controller with its nominal model, disturbances), sensor, obstacles and planner tables::
 
     q̈ = M⁻¹(τ − C q̇ − G − F − τ_d),  τ = N K_T I        (kernels.arm, kernels.motor)
     İ = (u_e − u_d − R I − N K_e q̇)/L
@@ -59,13 +59,16 @@ def rate(arm, motor, dist, ctl, t, x, f1, f2, out):
 
 
 @kernel
-def rates(row, held, times, states, out):
+def rates(dyn, source, held, times, states, out):
     """:func:`rate` of every state ``states (R, 8)`` at ``times (R,)`` into ``out (R, 8)``.
 
-    The planner's force is ``held (2,)`` when it holds numbers (a sampled planner), else it is
-    evaluated at each state. A state with a non-finite entry gets NaN.
+    ``dyn`` is the row's :class:`plant.params.Dynamics`. The planner's force comes from
+    ``source``: the :class:`plant.params.Row`, whose planner is evaluated at each state, or
+    None, and then it is ``held (2,)`` (a sampled planner; the right-hand side, and the solver
+    that calls it, then carry none of the row's arrays). A state with a non-finite entry gets
+    NaN.
     """
-    arm, motor, dist, ctl = row.arm, row.motor, row.disturbance, row.controller
+    arm, motor, dist, ctl = dyn.arm, dyn.motor, dyn.disturbance, dyn.controller
     for r in range(states.shape[0]):
         x = states[r]
         finite = True
@@ -75,10 +78,10 @@ def rates(row, held, times, states, out):
         if not finite:
             out[r, :] = math.nan
             continue
-        if held[0] == held[0]:
+        if source is None:
             f1, f2 = held[0], held[1]
         else:
-            f1, f2 = forces(row, x[0], x[1], times[r])[:2]
+            f1, f2 = forces(source, x[0], x[1], times[r])[:2]
         rate(arm, motor, dist, ctl, times[r], x, f1, f2, out[r])
 
 
@@ -98,7 +101,7 @@ def observe(row, held, times, states, d, nearest, clearance, force):
 def record(row, states, forces_in, out):
     """Controller signals at samples: ``out (K, 12)`` = :func:`plant.kernels.control.control`."""
     for k in range(states.shape[0]):
-        values = control(row.controller, states[k], forces_in[k, 0], forces_in[k, 1])
+        values = control(row.dynamics.controller, states[k], forces_in[k, 0], forces_in[k, 1])
         for j in range(12):
             out[k, j] = values[j]
 

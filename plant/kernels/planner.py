@@ -92,7 +92,7 @@ def forces(row, q1, q2, t):
 
     Returns ``(f1, f2, d1, d2, nearest1, nearest2, clearance)`` (the sonar reading too).
     """
-    ctl = row.controller
+    ctl = row.dynamics.controller
     d1, d2, k1, k2, least = sense(row.sensor, row.obstacles, q1, q2, t)
     if ctl.kind == APF:
         f1, f2 = potential_force(row.apf, row.sensor, row.obstacles, ctl.goal, q1, q2, t)

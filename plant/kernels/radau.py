@@ -7,7 +7,8 @@ forward-difference Jacobian, an embedded third-order error estimate filtered thr
 ``(μ/h − J)⁻¹``, and a predictive step-size controller. The solver's scalars live in one record
 of dtype :data:`SOLVER` (a one-element structured array, changed in place), its arrays in a
 :class:`plant.params.RadauWork`. The right-hand side is :func:`plant.kernels.loop.rates` of the
-row, with the planner's force ``held (2,)`` when it is sampled (NaN: evaluated at each state).
+row's ``dyn`` (:class:`plant.params.Dynamics`) with the planner's force from ``source``: the
+row (its planner evaluated at each state) or None (the force ``held (2,)``, a sampled planner).
 """
 
 from __future__ import annotations
@@ -89,13 +90,13 @@ def new_solver(t0: float, t_bound: float, rtol: float, atol: float) -> np.ndarra
 
 
 @inline_kernel
-def _call(row, held, s, times, states, out):
+def _call(dyn, source, held, s, times, states, out):
     s.calls += 1
-    rates(row, held, times, states, out)
+    rates(dyn, source, held, times, states, out)
 
 
 @kernel
-def linearise(row, held, s, y, work):
+def linearise(dyn, source, held, s, y, work):
     """``f`` (unless known) and ``∂f/∂y`` by forward differences, in one stacked call."""
     n = y.shape[0]
     states = np.empty((n + 1, n))
@@ -108,7 +109,7 @@ def linearise(row, held, s, y, work):
         states[1 + k, k] += dy[k]
     times = np.full(n + 1, s.t)
     out = np.empty((n + 1, n))
-    _call(row, held, s, times, states, out)
+    _call(dyn, source, held, s, times, states, out)
     if not s.has_f:
         work.f[:] = out[0]
         s.has_f = True
@@ -217,7 +218,7 @@ def _rms(v, scale):
 
 
 @kernel
-def _newton(row, held, s, h, y0, z, need_f, work):
+def _newton(dyn, source, held, s, h, y0, z, need_f, work):
     """Simplified Newton iterations on ``z (3, n)``; returns (converged, iterations, rate).
 
     In the eigenbasis of ``A⁻¹`` (``W = T⁻¹ Z``): one real and one complex linear system of
@@ -245,12 +246,12 @@ def _newton(row, held, s, h, y0, z, need_f, work):
                 states[i, k] = y0[k] + z[i, k]
         if need_f:  # f at the step's start rides along as a fourth row
             states[3] = y0
-            _call(row, held, s, times, states, out)
+            _call(dyn, source, held, s, times, states, out)
             work.f[:] = out[3]
             s.has_f = True
             need_f = False
         else:
-            _call(row, held, s, times[:3], states[:3], out[:3])
+            _call(dyn, source, held, s, times[:3], states[:3], out[:3])
         for i in range(3):
             for k in range(n):
                 if not math.isfinite(out[i, k]):
@@ -300,7 +301,7 @@ def _factor(s, h, err):
 
 
 @kernel
-def step(row, held, s, y, work):
+def step(dyn, source, held, s, y, work):
     """One accepted RADAU5 step of ``y (n,)`` in place (or ``s.status = FAILED``)."""
     n = y.shape[0]
     t = s.t
@@ -328,11 +329,11 @@ def step(row, held, s, y, work):
                 for k in range(n):
                     z[c, k] -= y0[k]
         _matrices(s, work, h)
-        converged, n_iter, rate = _newton(row, held, s, h, y0, z, need_f, work)
+        converged, n_iter, rate = _newton(dyn, source, held, s, h, y0, z, need_f, work)
         need_f = not s.has_f
         if not converged:
             if not s.jac_current:
-                linearise(row, held, s, y0, work)
+                linearise(dyn, source, held, s, y0, work)
             else:
                 h *= 0.5
                 s.inverted_at = math.nan
@@ -351,7 +352,7 @@ def step(row, held, s, y, work):
             for k in range(n):
                 state[0, k] = y0[k] + error[0, k]
             tt[0] = t
-            _call(row, held, s, tt, state, f_e)
+            _call(dyn, source, held, s, tt, state, f_e)
             for k in range(n):
                 g[k] = f_e[0, k] + ze[k]
             lu_solve(work.real_lu[s.slot], work.real_pivots[s.slot], g, error[0])
@@ -382,7 +383,7 @@ def step(row, held, s, y, work):
     s.h = h * factor
     s.has_f = False
     if recompute:
-        linearise(row, held, s, y, work)
+        linearise(dyn, source, held, s, y, work)
     else:
         s.jac_current = False
     if s.t >= s.t_bound:

@@ -78,14 +78,14 @@ def sample(row, goal, w, held, t, x, k, d, clearance, force, tol):
 
 
 @kernel
-def at_step(row, goal, w, held, t, x, u1, u2, id1, id2, c):
+def at_step(motor, goal, w, t, x, u1, u2, id1, id2, c):
     """The extrema after a step: state ``x`` at ``t``, voltage ``u``, ``I_d``, clearance ``c``.
 
-    The step counts as saturated when a voltage or desired current is at its limit at its end.
+    ``motor`` is the controller's nominal :class:`plant.params.MotorRecord` (its limits). The
+    step counts as saturated when a voltage or desired current is at its limit at its end.
     True if the run stops there (a contact, with ``stop_on_collision``).
     """
     w.checks += 1
-    motor = row.controller.nominal_motor
     volts, amps = motor.voltage_limit, motor.current_limit
     if max(abs(u1), abs(u2)) >= volts or max(abs(id1), abs(id2)) >= amps:
         if w.step_time == w.step_time:
@@ -129,35 +129,22 @@ def _appearing(obstacles, a, b):
 
 
 @kernel
-def _clearance_at(row, work, t_old, h_old, t, state):
+def _clearance_at(sensor, obstacles, work, t_old, h_old, t, state):
     """The clearance at time ``t`` inside the last step, from its collocation polynomial."""
     collocation(work, (t - t_old) / h_old, state)
-    return sense(row.sensor, row.obstacles, state[0], state[1], t)[4]
+    return sense(sensor, obstacles, state[0], state[1], t)[4]
 
 
 @kernel
-def _swept(row, goal, w, work, t_old, h_old, t1, c1, speed):
-    """Look for a contact inside the last step ``[w.last_time, t1]`` that its ends do not show.
+def _swept(sensor, obstacles, goal, w, work, t_old, h_old, a, ca, t1, c1, rate):
+    """Look for a contact inside ``[a, t1]`` of the last step that its ends do not show.
 
-    The clearance changes no faster than ``L`` = the fastest obstacle plus the links' speed
-    bound (1.5 times the larger of the step's ends: a margin for the speed inside the step), so
-    an interval ``[a, b]`` with ``c(a) + c(b) > L (b − a)`` holds no contact; others are halved
-    (the state from the step's collocation polynomial) down to 1e-9 of the step, 256 times at
-    most. A contact stops the run there; the least clearance seen is kept. This is what catches
-    an obstacle that crosses a link between two steps (or two output samples).
+    The clearance changes no faster than ``rate``, so an interval ``[a, b]`` with
+    ``c(a) + c(b) > rate (b − a)`` holds no contact; others are halved (the state from the
+    step's collocation polynomial) down to 1e-9 of the step, 256 times at most. A contact
+    stops the run there; the least clearance seen is kept.
     """
-    a, ca = w.last_time, w.last_clearance
-    if a != a or t1 <= a or not math.isfinite(c1):
-        return False
     state = np.empty(8)
-    appear = _appearing(row.obstacles, a, t1)
-    if appear == appear:  # an obstacle appears inside: the interval starts there
-        a, ca = appear, _clearance_at(row, work, t_old, h_old, appear, state)
-    if not math.isfinite(ca):
-        return False
-    rate = _obstacle_speed(row.obstacles) + 1.5 * speed
-    if ca + c1 > rate * (t1 - a):
-        return False
     w.sweeps += 1
     stack_a, stack_ca = np.empty(64), np.empty(64)
     stack_b, stack_cb = np.empty(64), np.empty(64)
@@ -173,7 +160,7 @@ def _swept(row, goal, w, work, t_old, h_old, t1, c1, speed):
             continue
         budget -= 1
         mid = 0.5 * (lo + hi)
-        c_mid = _clearance_at(row, work, t_old, h_old, mid, state)
+        c_mid = _clearance_at(sensor, obstacles, work, t_old, h_old, mid, state)
         if c_mid < w.min_clearance:
             w.min_clearance, w.min_clearance_time = c_mid, mid
         if c_mid <= 0.0 and goal.stop_on_collision:
@@ -190,20 +177,36 @@ def _swept(row, goal, w, work, t_old, h_old, t1, c1, speed):
 
 
 @kernel
-def check_step(row, goal, w, held, t, x, work, t_old, h_old):
+def check_step(sensor, obstacles, ctl, source, goal, w, held, t, x, work, t_old, h_old):
     """:func:`at_step` for the end ``(t, x)`` of an accepted step, and the swept test inside it.
 
-    ``t_old``, ``h_old``: the step's start and size (its collocation polynomial is ``work``'s).
+    ``sensor``, ``obstacles`` and ``ctl`` (a :class:`plant.params.ControllerRecord`) are the
+    row's; the planner's force is ``held`` when ``source`` is None, else the planner's of the
+    row ``source``. ``t_old``, ``h_old``: the step's start and size (its collocation polynomial
+    is ``work``'s).
+
+    The swept test looks inside the part ``[a, t]`` of the step after the last check ``a``
+    (or after an obstacle appears) unless the ends' clearances rule a contact out: the
+    clearance changes no faster than the fastest obstacle plus the links' speed bound (1.5
+    times the larger of the step's ends: a margin for the speed inside the step). This is what
+    catches an obstacle that crosses a link between two steps (or two output samples).
     """
-    if held[0] == held[0]:  # a held force: the sonar's clearance alone (no table look-ups)
+    if source is None:  # a held force: the sonar's clearance alone (no table look-ups)
         f1, f2 = held[0], held[1]
-        c = sense(row.sensor, row.obstacles, x[0], x[1], t)[4]
+        c = sense(sensor, obstacles, x[0], x[1], t)[4]
     else:
-        f1, f2, _, _, _, _, c = forces(row, x[0], x[1], t)
-    u1, u2, id1, id2 = control(row.controller, x, f1, f2)[:4]
-    speed = max(_link_speed(row.sensor, x), w.last_speed)
-    if _swept(row, goal, w, work, t_old, h_old, t, c, speed):
-        return True
+        f1, f2, _, _, _, _, c = forces(source, x[0], x[1], t)
+    u1, u2, id1, id2 = control(ctl, x, f1, f2)[:4]
+    rate = _obstacle_speed(obstacles) + 1.5 * max(_link_speed(sensor, x), w.last_speed)
+    a, ca = w.last_time, w.last_clearance
+    if a == a and t > a and math.isfinite(c):
+        appear = _appearing(obstacles, a, t)
+        if appear == appear:  # an obstacle appears inside: the interval starts there
+            state = np.empty(8)
+            a, ca = appear, _clearance_at(sensor, obstacles, work, t_old, h_old, appear, state)
+        if math.isfinite(ca) and not ca + c > rate * (t - a):
+            if _swept(sensor, obstacles, goal, w, work, t_old, h_old, a, ca, t, c, rate):
+                return True
     w.last_time, w.last_clearance = t, c
-    w.last_speed = _link_speed(row.sensor, x)
-    return at_step(row, goal, w, held, t, x, u1, u2, id1, id2, c)
+    w.last_speed = _link_speed(sensor, x)
+    return at_step(ctl.nominal_motor, goal, w, t, x, u1, u2, id1, id2, c)
