@@ -48,6 +48,7 @@ from plant.sections import (
 )
 
 if TYPE_CHECKING:
+    from fuzzyrled.model import Ruleset
     from plant.arm import TwoLinkArm
     from plant.motor import Motors
     from plant.obstacles import Obstacle
@@ -279,14 +280,17 @@ class Scenario(_Spec):
         >>> Scenario(name="x").build_planner().f_max
         (150.0, 60.0)
         """
+        import fuzzyrled
         from plant.planner import FuzzyPlanner
 
-        path = self.ruleset_path()
-        self.check_planner(path)
-        return FuzzyPlanner.from_ruleset(path, f_max=self.planner.f_max)
+        ruleset = fuzzyrled.load(self.ruleset_path())  # read once: checked, then compiled
+        self.check_planner(ruleset)
+        return FuzzyPlanner.from_ruleset(ruleset, f_max=self.planner.f_max)
 
-    def check_planner(self, ruleset: str | os.PathLike[str]) -> None:
+    def check_planner(self, ruleset: Ruleset | str | os.PathLike[str]) -> None:
         """Refuse a ``sonar_range`` or ``zeta`` that contradicts the ruleset's own.
+
+        ``ruleset``: the ruleset, or its file (read here).
 
         Raises
         ------
@@ -295,10 +299,12 @@ class Scenario(_Spec):
             (:func:`plant.bounds.planner_contradictions`).
         """
         import fuzzyrled
+        from fuzzyrled.model import Ruleset
         from plant.bounds import planner_contradictions
         from plant.loop import SimulationConfigError
 
-        problems = planner_contradictions(self, fuzzyrled.load(ruleset))
+        model = ruleset if isinstance(ruleset, Ruleset) else fuzzyrled.load(ruleset)
+        problems = planner_contradictions(self, model)
         if problems:
             raise SimulationConfigError("\n".join(problems))
 

@@ -86,22 +86,27 @@ def simulate(
     >>> result.status, result.q.shape
     ('timeout', (6, 2))
     """
+    planner = scenario.build_planner()  # compiled once, for the run without obstacles too
     if progress is True:
         from fuzzyrled.progress import Progress
 
         label = f"simulating {scenario.name}"
         with Progress(_end_time(scenario, duration), label, unit="s") as bar:
-            result = simulate_batch(scenario, duration=duration, progress=bar.update_to)[0]
+            result = simulate_members(
+                [scenario], duration=duration, progress=bar.update_to, planner=planner
+            )[0]
     else:
         report = progress if callable(progress) else None
-        result = simulate_batch(scenario, duration=duration, progress=report)[0]
+        results = simulate_members([scenario], duration=duration, progress=report, planner=planner)
+        result = results[0]
     if not any(o.velocity != (0.0, 0.0) for o in scenario.obstacles):
         return result
     from dataclasses import replace
 
     from plant.results import slowdown_ratio
 
-    free = simulate_batch(scenario.model_copy(update={"obstacles": []}), duration=duration)[0]
+    free_scenario = scenario.model_copy(update={"obstacles": []})
+    free = simulate_members([free_scenario], duration=duration, planner=planner)[0]
     ratio = slowdown_ratio(result, free, scenario)
     return replace(result, metrics=replace(result.metrics, slowdown_ratio=ratio))
 

@@ -170,10 +170,8 @@ def _sampled_loop_by_scipy(scenario: Scenario, duration: float) -> np.ndarray:
         u1, u2, id1, id2 = control(row.dynamics.controller, x, f1, f2)[:4]
 
         def rhs(t: float, y: np.ndarray, u1: float = u1, u2: float = u2) -> np.ndarray:
-            dy = np.empty(6)
             dyn = row.dynamics
-            k_loop.plant_rate(dyn.arm, dyn.motor, dyn.disturbance, t, y, u1, u2, dy)
-            return dy
+            return np.array(k_loop.plant_rate(dyn.arm, dyn.motor, dyn.disturbance, t, y, u1, u2))
 
         sol = solve_ivp(rhs, (k * ts, (k + 1) * ts), x[:6], method="Radau", rtol=1e-10,
                         atol=1e-12)  # fmt: skip

@@ -16,24 +16,24 @@ from __future__ import annotations
 
 import math
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 
 
-@kernel
+@inline_kernel
 def mass(arm, q2):
     """``(M11, M12, M22)`` [kg m²] at elbow angle ``q2`` [rad]."""
     c2 = math.cos(q2)
     return arm.alpha + 2.0 * arm.beta * c2, arm.delta + arm.beta * c2, arm.delta
 
 
-@kernel
+@inline_kernel
 def gravity(arm, q1, q2):
     """``G(q)`` [N m]."""
     g2 = math.cos(q1 + q2) * arm.g2
     return math.cos(q1) * arm.g1 + g2, g2
 
 
-@kernel
+@inline_kernel
 def friction(arm, qd1, qd2):
     """``F(q̇) = F_v q̇ + F_c tanh(q̇ / v_c)`` [N m]."""
     v = arm.coulomb_velocity
@@ -42,14 +42,14 @@ def friction(arm, qd1, qd2):
     return f1, f2
 
 
-@kernel
+@inline_kernel
 def coriolis_times(arm, q2, qd1, qd2, v1, v2):
     """``C(q, q̇) v`` [N m] (with ``v = q̇`` the Coriolis and centrifugal torques)."""
     h = math.sin(q2) * arm.beta
     return -h * (qd2 * v1 + (qd1 + qd2) * v2), h * qd1 * v1
 
 
-@kernel
+@inline_kernel
 def forward_dynamics(arm, q1, q2, qd1, qd2, tau1, tau2):
     """``q̈ = M⁻¹ (τ − C q̇ − G − F)`` [rad/s²]."""
     c1, c2 = coriolis_times(arm, q2, qd1, qd2, qd1, qd2)

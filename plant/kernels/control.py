@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel
 from plant.kernels import arm as arm_k
 from plant.kernels.motor import clip
 
@@ -26,7 +26,7 @@ PAPER, ATTRACTION_ONLY, APF, TORQUE_ONLY = 0, 1, 2, 3
 """Controller kinds (``controller.kind``), as :class:`plant.params.ControllerRecord` holds them."""
 
 
-@kernel
+@inline_kernel
 def robust_term(x1, x2, rho1, rho2, eps):
     """``γ = W x ρ / (‖W x‖ + ε)`` with ``W = diag(ρ)`` (``ρ x ρ/(‖x‖ρ + ε)`` for equal ρ)."""
     w1, w2 = rho1 * x1, rho2 * x2
@@ -35,7 +35,7 @@ def robust_term(x1, x2, rho1, rho2, eps):
     return (w1 * rho1) / norm, (w2 * rho2) / norm
 
 
-@kernel
+@inline_kernel
 def desired_current(ctl, q1, q2, qd1, qd2, f1, f2):
     """``(I_d, a, γ_1)`` per joint: ``(id1, id2, a1, a2, g1, g2)``."""
     nom = ctl.nominal_arm
@@ -61,7 +61,7 @@ def desired_current(ctl, q1, q2, qd1, qd2, f1, f2):
     return clip(id1, limit), clip(id2, limit), a1, a2, gam1, gam2
 
 
-@kernel
+@inline_kernel
 def control(ctl, x, f1, f2):
     """The controller's output at state ``x (8,)`` with planner force ``(f1, f2)`` [N m].
 

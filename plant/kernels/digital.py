@@ -40,9 +40,9 @@ whether a planner sample waits for it, and plant-rate calls so far."""
 @kernel
 def _nonlinear(arm, motor, dist, t, y, u1, u2, lam, out):
     """``N(t, y) = f(t, y) − λ y``: the plant rate less its stiff linear part."""
-    plant_rate(arm, motor, dist, t, y, u1, u2, out)
-    for k in range(6):
-        out[k] -= lam[k] * y[k]
+    d = plant_rate(arm, motor, dist, t, y, u1, u2)
+    out[0], out[1], out[2] = d[0] - lam[0] * y[0], d[1] - lam[1] * y[1], d[2] - lam[2] * y[2]
+    out[3], out[4], out[5] = d[3] - lam[3] * y[3], d[4] - lam[4] * y[4], d[5] - lam[5] * y[5]
 
 
 @kernel

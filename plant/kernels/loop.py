@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 from plant.kernels import arm as arm_k
 from plant.kernels import motor as motor_k
 from plant.kernels.control import control
@@ -25,7 +25,7 @@ from plant.kernels.planner import forces
 _TWO_PI = 2.0 * math.pi
 
 
-@kernel
+@inline_kernel
 def disturbance(dist, t):
     """``(τ_d1, τ_d2, u_d1, u_d2)`` at time ``t`` [s]."""
     return (
@@ -36,26 +36,38 @@ def disturbance(dist, t):
     )
 
 
-@kernel
-def plant_rate(arm, motor, dist, t, y, u1, u2, out):
-    """Derivative of the plant ``y = [q, q̇, I]`` (``y[:6]``) under voltage ``u``, into ``out``.
+@inline_kernel
+def plant_rate(arm, motor, dist, t, y, u1, u2):
+    """Derivative ``(q̇1, q̇2, q̈1, q̈2, İ1, İ2)`` of the plant ``y = [q, q̇, I]`` under voltage ``u``.
 
-    The records of a :class:`plant.params.Row`: ``arm``, ``motor``, ``dist`` (its
-    disturbances). They hold numbers only, so a call passes no arrays to count references of.
+    ``y``: the state's first six entries (an array or a tuple). The records of a
+    :class:`plant.params.Dynamics`: ``arm``, ``motor``, ``dist`` (its disturbances).
     """
     tau_d1, tau_d2, u_d1, u_d2 = disturbance(dist, t)
     tau1, tau2 = motor_k.torque(motor, y[4], y[5])
     acc1, acc2 = arm_k.forward_dynamics(arm, y[0], y[1], y[2], y[3], tau1 - tau_d1, tau2 - tau_d2)
     di1, di2 = motor_k.current_rate(motor, y[4], y[5], y[2], y[3], u1, u2, u_d1, u_d2)
-    out[0], out[1], out[2], out[3], out[4], out[5] = y[2], y[3], acc1, acc2, di1, di2
+    return y[2], y[3], acc1, acc2, di1, di2
 
 
-@kernel
-def rate(arm, motor, dist, ctl, t, x, f1, f2, out):
-    """Continuous closed-loop derivative ``out (8,)`` at ``x (8,)``, ``t`` with force ``f``."""
+@inline_kernel
+def rate(arm, motor, dist, ctl, t, x, f1, f2):
+    """Continuous closed-loop derivative (8 values) at ``x`` (8 values), ``t`` with force ``f``."""
     u1, u2, _, _, idr1, idr2, _, _, _, _, _, _ = control(ctl, x, f1, f2)
-    plant_rate(arm, motor, dist, t, x, u1, u2, out)
-    out[6], out[7] = idr1, idr2
+    return plant_rate(arm, motor, dist, t, x, u1, u2) + (idr1, idr2)
+
+
+@inline_kernel
+def _state(states, r):
+    """Row ``r`` of ``states (R, 8)`` as a tuple, each entry read once and no view made.
+
+    The controller and the plant then share ``cos q1`` and ``cos(q1 + q2)`` (the compiler
+    evaluates a cosine of the same value once), and no reference count of a view is kept.
+    """
+    return (
+        states[r, 0], states[r, 1], states[r, 2], states[r, 3], states[r, 4], states[r, 5],
+        states[r, 6], states[r, 7],
+    )  # fmt: skip
 
 
 @kernel
@@ -70,19 +82,21 @@ def rates(dyn, source, held, times, states, out):
     """
     arm, motor, dist, ctl = dyn.arm, dyn.motor, dyn.disturbance, dyn.controller
     for r in range(states.shape[0]):
-        x = states[r]
         finite = True
         for k in range(8):
-            if not math.isfinite(x[k]):
+            if not math.isfinite(states[r, k]):
                 finite = False
         if not finite:
             out[r, :] = math.nan
             continue
+        x = _state(states, r)
         if source is None:
             f1, f2 = held[0], held[1]
         else:
             f1, f2 = forces(source, x[0], x[1], times[r])[:2]
-        rate(arm, motor, dist, ctl, times[r], x, f1, f2, out[r])
+        d = rate(arm, motor, dist, ctl, times[r], x, f1, f2)
+        out[r, 0], out[r, 1], out[r, 2], out[r, 3] = d[0], d[1], d[2], d[3]
+        out[r, 4], out[r, 5], out[r, 6], out[r, 7] = d[4], d[5], d[6], d[7]
 
 
 @kernel

@@ -6,16 +6,16 @@ the constants: ``torque = N K_T``, ``emf = N K_e``).
 
 from __future__ import annotations
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel
 
 
-@kernel
+@inline_kernel
 def torque(motor, i1, i2):
     """``τ = N K_T I`` [N m]."""
     return motor.torque[0] * i1, motor.torque[1] * i2
 
 
-@kernel
+@inline_kernel
 def current_rate(motor, i1, i2, qd1, qd2, u1, u2, ud1, ud2):
     """``İ = (u_e − u_d − R I − N K_e q̇) / L`` [A/s]."""
     r, ell, emf = motor.resistance, motor.inductance, motor.emf
@@ -25,7 +25,7 @@ def current_rate(motor, i1, i2, qd1, qd2, u1, u2, ud1, ud2):
     )
 
 
-@kernel
+@inline_kernel
 def clip(x, limit):
     """``x`` clipped to ``[−limit, limit]`` (``limit = inf``: no limit)."""
     return min(max(x, -limit), limit)
