@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 from plant.kernels.control import control
 from plant.kernels.loop import plant_rate
 from plant.kernels.planner import forces
@@ -37,7 +37,7 @@ compute the planner's force (else :data:`PLAN` is returned and the caller writes
 whether a planner sample waits for it, and plant-rate calls so far."""
 
 
-@kernel
+@inline_kernel
 def _nonlinear(arm, motor, dist, t, y, u1, u2, lam, out):
     """``N(t, y) = f(t, y) − λ y``: the plant rate less its stiff linear part."""
     d = plant_rate(arm, motor, dist, t, y, u1, u2)
@@ -45,7 +45,7 @@ def _nonlinear(arm, motor, dist, t, y, u1, u2, lam, out):
     out[3], out[4], out[5] = d[3] - lam[3] * y[3], d[4] - lam[4] * y[4], d[5] - lam[5] * y[5]
 
 
-@kernel
+@inline_kernel
 def etdrk4_step(arm, motor, dist, t, h, y, u1, u2, coeffs, scratch, out):
     """One ETDRK4 substep of the plant ``y (6,)`` over ``h`` with the voltage ``u`` held.
 
