@@ -72,7 +72,8 @@ def simulate(
     SimResult
         With ``status`` one of ``"goal" | "collision" | "diverged" | "stalled" | "timeout"``;
         never NaN. With a moving obstacle, ``metrics.slowdown_ratio`` compares the run with the
-        same scenario without obstacles (run here too, see :func:`plant.results.slowdown_ratio`).
+        same scenario without obstacles (run here too, on a second thread at the same time; see
+        :func:`plant.results.slowdown_ratio`).
 
     Raises
     ------
@@ -87,28 +88,46 @@ def simulate(
     ('timeout', (6, 2))
     """
     planner = scenario.build_planner()  # compiled once, for the run without obstacles too
+    if not any(o.velocity != (0.0, 0.0) for o in scenario.obstacles):
+        return _simulate_one(scenario, duration, progress, planner)
+    from plant.results import slowdown_ratio
+
+    # The same scenario without obstacles, for the slowdown ratio, on a second thread while
+    # the scenario runs (the kernels release the GIL; each run is a row of its own, so the
+    # numbers are those of the two runs one after the other).
+    free_scenario = scenario.model_copy(update={"obstacles": []})
+    stop = threading.Event()
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        free_run = pool.submit(
+            simulate_members, [free_scenario], duration=duration, planner=planner, stop=stop
+        )
+        try:
+            result = _simulate_one(scenario, duration, progress, planner)
+        except BaseException:  # a bad setting or Ctrl-C: the other run ends at its next call
+            stop.set()
+            raise
+        free = free_run.result()[0]
+    ratio = slowdown_ratio(result, free, scenario)
+    return replace(result, metrics=replace(result.metrics, slowdown_ratio=ratio))
+
+
+def _simulate_one(
+    scenario: Scenario,
+    duration: float | None,
+    progress: Callable[[float], None] | bool | None,
+    planner: FuzzyPlanner,
+) -> SimResult:
+    """:func:`simulate`'s run of ``scenario`` itself, with its progress report."""
     if progress is True:
         from fuzzyrled.progress import Progress
 
         label = f"simulating {scenario.name}"
         with Progress(_end_time(scenario, duration), label, unit="s") as bar:
-            result = simulate_members(
+            return simulate_members(
                 [scenario], duration=duration, progress=bar.update_to, planner=planner
             )[0]
-    else:
-        report = progress if callable(progress) else None
-        results = simulate_members([scenario], duration=duration, progress=report, planner=planner)
-        result = results[0]
-    if not any(o.velocity != (0.0, 0.0) for o in scenario.obstacles):
-        return result
-    from dataclasses import replace
-
-    from plant.results import slowdown_ratio
-
-    free_scenario = scenario.model_copy(update={"obstacles": []})
-    free = simulate_members([free_scenario], duration=duration, planner=planner)[0]
-    ratio = slowdown_ratio(result, free, scenario)
-    return replace(result, metrics=replace(result.metrics, slowdown_ratio=ratio))
+    report = progress if callable(progress) else None
+    return simulate_members([scenario], duration=duration, progress=report, planner=planner)[0]
 
 
 def simulate_batch(
