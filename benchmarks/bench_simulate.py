@@ -8,9 +8,12 @@ Prints and writes as JSON (default ``benchmarks/results/simulate.json``):
 
 - the first run in this process (numba loads the cached kernels; on a fresh install it
   compiles them first) and, per configuration, the median wall time of ``--repeat`` warm runs
-  and how many times faster than real time: the paper's case; the ``apf`` baseline; tracking
-  gains ``Λ = (0.2, 0.2)`` (with K_D = (60, 20), (1, 1) pulls the arm into the disc); the
-  planner sampled at 1 kHz; the digital mode at 10 kHz;
+  and how many times faster than real time (and the same from the process's CPU time: with a
+  moving obstacle :func:`plant.simulate.simulate` runs the obstacle-free reference run on a
+  second thread, so the wall time is less than the CPU time where a second core is free): the
+  paper's case; the ``apf`` baseline; tracking gains ``Λ = (0.2, 0.2)`` (with K_D = (60, 20),
+  (1, 1) pulls the arm into the disc); the planner sampled at 1 kHz; the digital mode at
+  10 kHz;
 - a batch of ``--batch`` perturbed copies of the paper's case (initial angles moved by
   N(0, 0.01 rad)) run by :func:`plant.simulate.simulate_batch` (rows on threads) against the
   same copies run one by one, and whether each member's result is bit for bit its own run's;
@@ -61,20 +64,23 @@ def configurations() -> dict[str, Scenario]:
 
 
 def time_runs(scenario: Scenario, repeat: int) -> dict[str, Any]:
-    """Median warm wall time of ``repeat`` runs and the real-time factor."""
-    walls, result = [], None
+    """Median warm wall and CPU times of ``repeat`` runs and the real-time factors."""
+    walls, cpus, result = [], [], None
     for _ in range(repeat):
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.process_time()
         result = simulate(scenario)
         walls.append(time.perf_counter() - started)
+        cpus.append(time.process_time() - cpu_started)
     assert result is not None
-    wall = statistics.median(walls)
+    wall, cpu = statistics.median(walls), statistics.median(cpus)
     simulated = result.metrics.simulated_time_s
     return {
         "status": result.status,
         "simulated_s": simulated,
         "wall_s": wall,
         "realtime_factor": simulated / wall,
+        "cpu_s": cpu,
+        "cpu_realtime_factor": simulated / cpu,
         "rhs_calls": result.metrics.rhs_calls,
     }
 
@@ -143,8 +149,9 @@ def main() -> None:
         runs[name] = time_runs(scenario, args.repeat) | {"target": TARGETS[name]}
         r = runs[name]
         print(f"{name:15s} {r['simulated_s']:6.2f} s simulated in {r['wall_s']:.3f} s: "
-              f"{r['realtime_factor']:6.1f}x real time (target {r['target']:g}x), "
-              f"{r['rhs_calls']} calls, {r['status']}")  # fmt: skip
+              f"{r['realtime_factor']:6.1f}x real time (target {r['target']:g}x; CPU "
+              f"{r['cpu_s']:.3f} s, {r['cpu_realtime_factor']:.1f}x), {r['rhs_calls']} calls, "
+              f"{r['status']}")  # fmt: skip
     report["runs"] = runs
     report["batch"] = time_batch(args.batch)
     b = report["batch"]
