@@ -154,8 +154,8 @@ def _closed_loop_numbers(rng: Any, *, calls: int) -> dict[str, float]:
         t, out = np.zeros(batch), np.empty((batch, 8))
         without, with_planner = _paired_median_times(
             (
-                partial(k_loop.rates, row, held, t, x, out),
-                partial(k_loop.rates, row, evaluated, t, x, out),
+                partial(k_loop.rates, row.dynamics, None, held, t, x, out),
+                partial(k_loop.rates, row.dynamics, row, evaluated, t, x, out),
             ),
             calls=calls if batch == 1 else calls // 4,
         )

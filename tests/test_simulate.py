@@ -134,6 +134,21 @@ def test_without_obstacles_the_same_case_reaches_the_goal_faster(
     assert t_free < t_paper - 5.0
 
 
+def test_the_reference_run_on_its_thread_gives_the_numbers_of_the_two_runs_in_turn() -> None:
+    # simulate() runs the obstacle-free reference of a moving-obstacle scenario on a second
+    # thread at the same time; the oracle: the two runs one after the other, by simulate_batch
+    from plant.results import slowdown_ratio
+
+    paper = load_scenario("paper_case1")
+    both = simulate(paper, duration=6.0)
+    alone = simulate_batch(paper, duration=6.0)[0]
+    free = simulate_batch(paper.model_copy(update={"obstacles": []}), duration=6.0)[0]
+    assert np.array_equal(both.q, alone.q) and np.array_equal(both.current, alone.current)
+    ratio = both.metrics.slowdown_ratio
+    assert ratio is not None and 0.0 < ratio < 1.0  # the arm slows down near the disc
+    assert ratio == slowdown_ratio(alone, free, paper)
+
+
 # ------------------------------------------------------------------------- digital mode
 
 
