@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from fuzzyrled.jit import kernel
+from fuzzyrled.jit import inline_kernel, kernel
 from plant.kernels.control import control
 from plant.kernels.loop import plant_rate
 from plant.kernels.planner import forces
@@ -37,15 +37,15 @@ compute the planner's force (else :data:`PLAN` is returned and the caller writes
 whether a planner sample waits for it, and plant-rate calls so far."""
 
 
-@kernel
+@inline_kernel
 def _nonlinear(arm, motor, dist, t, y, u1, u2, lam, out):
     """``N(t, y) = f(t, y) − λ y``: the plant rate less its stiff linear part."""
-    plant_rate(arm, motor, dist, t, y, u1, u2, out)
-    for k in range(6):
-        out[k] -= lam[k] * y[k]
+    d = plant_rate(arm, motor, dist, t, y, u1, u2)
+    out[0], out[1], out[2] = d[0] - lam[0] * y[0], d[1] - lam[1] * y[1], d[2] - lam[2] * y[2]
+    out[3], out[4], out[5] = d[3] - lam[3] * y[3], d[4] - lam[4] * y[4], d[5] - lam[5] * y[5]
 
 
-@kernel
+@inline_kernel
 def etdrk4_step(arm, motor, dist, t, h, y, u1, u2, coeffs, scratch, out):
     """One ETDRK4 substep of the plant ``y (6,)`` over ``h`` with the voltage ``u`` held.
 
@@ -109,7 +109,8 @@ def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, f
     (event, next_output)
     """
     s, w = st[0], watch[0]
-    arm, motor, dist, ctl = row.arm, row.motor, row.disturbance, row.controller
+    dyn = row.dynamics
+    arm, motor, dist, ctl = dyn.arm, dyn.motor, dyn.disturbance, dyn.controller
     m = first
     y = np.empty(6)
     y_new = np.empty(6)
@@ -143,7 +144,7 @@ def advance_digital(row, held, st, x, coeffs, times, out, limits, goal, watch, f
         u1, u2, id1, id2, _, _, _, _, _, _, _, _ = control(ctl, x, held[0], held[1])
         if c != c:
             c = sense(row.sensor, row.obstacles, x[0], x[1], t)[4]
-        if at_step(row, goal, w, held, t, x, u1, u2, id1, id2, c):
+        if at_step(ctl.nominal_motor, goal, w, t, x, u1, u2, id1, id2, c):
             return STOP, m
         h = s.ts / s.substeps
         for k in range(6):
