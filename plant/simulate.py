@@ -123,9 +123,11 @@ def _simulate_one(
 
         label = f"simulating {scenario.name}"
         with Progress(_end_time(scenario, duration), label, unit="s") as bar:
-            return simulate_members(
+            result = simulate_members(
                 [scenario], duration=duration, progress=bar.update_to, planner=planner
             )[0]
+            bar.finish()  # a run that stopped at its goal is complete
+            return result
     report = progress if callable(progress) else None
     return simulate_members([scenario], duration=duration, progress=report, planner=planner)[0]
 
